@@ -1,0 +1,85 @@
+cmake_minimum_required(VERSION 3.25)
+project(ddq LANGUAGES CXX VERSION 0.1.0)
+
+# Deep Dyna-Q formation-change training service. See README.md and docs/.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+# -march=native is right for a binary built where it runs (the default here);
+# turn it off for a binary that must run on other CPUs.
+option(DDQ_NATIVE "Tune for the build machine's CPU (-march=native)" ON)
+option(DDQ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(DDQ_WERROR "Treat warnings as errors" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+add_library(ddq_flags INTERFACE)
+target_compile_options(ddq_flags INTERFACE -Wall -Wextra)
+if(DDQ_WERROR)
+  target_compile_options(ddq_flags INTERFACE -Werror)
+endif()
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  target_compile_options(ddq_flags INTERFACE -O3)
+endif()
+if(DDQ_NATIVE)
+  target_compile_options(ddq_flags INTERFACE -march=native)
+endif()
+if(DDQ_SANITIZE)
+  target_compile_options(ddq_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                             -fno-sanitize-recover=undefined
+                                             # GCC 12 reports false maybe-uninitialized inside
+                                             # Eigen's AVX-512 intrinsics under -fsanitize.
+                                             -Wno-maybe-uninitialized)
+  target_link_options(ddq_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(box2d REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+# Sanitizer runtime options for every test (ctest alone, or scripts/test).
+set(DDQ_TEST_ENV "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/scripts/lsan.supp")
+enable_testing()
+include(GoogleTest)
+
+# ddq_add_test(name SOURCES ... LIBS ...): one gtest binary registered with ctest.
+function(ddq_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main ddq_flags)
+  target_compile_definitions(${name} PRIVATE DDQ_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                            DDQ_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(props ENVIRONMENT "${DDQ_TEST_ENV}")
+  if(T_LABELS)
+    list(APPEND props LABELS "${T_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+endfunction()
+
+add_subdirectory(idl)
+add_subdirectory(core)
+add_subdirectory(learner)
+add_subdirectory(actors)
+add_subdirectory(model_server)
+add_subdirectory(bridge)
+add_subdirectory(deploy)
+add_subdirectory(tests)

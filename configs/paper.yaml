@@ -1,0 +1,21 @@
+# The paper's setup (Deep Dyna-Q for formation change in cooperative transportation).
+# Every key and its meaning: `build/bin/ddq config --doc`. Values not given here keep their
+# documented defaults, which are the paper's where the paper gives a number.
+run:
+  seed: 1
+arena:
+  field_width: 4.0        # §2: 4 m x 3 m area
+  field_height: 3.0
+  robot_diameter: 0.08    # §2: robot point 80 mm
+  target_diameter: 0.06   # §2: target point 60 mm
+  box_small_length: 0.58  # §2: 580 x 430 mm
+  box_small_width: 0.43
+  box_medium_length: 0.85 # §2: 850 x 430 mm
+  box_medium_width: 0.43
+  box_big_length: 0.87    # §2: 870 x 575 mm
+  box_big_width: 0.575
+  obstacle_gap: 0.90      # §2: 900 mm between the static obstacles
+  episode_steps: 35       # §4.2: 35 steps per episode
+  lowpass_time_constant: 0.2  # §5.2: nominal model 1/(0.2 s + 1)
+  agent_collision_penalty: 1.0   # §3.1
+  object_collision_penalty: 1.0  # §3.1

@@ -1,0 +1,68 @@
+#include "core/evaluate.h"
+
+#include "core/rng.h"
+
+namespace ddq {
+
+uint64_t EvalSeed(int k) { return MixSeed(0x45564C5345454453ull /* "EVLSEEDS" */, uint64_t(k)); }
+
+EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
+  EvalMetrics m;
+  m.episodes = int(eps.size());
+  if (eps.empty()) return m;
+  for (const EpisodeStats& e : eps) {
+    m.achievement_rate += e.achieved ? 1 : 0;
+    m.agent_collisions += e.agent_collisions;
+    m.object_collisions += e.object_collisions;
+    m.obstacle_collisions += e.obstacle_collisions;
+    m.wall_collisions += e.wall_collisions;
+    m.mean_reward += e.total_reward;
+    m.mean_final_distance += e.final_distance;
+  }
+  const double n = double(eps.size());
+  m.achievement_rate /= n, m.agent_collisions /= n, m.object_collisions /= n;
+  m.obstacle_collisions /= n, m.wall_collisions /= n, m.mean_reward /= n;
+  m.mean_final_distance /= n;
+  return m;
+}
+
+std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
+                                      const std::vector<uint64_t>& seeds) {
+  std::vector<EpisodeStats> out;
+  Arena arena(def);
+  float obs[kNumRobots * kObsDim];
+  int actions[kNumRobots];
+  float rewards[kNumRobots];
+  for (uint64_t seed : seeds) {
+    arena.Reset(seed);
+    controller.Reset(arena);
+    bool done = false;
+    while (!done) {
+      arena.Observe(obs);
+      controller.Act(arena, obs, actions);
+      done = arena.Step(actions, rewards);
+    }
+    out.push_back(arena.stats());
+  }
+  return out;
+}
+
+EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes) {
+  std::vector<uint64_t> seeds;
+  for (int k = 0; k < episodes; ++k) seeds.push_back(EvalSeed(k));
+  return Summarise(RunEpisodes(def, controller, seeds));
+}
+
+RandomController::RandomController(uint64_t seed) {
+  Rng rng(seed);
+  for (auto& w : state_) w = rng.Next();
+}
+
+void RandomController::Act(const Arena& arena, const float*, int* actions) {
+  Rng rng;
+  rng.set_state(state_);
+  for (int i = 0; i < kNumRobots; ++i) actions[i] = int(rng.Below(arena.def().NumActions()));
+  for (int k = 0; k < 4; ++k) state_[k] = rng.state()[k];
+}
+
+}  // namespace ddq

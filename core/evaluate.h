@@ -1,0 +1,56 @@
+// Running whole episodes with a controller and summarising them as the paper does (DESIGN §5):
+// achievement rate, mean agent-agent and agent-box collisions, mean total reward.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/arena.h"
+
+namespace ddq {
+
+// Anything that picks the three robots' actions from an arena's state.
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  // Called once at the start of each episode.
+  virtual void Reset(const Arena& /*arena*/) {}
+  // obs: kNumRobots x kObsDim for the arena's current state; writes kNumRobots actions.
+  virtual void Act(const Arena& arena, const float* obs, int* actions) = 0;
+};
+
+struct EvalMetrics {
+  int episodes = 0;
+  double achievement_rate = 0;   // fraction of episodes with every target held at the end
+  double agent_collisions = 0;   // mean robot-robot contacts begun per episode
+  double object_collisions = 0;  // mean robot-box contacts begun per episode
+  double obstacle_collisions = 0;
+  double wall_collisions = 0;
+  double mean_reward = 0;        // mean total reward (3 robots x episode_steps)
+  double mean_final_distance = 0;
+};
+
+// The fixed evaluation seeds. Training seeds come from MixSeed(run.seed, arena, episode);
+// these come from a separate domain constant, so training never draws them.
+uint64_t EvalSeed(int k);
+
+EvalMetrics Summarise(const std::vector<EpisodeStats>& episodes);
+
+// Runs one episode per seed, in order.
+std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
+                                      const std::vector<uint64_t>& seeds);
+
+// Episodes on EvalSeed(0..n-1).
+EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes);
+
+// Uniformly random actions from its own seeded stream.
+class RandomController : public Controller {
+ public:
+  explicit RandomController(uint64_t seed);
+  void Act(const Arena& arena, const float* obs, int* actions) override;
+
+ private:
+  uint64_t state_[4];
+};
+
+}  // namespace ddq

@@ -1,0 +1,34 @@
+#include "core/run_config.h"
+
+namespace ddq {
+
+void VisitRunDef(RunDef& d, FieldVisitor& v) {
+  v.Field("seed", d.seed, "base seed; arena i's episode e uses MixSeed(seed, i, e)");
+  v.Field("arenas", d.arenas, 1, 4096, "arenas stepped side by side in one process");
+  v.Field("threads", d.threads, 1, 256, "worker threads for the arenas (results do not depend on it)");
+}
+
+ConfigSchema MakeSchema(DdqConfig& cfg) {
+  ConfigSchema schema;
+  schema.Add({"run", [&cfg](FieldVisitor& v) { VisitRunDef(cfg.run, v); }, nullptr});
+  schema.Add({"arena", [&cfg](FieldVisitor& v) { VisitArenaDef(cfg.arena, v); },
+              [&cfg] { ValidateArenaDef(cfg.arena); }});
+  schema.Add({"oracle", [&cfg](FieldVisitor& v) { VisitOracleDef(cfg.oracle, v); }, nullptr});
+  return schema;
+}
+
+DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& sets) {
+  DdqConfig cfg;
+  ConfigSchema schema = MakeSchema(cfg);
+  if (!file.empty()) schema.ApplyYamlFile(file);
+  for (const auto& s : sets) schema.ApplySet(s);
+  schema.Validate();
+  return cfg;
+}
+
+std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs) {
+  DdqConfig copy = cfg;
+  return MakeSchema(copy).ToYaml(with_docs);
+}
+
+}  // namespace ddq

@@ -1,0 +1,40 @@
+// The root config of every ddq command: one section per definition struct.
+//   run:    seeds and parallelism
+//   arena:  ArenaDef (core/arena_def.h)
+//   oracle: OracleDef (core/oracle.h)
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/arena_def.h"
+#include "core/config.h"
+#include "core/oracle.h"
+
+namespace ddq {
+
+struct RunDef {
+  uint64_t seed = 1;  // base seed; arena i's episode e uses MixSeed(seed, i, e)
+  int arenas = 8;     // arenas stepped side by side in one process
+  int threads = 1;    // worker threads for the arenas (results do not depend on it)
+};
+void VisitRunDef(RunDef& def, FieldVisitor& v);
+
+struct DdqConfig {
+  RunDef run;
+  ArenaDef arena;
+  OracleDef oracle;
+};
+
+// A schema whose sections refer to `cfg`; keep `cfg` alive while using it.
+ConfigSchema MakeSchema(DdqConfig& cfg);
+
+// Defaults, then the YAML file (if any), then each "section.key=value" in order, then
+// validation. Throws ConfigError naming the key.
+DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& sets);
+
+// The fully resolved config as YAML (what every run writes next to its results).
+std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs = false);
+
+}  // namespace ddq

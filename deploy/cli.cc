@@ -1,0 +1,36 @@
+#include "deploy/cli.h"
+
+#include <iostream>
+
+namespace ddq::cli {
+
+void AddConfigOptions(CLI::App* app, ConfigOptions* o) {
+  app->add_option("--config", o->config_file, "YAML config file (see configs/)");
+  app->add_option("--set", o->sets, "override one key, e.g. --set arena.max_speed=0.25")
+      ->take_all();
+  app->add_flag("--json", o->json, "print one JSON object on stdout");
+}
+
+DdqConfig Load(const ConfigOptions& o) { return LoadConfig(o.config_file, o.sets); }
+
+nlohmann::json ToJson(const EvalMetrics& m) {
+  return {{"episodes", m.episodes},
+          {"achievement_rate", m.achievement_rate},
+          {"agent_collisions", m.agent_collisions},
+          {"object_collisions", m.object_collisions},
+          {"obstacle_collisions", m.obstacle_collisions},
+          {"wall_collisions", m.wall_collisions},
+          {"mean_reward", m.mean_reward},
+          {"mean_final_distance", m.mean_final_distance}};
+}
+
+void PrintMetrics(const nlohmann::json& j, bool json) {
+  if (json) {
+    std::cout << j.dump() << std::endl;
+    return;
+  }
+  for (const auto& [k, v] : j.items()) std::cout << k << ": " << v.dump() << "\n";
+  std::cout.flush();
+}
+
+}  // namespace ddq::cli

@@ -1,0 +1,32 @@
+// Shared command-line plumbing for the ddq subcommands: --config/--set handling, --json output.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "core/evaluate.h"
+#include "core/run_config.h"
+
+namespace ddq::cli {
+
+// Options every config-driven subcommand takes.
+struct ConfigOptions {
+  std::string config_file;
+  std::vector<std::string> sets;
+  bool json = false;
+};
+void AddConfigOptions(CLI::App* app, ConfigOptions* opts);
+DdqConfig Load(const ConfigOptions& opts);
+
+nlohmann::json ToJson(const EvalMetrics& m);
+// Prints `j` on stdout as one line (with --json) or as "key: value" lines.
+void PrintMetrics(const nlohmann::json& j, bool json);
+
+// Registrations, one per file.
+void RegisterArenaCommands(CLI::App& app);  // oracle, render, config
+void RegisterBenchCommands(CLI::App& app);  // bench arena
+
+}  // namespace ddq::cli

@@ -1,0 +1,111 @@
+// ddq oracle | render | config: the arena on its own, without learning.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <iostream>
+#include <memory>
+
+#include "core/oracle.h"
+#include "core/render.h"
+#include "deploy/cli.h"
+
+namespace ddq::cli {
+namespace {
+
+nlohmann::json EpisodeJson(const EpisodeStats& e) {
+  return {{"seed", e.seed},
+          {"achieved", e.achieved},
+          {"total_reward", e.total_reward},
+          {"agent_collisions", e.agent_collisions},
+          {"object_collisions", e.object_collisions},
+          {"obstacle_collisions", e.obstacle_collisions},
+          {"wall_collisions", e.wall_collisions},
+          {"final_distance", e.final_distance}};
+}
+
+void RegisterOracle(CLI::App& app) {
+  auto* cmd = app.add_subcommand("oracle", "run the scripted oracle on the evaluation layouts");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto episodes = std::make_shared<int>(100);
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--episodes", *episodes, "episodes on the fixed evaluation seeds")
+      ->check(CLI::Range(1, 1000000));
+  cmd->callback([opts, episodes] {
+    const DdqConfig cfg = Load(*opts);
+    Oracle oracle(cfg.arena, cfg.oracle);
+    const auto t0 = std::chrono::steady_clock::now();
+    const EvalMetrics m = Evaluate(cfg.arena, oracle, *episodes);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    spdlog::info("oracle: {} episodes in {:.2f} s", m.episodes, secs);
+    PrintMetrics(ToJson(m), opts->json);
+  });
+}
+
+void RegisterRender(CLI::App& app) {
+  auto* cmd = app.add_subcommand("render", "draw one episode's layout and trajectories as PNG");
+  auto opts = std::make_shared<ConfigOptions>();
+  struct Args {
+    uint64_t seed = 1;
+    std::string policy = "oracle";
+    std::string out = "episode.png";
+  };
+  auto args = std::make_shared<Args>();
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--seed", args->seed, "layout seed");
+  cmd->add_option("--policy", args->policy, "who drives the robots")
+      ->check(CLI::IsMember({"random", "oracle"}));
+  cmd->add_option("--out", args->out, "PNG file to write");
+  cmd->callback([opts, args] {
+    const DdqConfig cfg = Load(*opts);
+    std::unique_ptr<Controller> ctl;
+    if (args->policy == "oracle") {
+      ctl = std::make_unique<Oracle>(cfg.arena, cfg.oracle);
+    } else {
+      ctl = std::make_unique<RandomController>(args->seed);
+    }
+    Arena arena(cfg.arena);
+    arena.set_record(true);
+    arena.Reset(args->seed);
+    ctl->Reset(arena);
+    float obs[kNumRobots * kObsDim], rewards[kNumRobots];
+    int actions[kNumRobots];
+    for (bool done = false; !done;) {
+      arena.Observe(obs);
+      ctl->Act(arena, obs, actions);
+      done = arena.Step(actions, rewards);
+    }
+    RenderDef rd;
+    rd.title = args->policy + " policy, seed " + std::to_string(args->seed) +
+               (arena.stats().achieved ? ", formation achieved" : ", formation not achieved");
+    RenderEpisodePng(cfg.arena, arena.layout(), arena.trajectory(), args->out, rd);
+    spdlog::info("wrote {}", args->out);
+    nlohmann::json j = EpisodeJson(arena.stats());
+    j["policy"] = args->policy;
+    j["out"] = args->out;
+    PrintMetrics(j, opts->json);
+  });
+}
+
+void RegisterConfig(CLI::App& app) {
+  auto* cmd = app.add_subcommand("config", "print the resolved config, or every key's docs");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto doc = std::make_shared<bool>(false);
+  cmd->add_option("--config", opts->config_file, "YAML config file (see configs/)");
+  cmd->add_option("--set", opts->sets, "override one key, e.g. --set arena.max_speed=0.25")
+      ->take_all();
+  cmd->add_flag("--doc", *doc, "describe every key: type, range, default and meaning");
+  cmd->callback([opts, doc] {
+    DdqConfig cfg = Load(*opts);
+    std::cout << (*doc ? MakeSchema(cfg).Describe() : ConfigToYaml(cfg, true));
+  });
+}
+
+}  // namespace
+
+void RegisterArenaCommands(CLI::App& app) {
+  RegisterOracle(app);
+  RegisterRender(app);
+  RegisterConfig(app);
+}
+
+}  // namespace ddq::cli

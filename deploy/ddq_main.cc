@@ -1,0 +1,32 @@
+// ddq: one program, one subcommand per role. `ddq --help` lists them.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+
+#include "core/config.h"
+#include "deploy/cli.h"
+
+int main(int argc, char** argv) {
+  // Logs go to stderr; stdout is reserved for metrics (and --json).
+  spdlog::set_default_logger(spdlog::stderr_color_mt("ddq"));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+
+  CLI::App app{"ddq: Deep Dyna-Q formation-change training service"};
+  app.require_subcommand(1);
+  app.set_help_all_flag("--help-all", "help for every subcommand");
+  ddq::cli::RegisterArenaCommands(app);
+  ddq::cli::RegisterBenchCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const ddq::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,1 @@
+# learner: the learning core (next issue)

@@ -1,0 +1,4 @@
+# End-to-end tests: the wire generators and every ddq command, run as real processes.
+ddq_add_test(wire_tests SOURCES wire_test.cc LIBS ddq_idl ddq_proto)
+ddq_add_test(cli_tests SOURCES cli_test.cc LIBS nlohmann_json::nlohmann_json)
+add_dependencies(cli_tests ddq)
