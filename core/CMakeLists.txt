@@ -10,7 +10,13 @@ add_library(ddq_core STATIC
   oracle.cc
   render.cc
   run_config.cc
-  evaluate.cc)
+  evaluate.cc
+  learner_def.cc
+  nn.cc
+  sha256.cc
+  snapshot_io.cc
+  plot.cc
+  nn_snapshot.cc)
 target_include_directories(ddq_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_core
   PUBLIC box2d::box2d yaml-cpp spdlog::spdlog Threads::Threads Eigen3::Eigen ddq_proto
@@ -20,3 +26,6 @@ ddq_add_test(core_tests
   SOURCES geometry_test.cc config_test.cc layout_test.cc arena_test.cc vec_arena_test.cc
           oracle_test.cc render_test.cc
   LIBS ddq_core)
+
+ddq_add_test(nn_tests SOURCES nn_test.cc LIBS ddq_core)
+ddq_add_test(snapshot_tests SOURCES sha256_test.cc snapshot_io_test.cc plot_test.cc LIBS ddq_core)

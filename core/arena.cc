@@ -75,6 +75,53 @@ struct RayRect {
   Vec2 center, half;
   float c, s;  // cos and sin of the rectangle's angle
 };
+using RayRects = std::array<RayRect, kNumBoxes + kNumObstacles>;
+using RayDirs = std::array<Vec2, kNumLidarRays>;
+
+RayDirs MakeRayDirs() {
+  RayDirs dirs;
+  for (int k = 0; k < kNumLidarRays; ++k) {
+    const float th = 2.0f * std::numbers::pi_v<float> * float(k) / kNumLidarRays;
+    dirs[k] = {std::cos(th), std::sin(th)};
+  }
+  return dirs;
+}
+
+RayRect MakeRayRect(const Obb& r) { return {r.center, r.half, std::cos(r.angle), std::sin(r.angle)}; }
+
+// Distance along unit ray d from p to the nearest wall or rectangle (slab tests).
+float RayDistance(const ArenaDef& def, const RayRects& rects, Vec2 p, Vec2 d) {
+  float best = RayFieldWalls(p, d, float(def.field_width), float(def.field_height));
+  for (const RayRect& r : rects) {
+    // Into the rectangle frame (rotation by -angle).
+    const Vec2 q = p - r.center;
+    const float ox = r.c * q.x + r.s * q.y, oy = -r.s * q.x + r.c * q.y;
+    const float dx = r.c * d.x + r.s * d.y, dy = -r.s * d.x + r.c * d.y;
+    float t0 = -std::numeric_limits<float>::infinity();
+    float t1 = std::numeric_limits<float>::infinity();
+    if (std::fabs(dx) > 1e-12f) {
+      float a = (-r.half.x - ox) / dx, b = (r.half.x - ox) / dx;
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a), t1 = std::min(t1, b);
+    } else if (std::fabs(ox) > r.half.x) {
+      continue;
+    }
+    if (std::fabs(dy) > 1e-12f) {
+      float a = (-r.half.y - oy) / dy, b = (r.half.y - oy) / dy;
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a), t1 = std::min(t1, b);
+    } else if (std::fabs(oy) > r.half.y) {
+      continue;
+    }
+    if (t0 <= t1 && t1 >= 0) best = std::min(best, std::max(t0, 0.0f));
+  }
+  return best;
+}
+
+void ScanRects(const ArenaDef& def, const RayRects& rects, const RayDirs& dirs, Vec2 p, float* out) {
+  const float range = float(def.lidar_range);
+  for (int k = 0; k < kNumLidarRays; ++k) out[k] = std::min(RayDistance(def, rects, p, dirs[k]), range) / range;
+}
 
 void HashBytes(uint64_t& h, const void* data, size_t n) {
   const auto* p = static_cast<const unsigned char*>(data);
@@ -94,8 +141,8 @@ struct Arena::Impl {
   std::array<b2Body*, kNumRobots> robots{};
   std::array<Vec2, kNumRobots> command{};  // filtered velocity command, m/s
   std::array<float, kNumRobots> penalty{};
-  std::array<RayRect, kNumBoxes + kNumObstacles> rays_rects{};
-  std::array<Vec2, kNumLidarRays> ray_dirs{};
+  RayRects rays_rects{};
+  RayDirs ray_dirs = MakeRayDirs();
   ContactCounter contacts;
   EpisodeStats stats;
   int step = 0;
@@ -103,10 +150,6 @@ struct Arena::Impl {
   std::vector<std::array<Vec2, kNumRobots>> trajectory;
 
   explicit Impl(const ArenaDef& d) : def(d) {
-    for (int k = 0; k < kNumLidarRays; ++k) {
-      const float th = 2.0f * std::numbers::pi_v<float> * float(k) / kNumLidarRays;
-      ray_dirs[k] = {std::cos(th), std::sin(th)};
-    }
     contacts.penalty = &penalty;
     contacts.stats = &stats;
     contacts.def = &def;
@@ -153,7 +196,7 @@ struct Arena::Impl {
       fd.shape = &shape;
       fd.userData.pointer = k < kNumBoxes ? Tag(kBox, k) : Tag(kObstacle, k - kNumBoxes);
       body->CreateFixture(&fd);
-      rays_rects[k] = {r.center, r.half, std::cos(r.angle), std::sin(r.angle)};
+      rays_rects[k] = MakeRayRect(r);
     }
     for (int i = 0; i < kNumRobots; ++i) {
       b2BodyDef bd;
@@ -185,39 +228,7 @@ struct Arena::Impl {
   }
   void Record() { trajectory.push_back(Positions()); }
 
-  float RayAnalytic(Vec2 p, Vec2 d) const {
-    float best = RayFieldWalls(p, d, float(def.field_width), float(def.field_height));
-    for (const RayRect& r : rays_rects) {
-      // Slab test in the rectangle frame (rotation by -angle).
-      const Vec2 q = p - r.center;
-      const float ox = r.c * q.x + r.s * q.y, oy = -r.s * q.x + r.c * q.y;
-      const float dx = r.c * d.x + r.s * d.y, dy = -r.s * d.x + r.c * d.y;
-      float t0 = -std::numeric_limits<float>::infinity();
-      float t1 = std::numeric_limits<float>::infinity();
-      if (std::fabs(dx) > 1e-12f) {
-        float a = (-r.half.x - ox) / dx, b = (r.half.x - ox) / dx;
-        if (a > b) std::swap(a, b);
-        t0 = std::max(t0, a), t1 = std::min(t1, b);
-      } else if (std::fabs(ox) > r.half.x) {
-        continue;
-      }
-      if (std::fabs(dy) > 1e-12f) {
-        float a = (-r.half.y - oy) / dy, b = (r.half.y - oy) / dy;
-        if (a > b) std::swap(a, b);
-        t0 = std::max(t0, a), t1 = std::min(t1, b);
-      } else if (std::fabs(oy) > r.half.y) {
-        continue;
-      }
-      if (t0 <= t1 && t1 >= 0) best = std::min(best, std::max(t0, 0.0f));
-    }
-    return best;
-  }
-
-  void LidarAnalytic(Vec2 p, float* out) const {
-    const float range = float(def.lidar_range);
-    for (int k = 0; k < kNumLidarRays; ++k)
-      out[k] = std::min(RayAnalytic(p, ray_dirs[k]), range) / range;
-  }
+  void LidarAnalytic(Vec2 p, float* out) const { ScanRects(def, rays_rects, ray_dirs, p, out); }
 
   void LidarBox2d(Vec2 p, float* out) const {
     const float range = float(def.lidar_range);
@@ -228,8 +239,19 @@ struct Arena::Impl {
     }
   }
 
+  // G1-3 order for robot i: its own assigned target first ("assigned"), or 0, 1, 2.
+  std::array<int, kNumTargets> TargetOrder(const Assignment& as, int i) const {
+    if (def.target_order != "assigned") return {0, 1, 2};
+    std::array<int, kNumTargets> order{as.target[i], 0, 0};
+    int k = 1;
+    for (int j = 0; j < kNumTargets; ++j)
+      if (j != as.target[i]) order[k++] = j;
+    return order;
+  }
+
   void Observe(float* out) const {
     const auto pos = Positions();
+    const Assignment as = EuclideanAssignment(pos, layout.targets);
     const float inv = 1.0f / float(def.position_scale);
     const float inv_v = 1.0f / float(def.max_speed);
     const Vec2 centre = {float(def.field_width) / 2, float(def.field_height) / 2};
@@ -239,7 +261,7 @@ struct Arena::Impl {
       *o++ = (pos[i].y - centre.y) * inv;
       *o++ = command[i].x * inv_v;
       *o++ = command[i].y * inv_v;
-      for (int j = 0; j < kNumTargets; ++j) {
+      for (int j : TargetOrder(as, i)) {
         *o++ = (layout.targets[j].x - pos[i].x) * inv;
         *o++ = (layout.targets[j].y - pos[i].y) * inv;
       }
@@ -334,6 +356,14 @@ bool Arena::Achieved() const {
         return dist <= tol ? 0.0f : 1.0f;  // count of misses
       });
   return as.total == 0.0f;
+}
+
+void LidarScan(const ArenaDef& def, const std::array<Obb, kNumBoxes + kNumObstacles>& rects,
+               Vec2 p, float* out) {
+  static const RayDirs dirs = MakeRayDirs();
+  RayRects rr;
+  for (size_t k = 0; k < rects.size(); ++k) rr[k] = MakeRayRect(rects[k]);
+  ScanRects(def, rr, dirs, p, out);
 }
 
 void Arena::Lidar(Vec2 p, float* out) const {

@@ -82,6 +82,11 @@ class Arena {
   std::unique_ptr<Impl> impl_;
 };
 
+// The analytic lidar from point p against the field walls and these rectangles (boxes then
+// obstacles): what Arena::LidarAnalytic computes, for callers without an Arena (world models).
+void LidarScan(const ArenaDef& def, const std::array<Obb, kNumBoxes + kNumObstacles>& rects,
+               Vec2 p, float* out);
+
 // The acceleration vector (m/s^2) of a discrete action: 0 is zero, k >= 1 points at
 // angle 2 pi (k-1) / action_directions.
 Vec2 ActionAcceleration(const ArenaDef& def, int action);

@@ -50,6 +50,8 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
           "analytic ray-rectangle lidar, or Box2D world ray casts (same values)");
   v.Field("position_scale", d.position_scale, 0.01, 100.0,
           "metres; positions and relative offsets in the observation are divided by this");
+  v.Field("target_order", d.target_order, {"assigned", "index"},
+          "G1-3 order: own least-cost target first (assigned) or fixed target order (index)");
   v.Field("distance_weight", d.distance_weight, 0.0, 100.0,
           "reward per metre of distance to the assigned target (negated)");
   v.Field("agent_collision_penalty", d.agent_collision_penalty, 0.0, 100.0,

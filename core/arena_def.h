@@ -54,6 +54,9 @@ struct ArenaDef {
   double lidar_range = 1.0;         // metres; rays report min(distance, range) / range
   std::string lidar = "analytic";   // "analytic" (exact ray-rectangle) or "box2d" (b2World ray casts)
   double position_scale = 2.0;      // metres; positions and offsets are divided by this
+  // Order of G1-3: "assigned" puts the robot's own target under the least-cost assignment
+  // first (then the other two in index order); "index" keeps the targets' fixed order.
+  std::string target_order = "assigned";
 
   // --- reward (paper §3.1) ---
   double distance_weight = 1.0;        // reward per metre to the assigned target (negated)

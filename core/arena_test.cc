@@ -159,6 +159,7 @@ TEST(Arena, NoTunnellingAtTopSpeed) {
 
 TEST(Arena, ObservationLayoutAndNormalisation) {
   ArenaDef d = DefaultArenaDef();
+  d.target_order = "index";
   Arena arena(d);
   const std::array<Vec2, kNumRobots> at = {Vec2{0.8f, 1.5f}, Vec2{2.0f, 0.5f}, Vec2{3.0f, 1.0f}};
   arena.Reset(OpenLayout(at), 1);
@@ -192,6 +193,32 @@ TEST(Arena, ObservationLayoutAndNormalisation) {
   EXPECT_FLOAT_EQ(obs[kObsDim + 3], -1.0f);
   // Robot 0's first ray sees the box 0.91 m away.
   EXPECT_NEAR(obs[14], 0.91f, 1e-4f);
+}
+
+TEST(Arena, AssignedTargetOrderPutsTheOwnTargetFirst) {
+  ArenaDef d = DefaultArenaDef();
+  ASSERT_EQ(d.target_order, "assigned");
+  Arena arena(d);
+  const Layout base = OpenLayout(kApart);
+  // Robots next to targets 2, 0, 1: each sees its own target as G1, then the others in order.
+  const std::array<Vec2, kNumRobots> at = {base.targets[2] + Vec2{0, -0.2f},
+                                           base.targets[0] + Vec2{0, -0.3f},
+                                           base.targets[1] + Vec2{0, -0.4f}};
+  arena.Reset(OpenLayout(at), 1);
+  float obs[kNumRobots * kObsDim];
+  arena.Observe(obs);
+  const float s = float(d.position_scale);
+  const int expected[kNumRobots][kNumTargets] = {{2, 0, 1}, {0, 1, 2}, {1, 0, 2}};
+  for (int i = 0; i < kNumRobots; ++i)
+    for (int k = 0; k < kNumTargets; ++k) {
+      const Vec2 t = base.targets[expected[i][k]];
+      EXPECT_FLOAT_EQ(obs[i * kObsDim + 4 + 2 * k], (t.x - at[i].x) / s) << i << " " << k;
+      EXPECT_FLOAT_EQ(obs[i * kObsDim + 5 + 2 * k], (t.y - at[i].y) / s) << i << " " << k;
+    }
+  // G1 is 0.2, 0.3 and 0.4 m straight above each robot.
+  EXPECT_NEAR(obs[5], 0.2f / s, 1e-5f);
+  EXPECT_NEAR(obs[kObsDim + 5], 0.3f / s, 1e-5f);
+  EXPECT_NEAR(obs[2 * kObsDim + 5], 0.4f / s, 1e-5f);
 }
 
 TEST(Arena, RewardIsNegativeAssignedDistance) {

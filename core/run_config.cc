@@ -14,6 +14,9 @@ ConfigSchema MakeSchema(DdqConfig& cfg) {
   schema.Add({"arena", [&cfg](FieldVisitor& v) { VisitArenaDef(cfg.arena, v); },
               [&cfg] { ValidateArenaDef(cfg.arena); }});
   schema.Add({"oracle", [&cfg](FieldVisitor& v) { VisitOracleDef(cfg.oracle, v); }, nullptr});
+  schema.Add({"learner", [&cfg](FieldVisitor& v) { VisitLearnerDef(cfg.learner, v); },
+              [&cfg] { ValidateLearnerDef(cfg.learner); }});
+  schema.Add({"train", [&cfg](FieldVisitor& v) { VisitTrainDef(cfg.train, v); }, nullptr});
   return schema;
 }
 
@@ -21,6 +24,16 @@ DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& se
   DdqConfig cfg;
   ConfigSchema schema = MakeSchema(cfg);
   if (!file.empty()) schema.ApplyYamlFile(file);
+  for (const auto& s : sets) schema.ApplySet(s);
+  schema.Validate();
+  return cfg;
+}
+
+DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
+                         const std::vector<std::string>& sets) {
+  DdqConfig cfg;
+  ConfigSchema schema = MakeSchema(cfg);
+  schema.ApplyYamlText(yaml, origin);
   for (const auto& s : sets) schema.ApplySet(s);
   schema.Validate();
   return cfg;

@@ -2,6 +2,7 @@
 //   run:    seeds and parallelism
 //   arena:  ArenaDef (core/arena_def.h)
 //   oracle: OracleDef (core/oracle.h)
+//   learner: LearnerDef, train: TrainDef (core/learner_def.h)
 #pragma once
 
 #include <cstdint>
@@ -10,6 +11,7 @@
 
 #include "core/arena_def.h"
 #include "core/config.h"
+#include "core/learner_def.h"
 #include "core/oracle.h"
 
 namespace ddq {
@@ -25,6 +27,8 @@ struct DdqConfig {
   RunDef run;
   ArenaDef arena;
   OracleDef oracle;
+  LearnerDef learner;
+  TrainDef train;
 };
 
 // A schema whose sections refer to `cfg`; keep `cfg` alive while using it.
@@ -33,6 +37,9 @@ ConfigSchema MakeSchema(DdqConfig& cfg);
 // Defaults, then the YAML file (if any), then each "section.key=value" in order, then
 // validation. Throws ConfigError naming the key.
 DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& sets);
+// The same from YAML text (e.g. the config stored in a snapshot).
+DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
+                         const std::vector<std::string>& sets = {});
 
 // The fully resolved config as YAML (what every run writes next to its results).
 std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs = false);

@@ -1,6 +1,8 @@
 #include "core/vec_arena.h"
 
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 #include "core/rng.h"
 
@@ -48,6 +50,17 @@ void VecArena::Step(const int* actions, VecStep* out) {
   });
   for (int i = 0; i < m; ++i)
     if (out->done[i]) out->finished.push_back(stats[i]);
+}
+
+void VecArena::RestoreEpisodes(const std::vector<uint64_t>& episodes) {
+  if (episodes.size() != arenas_.size())
+    throw std::invalid_argument("RestoreEpisodes: " + std::to_string(episodes.size()) +
+                                " episode counters for " + std::to_string(arenas_.size()) + " arenas");
+  for (int i = 0; i < size(); ++i) {
+    episode_[i] = episodes[i];
+    arenas_[i].Reset(EpisodeSeed(i, episode_[i]));
+    arenas_[i].Observe(&obs_[size_t(i) * kNumRobots * kObsDim]);
+  }
 }
 
 uint64_t VecArena::StateHash() const {

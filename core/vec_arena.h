@@ -31,6 +31,8 @@ class VecArena {
   Arena& arena(int i) { return arenas_[i]; }
   const Arena& arena(int i) const { return arenas_[i]; }
   uint64_t episodes_started(int i) const { return episode_[i]; }
+  // Resets arena i to the start of its episode episodes[i] (checkpoint restore).
+  void RestoreEpisodes(const std::vector<uint64_t>& episodes);
   // Hash over every arena's StateHash, in order.
   uint64_t StateHash() const;
   uint64_t EpisodeSeed(int arena, uint64_t episode) const;

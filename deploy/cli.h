@@ -27,6 +27,7 @@ void PrintMetrics(const nlohmann::json& j, bool json);
 
 // Registrations, one per file.
 void RegisterArenaCommands(CLI::App& app);  // oracle, render, config
-void RegisterBenchCommands(CLI::App& app);  // bench arena
+void RegisterBenchCommands(CLI::App& app);  // bench arena, bench learner
+void RegisterLearnCommands(CLI::App& app);  // study, eval
 
 }  // namespace ddq::cli

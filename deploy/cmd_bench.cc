@@ -7,6 +7,8 @@
 #include <memory>
 
 #include "core/rng.h"
+#include "learner/dyna_q.h"
+#include "learner/gemm.h"
 #include "core/vec_arena.h"
 #include "deploy/cli.h"
 
@@ -179,12 +181,92 @@ void RegisterBenchArena(CLI::App* bench) {
   });
 }
 
+// Fills a replay buffer with `n` transitions of random play.
+void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed) {
+  VecArena vec(d, 8, seed, 1);
+  Rng rng(seed);
+  std::vector<int> act(8 * kNumRobots);
+  VecStep out;
+  while (agent.replay().size() < n) {
+    const std::vector<float> obs = vec.observations();
+    std::vector<StaticRectSet> rects(8);
+    for (int i = 0; i < 8; ++i) rects[i] = StaticRects(vec.arena(i).layout());
+    for (int& a : act) a = int(rng.Below(d.NumActions()));
+    vec.Step(act.data(), &out);
+    for (int k = 0; k < 8 * kNumRobots; ++k)
+      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k], &out.next_obs[size_t(k) * kObsDim],
+                     false, rects[k / kNumRobots]);
+  }
+}
+
+template <class Fn>
+double Rate(double seconds, Fn&& fn) {
+  int64_t n = 0;
+  const auto t0 = Clock::now();
+  double elapsed = 0;
+  while (elapsed < seconds) {
+    for (int k = 0; k < 16; ++k) fn();
+    n += 16;
+    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  return double(n) / elapsed;
+}
+
+void RegisterBenchLearner(CLI::App* bench) {
+  auto* cmd = bench->add_subcommand("learner", "learner update rates on one thread, and this core's GEMM limit");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto seconds = std::make_shared<double>(2.0);
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--seconds", *seconds, "seconds per measurement")->check(CLI::Range(0.05, 600.0));
+  cmd->callback([opts, seconds] {
+    DdqConfig cfg = Load(*opts);
+    cfg.learner.algorithm = "ddq";
+    DynaQAgent agent(cfg.arena, cfg.learner, cfg.run.seed);
+    FillReplay(cfg.arena, agent, 20000, cfg.run.seed);
+    Rng rng(3);
+    Batch b64, b256, mb;
+    // Q updates: sample excluded, so the figure is the update itself (30 -> 64 -> 9, target
+    // network, double DQN, Huber, clip, Adam).
+    agent.replay().Sample(64, rng, &b64);
+    agent.replay().Sample(256, rng, &b256);
+    agent.replay().Sample(cfg.learner.model_batch_size, rng, &mb);
+    const double q64 = Rate(*seconds, [&] { agent.q().Update(b64); });
+    const double q256 = Rate(*seconds, [&] { agent.q().Update(b256); });
+    const double model = Rate(*seconds, [&] { agent.model()->Update(mb); });
+    // Imagined transitions: policy action + world-model step (incl. the lidar recompute).
+    std::vector<float> starts, next(size_t(64) * kObsDim), rew(64);
+    std::vector<StaticRectSet> rects;
+    std::vector<int> act(64);
+    agent.replay().SampleStates(64, rng, &starts, &rects);
+    const double imagine = 64 * Rate(*seconds, [&] {
+      agent.q().EpsilonGreedy(starts.data(), 64, 0.1, rng, act.data());
+      agent.model()->Predict(starts.data(), act.data(), rects.data(), 64, rng, next.data(), rew.data());
+    });
+    const double gflops = MeasureGemmGflops(256, *seconds);
+    // One Q update at batch 64 does about 6 multiply-adds per weight per sample: forward of
+    // online and target (and online for double DQN) on s', forward on s, backward (2x).
+    const double q_params = double(agent.q().q().NumParams());
+    const double q_gflops = q64 * 64.0 * q_params * 2.0 * 5.0 / 1e9;
+    nlohmann::json j = {{"q_updates_per_second_b64", q64},
+                        {"q_updates_per_second_b256", q256},
+                        {"model_updates_per_second", model},
+                        {"imagined_per_second", imagine},
+                        {"gemm_gflops", gflops},
+                        {"q_update_gflops_b64", q_gflops},
+                        {"q_update_fraction_of_gemm", q_gflops / gflops},
+                        {"model_batch_size", cfg.learner.model_batch_size},
+                        {"model", cfg.learner.model}};
+    PrintMetrics(j, opts->json);
+  });
+}
+
 }  // namespace
 
 void RegisterBenchCommands(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "benchmarks (each prints figures; --json for one object)");
   bench->require_subcommand(1);
   RegisterBenchArena(bench);
+  RegisterBenchLearner(bench);
 }
 
 }  // namespace ddq::cli

@@ -25,7 +25,7 @@ target_compile_options(ddq_idl PRIVATE -w)
 set_target_properties(ddq_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # --- Snapshot / checkpoint files (protoc) ---
-add_library(ddq_proto STATIC snapshot.proto)
+add_library(ddq_proto STATIC snapshot.proto checkpoint.proto)
 protobuf_generate(TARGET ddq_proto LANGUAGE cpp PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/proto)
 target_include_directories(ddq_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/proto)
 target_link_libraries(ddq_proto PUBLIC protobuf::libprotobuf)

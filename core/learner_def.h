@@ -1,0 +1,62 @@
+// LearnerDef: the learning core's hyperparameters (DESIGN §5), YAML section `learner`.
+// Plain data in core/ so that every role can read a config; the algorithms live in learner/.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/config.h"
+
+namespace ddq {
+
+struct LearnerDef {
+  std::string algorithm = "ddq";  // "ddq" (Deep Dyna-Q) or "dqn" (the baseline)
+  // --- Q-network (paper Fig. 8: 30 -> 64 -> |A|), shared by the three robots ---
+  int q_hidden = 64;                  // neurons in the one hidden layer
+  double learning_rate = 0.01;        // Adam step size of the Q-network (paper's best: 0.01)
+  double discount = 0.9;              // gamma (paper's best: 0.9)
+  int batch_size = 64;                // transitions per Q update
+  int replay_capacity = 100000;       // real transitions kept (each robot's step is one)
+  int learning_starts = 2000;         // real transitions before the first update
+  int updates_per_step = 1;           // direct Q updates per environment step (of all arenas)
+  int target_update_interval = 250;   // Q updates between hard target-network copies
+  bool double_dqn = true;             // select a' with the online net, evaluate with the target
+  double huber_delta = 1.0;           // TD-error where the Huber loss turns linear
+  double grad_clip = 10.0;            // global gradient-norm clip (0 = off)
+  double epsilon_start = 1.0;         // exploration at episode 0
+  double epsilon_end = 0.05;          // exploration after the decay
+  int epsilon_decay_episodes = 4000;  // linear decay length, in episodes
+  // --- Deep Dyna-Q (Peng et al. 2018; paper Fig. 7) ---
+  int planning_steps = 4;              // K planning updates per environment step; 0 = DQN exactly
+  int rollout_horizon = 1;             // imagined steps per rollout from a real start state
+  double imagined_fraction = 1.0;      // share of a planning batch that is imagined (rest: real)
+  std::string model = "structured";    // "structured" (own motion learned, lidar/targets
+                                       // recomputed) or "full" (whole next observation learned)
+  int model_hidden = 64;               // neurons per hidden layer of transition and reward nets
+  int model_layers = 2;                // hidden layers (paper: 1 layer of 16)
+  double model_learning_rate = 0.001;  // Adam step size of the world model
+  int model_batch_size = 64;           // transitions per world-model update
+  int model_updates_per_step = 1;      // world-model updates per environment step
+  int model_warmup_updates = 500;      // world-model updates before planning starts
+  bool model_sample = false;           // sample imagined next states (else use the mean)
+  double min_log_std = -6.0;           // clamp of the transition net's log-deviation head
+  double max_log_std = 1.0;
+};
+
+void VisitLearnerDef(LearnerDef& def, FieldVisitor& v);
+
+// A training run's budget, evaluation and checkpoint cadence (YAML section `train`).
+struct TrainDef {
+  int episodes = 20000;            // episode budget (all arenas together)
+  int eval_interval = 1000;        // episodes between greedy evaluations (0 = only at the end)
+  int eval_episodes = 100;         // evaluation episodes, on the fixed evaluation seeds
+  int checkpoint_interval = 2000;  // episodes between checkpoints (0 = only at the end)
+  int checkpoint_keep = 3;         // newest checkpoints kept
+  bool checkpoint_replay = true;   // include the replay buffer (needed for a bit-exact resume)
+  int moving_average = 500;        // episodes in the reward curve's moving average
+  double progress_seconds = 10.0;  // seconds between progress lines
+};
+void VisitTrainDef(TrainDef& def, FieldVisitor& v);
+void ValidateLearnerDef(const LearnerDef& def);
+
+}  // namespace ddq

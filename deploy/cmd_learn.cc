@@ -1,0 +1,82 @@
+// ddq study | eval | bench learner: the learning core in one process.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <iostream>
+
+#include "core/snapshot_io.h"
+#include "deploy/cli.h"
+#include "deploy/signals.h"
+#include "learner/gemm.h"
+#include "learner/study.h"
+#include "learner/trainer.h"
+
+namespace ddq::cli {
+namespace {
+
+void RegisterStudy(CLI::App& app) {
+  auto* cmd = app.add_subcommand("study", "run the paper's study (Tables 1-2, Fig. 13) in one process");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto sopt = std::make_shared<StudyOptions>();
+  auto episodes = std::make_shared<int>(0);
+  auto fresh = std::make_shared<bool>(false);
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--out", sopt->out_dir, "directory for the results")->required();
+  cmd->add_option("--runs", sopt->only, "subset of runs by name (default: all seven)")->take_all();
+  cmd->add_option("--episodes", *episodes, "episode budget per run (overrides train.episodes)")
+      ->check(CLI::Range(1, 2000000000));
+  cmd->add_option("--parallel", sopt->parallel, "runs trained at once, one thread each")
+      ->check(CLI::Range(1, 64));
+  cmd->add_flag("--fresh", *fresh, "ignore existing checkpoints in --out");
+  cmd->callback([opts, sopt, episodes, fresh] {
+    if (*episodes > 0) opts->sets.push_back("train.episodes=" + std::to_string(*episodes));
+    const DdqConfig cfg = Load(*opts);
+    sopt->resume = !*fresh;
+    const auto* stop = InstallStopSignals();
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto results = RunStudy(cfg, *sopt, stop);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    spdlog::info("study: {} runs in {:.0f} s; report in {}", results.size(), secs, sopt->out_dir);
+    nlohmann::json j;
+    j["out"] = sopt->out_dir;
+    j["wall_seconds"] = secs;
+    j["stopped"] = stop->load();
+    for (const auto& r : results) {
+      nlohmann::json run = ToJson(r.final_eval);
+      run["wall_seconds"] = r.wall_seconds;
+      run["episodes_trained"] = r.history.size();
+      run["completed"] = r.completed;
+      j["runs"][r.run.name] = run;
+    }
+    PrintMetrics(j, opts->json);
+  });
+}
+
+void RegisterEval(CLI::App& app) {
+  auto* cmd = app.add_subcommand("eval", "evaluate a snapshot's greedy policy on the evaluation seeds");
+  auto snapshot = std::make_shared<std::string>();
+  auto episodes = std::make_shared<int>(100);
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--snapshot", *snapshot, "snapshot file (.ddq)")->required();
+  cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
+  cmd->add_flag("--json", *json, "print one JSON object on stdout");
+  cmd->callback([snapshot, episodes, json] {
+    const LoadedPolicy p = LoadPolicy(*snapshot);
+    GreedyController greedy(*p.q);
+    const EvalMetrics m = Evaluate(p.config.arena, greedy, *episodes);
+    nlohmann::json j = ToJson(m);
+    j["snapshot"] = *snapshot;
+    j["algorithm"] = p.snapshot.algorithm();
+    j["policy_version"] = p.snapshot.version();
+    PrintMetrics(j, *json);
+  });
+}
+
+}  // namespace
+
+void RegisterLearnCommands(CLI::App& app) {
+  RegisterStudy(app);
+  RegisterEval(app);
+}
+
+}  // namespace ddq::cli

@@ -1,0 +1,78 @@
+#include "learner/dqn_update.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace ddq {
+
+std::vector<int> QNetworkSizes(const LearnerDef& def, int num_actions) {
+  return {kObsDim, def.q_hidden, num_actions};
+}
+
+QLearner::QLearner(const LearnerDef& def, int num_actions, Rng& init_rng)
+    : def_(def),
+      num_actions_(num_actions),
+      q_(QNetworkSizes(def, num_actions), init_rng),
+      opt_(q_, AdamDef{def.learning_rate}) {
+  target_.CopyFrom(q_);
+}
+
+namespace {
+void ToMatrix(const float* data, int n, Eigen::MatrixXf* m) {
+  m->resize(kObsDim, n);
+  std::memcpy(m->data(), data, sizeof(float) * size_t(kObsDim) * n);
+}
+}  // namespace
+
+float QLearner::Update(const Batch& b) {
+  const int n = b.size();
+  // 1. TD targets from the target network: y = r + gamma (1 - terminal) Q_target(s', a*),
+  //    a* = argmax of the online net (double DQN) or of the target net.
+  ToMatrix(b.next_obs.data(), n, &s_next_);
+  target_.Infer(s_next_, &q_next_target_);
+  if (def_.double_dqn) q_.Infer(s_next_, &q_next_online_);
+  const Eigen::MatrixXf& chooser = def_.double_dqn ? q_next_online_ : q_next_target_;
+  y_.resize(n);
+  const float gamma = float(def_.discount);
+  for (int j = 0; j < n; ++j) {
+    Eigen::Index best;
+    chooser.col(j).maxCoeff(&best);
+    y_[j] = b.reward[j] + gamma * (1.0f - b.terminal[j]) * q_next_target_(best, j);
+  }
+  // 2. Huber loss on Q(s, a) and its gradient.
+  ToMatrix(b.obs.data(), n, &s_);
+  const Eigen::MatrixXf& q = q_.Forward(s_);
+  const float loss = nn::HuberLoss(q, std::span<const int>(b.action), std::span<const float>(y_),
+                                   float(def_.huber_delta), &grad_);
+  // 3. Backward, clip, step.
+  q_.ZeroGrad();
+  q_.Backward(grad_);
+  nn::ClipGradNorm(q_, float(def_.grad_clip));
+  opt_.Step(q_);
+  // 4. Hard target sync.
+  if (++updates_ % uint64_t(def_.target_update_interval) == 0) target_.CopyFrom(q_);
+  return loss;
+}
+
+void QLearner::Greedy(const float* obs, int n, int* actions) const {
+  thread_local Eigen::MatrixXf x, qv;
+  ToMatrix(obs, n, &x);
+  q_.Infer(x, &qv);
+  for (int j = 0; j < n; ++j) {
+    Eigen::Index best;
+    qv.col(j).maxCoeff(&best);
+    actions[j] = int(best);
+  }
+}
+
+void QLearner::EpsilonGreedy(const float* obs, int n, double epsilon, Rng& rng, int* actions) const {
+  Greedy(obs, n, actions);
+  // Two draws per robot whatever the outcome, so the stream does not depend on the network.
+  for (int j = 0; j < n; ++j) {
+    const bool explore = rng.Uniform() < epsilon;
+    const int random = int(rng.Below(uint32_t(num_actions_)));
+    if (explore) actions[j] = random;
+  }
+}
+
+}  // namespace ddq

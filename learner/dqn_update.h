@@ -1,0 +1,48 @@
+// The Q-learner shared by DQN and Deep Dyna-Q: one Q-network (30 -> q_hidden -> |A|) for all
+// three robots, a target network, Adam, and the Huber TD update. Used for direct updates on
+// real transitions and for planning updates on imagined ones alike.
+#pragma once
+
+#include <cstdint>
+
+#include "core/learner_def.h"
+#include "core/nn.h"
+#include "learner/adam.h"
+#include "learner/replay.h"
+
+namespace ddq {
+
+class QLearner {
+ public:
+  QLearner(const LearnerDef& def, int num_actions, Rng& init_rng);
+
+  // One TD update on `batch`; returns the Huber loss before the step.
+  float Update(const Batch& batch);
+  // Greedy actions for n observations (kObsDim x n, column-major).
+  void Greedy(const float* obs, int n, int* actions) const;
+  // epsilon-greedy: uniform with probability epsilon, else greedy.
+  void EpsilonGreedy(const float* obs, int n, double epsilon, Rng& rng, int* actions) const;
+
+  nn::Mlp& q() { return q_; }
+  const nn::Mlp& q() const { return q_; }
+  nn::Mlp& target() { return target_; }
+  Adam& optimizer() { return opt_; }
+  uint64_t updates() const { return updates_; }
+  void set_updates(uint64_t n) { updates_ = n; }
+  int num_actions() const { return num_actions_; }
+
+ private:
+  LearnerDef def_;
+  int num_actions_;
+  nn::Mlp q_, target_;
+  Adam opt_;
+  uint64_t updates_ = 0;
+  // Workspaces, reused across updates of the same batch size.
+  Eigen::MatrixXf s_, s_next_, q_next_target_, q_next_online_, grad_;
+  std::vector<float> y_;
+};
+
+// The Q-network's layer names and shapes as stored in snapshots ("q.0.weight" (h, 30), ...).
+std::vector<int> QNetworkSizes(const LearnerDef& def, int num_actions);
+
+}  // namespace ddq

@@ -1,0 +1,70 @@
+// Deep Dyna-Q (Peng et al. 2018; paper Fig. 7), with DQN as the K = 0 / no-model special case.
+// After every environment step the agent runs, in order:
+//   1. direct RL: `updates_per_step` Q updates on real transitions;
+//   2. world-model learning: `model_updates_per_step` updates of the transition and reward nets;
+//   3. planning: K Q updates on batches whose `imagined_fraction` comes from the world model:
+//      start states drawn from real experience, actions from the current epsilon-greedy policy,
+//      next states and rewards from the model, rolled `rollout_horizon` steps.
+// Real and imagined experience are kept apart: imagined transitions never enter the replay.
+// Each stage draws from its own RNG stream, so with K = 0 the Q-network follows exactly the
+// trajectory DQN does, whatever the model does meanwhile.
+#pragma once
+
+#include <memory>
+
+#include "core/arena_def.h"
+#include "core/learner_def.h"
+#include "learner/dqn_update.h"
+#include "learner/replay.h"
+#include "learner/world_model.h"
+
+namespace ddq {
+
+struct LearnStats {
+  float q_loss = 0;       // last direct update
+  float plan_loss = 0;    // last planning update
+  ModelLoss model_loss;   // last model update
+};
+
+class DynaQAgent {
+ public:
+  DynaQAgent(const ArenaDef& arena, const LearnerDef& def, uint64_t seed);
+
+  // epsilon-greedy actions for n observations (kObsDim x n), from the acting stream.
+  void Act(const float* obs, int n, double epsilon, int* actions);
+  // Stores one real transition.
+  void Remember(const float* obs, int action, float reward, const float* next_obs, bool terminal,
+                const StaticRectSet& rects);
+  // The three stages above, after one environment step. `epsilon` is the policy's current one.
+  void Learn(double epsilon);
+
+  bool uses_model() const { return model_ != nullptr; }
+  QLearner& q() { return q_; }
+  const QLearner& q() const { return q_; }
+  WorldModel* model() { return model_.get(); }
+  ReplayBuffer& replay() { return replay_; }
+  const LearnStats& stats() const { return stats_; }
+  uint64_t planning_updates() const { return planning_updates_; }
+  void set_planning_updates(uint64_t n) { planning_updates_ = n; }
+  // RNG streams in checkpoint order: act, q, model, plan.
+  std::array<Rng*, 4> rngs() { return {&rng_act_, &rng_q_, &rng_model_, &rng_plan_}; }
+
+ private:
+  void Plan(double epsilon);
+
+  ArenaDef arena_;
+  LearnerDef def_;
+  Rng rng_init_, rng_act_, rng_q_, rng_model_, rng_plan_;
+  QLearner q_;
+  std::unique_ptr<WorldModel> model_;
+  ReplayBuffer replay_;
+  LearnStats stats_;
+  uint64_t planning_updates_ = 0;
+  Batch batch_, plan_batch_, real_part_;
+  std::vector<float> starts_, next_;
+  std::vector<StaticRectSet> rects_;
+  std::vector<int> actions_;
+  std::vector<float> rewards_;
+};
+
+}  // namespace ddq

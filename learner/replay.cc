@@ -1,0 +1,135 @@
+#include "learner/replay.h"
+
+#include <cstring>
+#include <stdexcept>
+
+namespace ddq {
+
+void Batch::Resize(int n) {
+  obs.resize(size_t(n) * kObsDim);
+  next_obs.resize(size_t(n) * kObsDim);
+  action.resize(n);
+  reward.resize(n);
+  terminal.resize(n);
+  index.resize(n);
+}
+
+ReplayBuffer::ReplayBuffer(int capacity)
+    : capacity_(capacity),
+      obs_(size_t(capacity) * kObsDim),
+      next_obs_(size_t(capacity) * kObsDim),
+      reward_(capacity),
+      terminal_(capacity),
+      action_(capacity),
+      rects_(capacity) {
+  if (capacity <= 0) throw std::invalid_argument("replay capacity must be positive");
+}
+
+void ReplayBuffer::Add(const float* obs, int action, float reward, const float* next_obs,
+                       bool terminal, const StaticRectSet& rects) {
+  const size_t k = size_t(next_);
+  std::memcpy(&obs_[k * kObsDim], obs, kObsDim * sizeof(float));
+  std::memcpy(&next_obs_[k * kObsDim], next_obs, kObsDim * sizeof(float));
+  action_[k] = action;
+  reward_[k] = reward;
+  terminal_[k] = terminal ? 1.0f : 0.0f;
+  rects_[k] = rects;
+  next_ = (next_ + 1) % capacity_;
+  if (size_ < capacity_) ++size_;
+  ++added_;
+}
+
+void ReplayBuffer::Sample(int n, Rng& rng, Batch* out) const {
+  out->Resize(n);
+  for (int i = 0; i < n; ++i) {
+    const uint32_t k = rng.Below(uint32_t(size_));
+    out->index[i] = k;
+    std::memcpy(&out->obs[size_t(i) * kObsDim], &obs_[size_t(k) * kObsDim], kObsDim * sizeof(float));
+    std::memcpy(&out->next_obs[size_t(i) * kObsDim], &next_obs_[size_t(k) * kObsDim],
+                kObsDim * sizeof(float));
+    out->action[i] = action_[k];
+    out->reward[i] = reward_[k];
+    out->terminal[i] = terminal_[k];
+  }
+}
+
+void ReplayBuffer::SampleStates(int n, Rng& rng, std::vector<float>* obs,
+                                std::vector<StaticRectSet>* rects) const {
+  obs->resize(size_t(n) * kObsDim);
+  rects->resize(n);
+  for (int i = 0; i < n; ++i) {
+    const uint32_t k = rng.Below(uint32_t(size_));
+    std::memcpy(&(*obs)[size_t(i) * kObsDim], &obs_[size_t(k) * kObsDim], kObsDim * sizeof(float));
+    (*rects)[i] = rects_[k];
+  }
+}
+
+namespace {
+template <class T>
+void Put(std::string& out, const T& v) {
+  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+void PutVec(std::string& out, const std::vector<T>& v) {
+  out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+struct Reader {
+  const std::string& s;
+  size_t pos = 0;
+  void Raw(void* dst, size_t n) {
+    if (pos + n > s.size()) throw std::runtime_error("replay state is truncated");
+    std::memcpy(dst, s.data() + pos, n);
+    pos += n;
+  }
+  template <class T>
+  T Get() {
+    T v;
+    Raw(&v, sizeof(T));
+    return v;
+  }
+  template <class T>
+  void GetVec(std::vector<T>& v) {
+    Raw(v.data(), v.size() * sizeof(T));
+  }
+};
+constexpr uint32_t kReplayMagic = 0x31504552;  // "REP1"
+}  // namespace
+
+std::string ReplayBuffer::Serialize() const {
+  std::string out;
+  Put(out, kReplayMagic);
+  Put(out, int32_t(capacity_));
+  Put(out, int32_t(size_));
+  Put(out, int32_t(next_));
+  Put(out, added_);
+  PutVec(out, obs_);
+  PutVec(out, next_obs_);
+  PutVec(out, reward_);
+  PutVec(out, terminal_);
+  PutVec(out, action_);
+  PutVec(out, rects_);
+  return out;
+}
+
+void ReplayBuffer::Restore(const std::string& bytes) {
+  Reader r{bytes};
+  if (r.Get<uint32_t>() != kReplayMagic) throw std::runtime_error("replay state has a bad magic");
+  const int cap = r.Get<int32_t>();
+  if (cap != capacity_)
+    throw std::runtime_error("replay state has capacity " + std::to_string(cap) + ", expected " +
+                             std::to_string(capacity_));
+  size_ = r.Get<int32_t>();
+  next_ = r.Get<int32_t>();
+  added_ = r.Get<uint64_t>();
+  if (size_ < 0 || size_ > capacity_ || next_ < 0 || next_ >= capacity_)
+    throw std::runtime_error("replay state has inconsistent counters");
+  r.GetVec(obs_);
+  r.GetVec(next_obs_);
+  r.GetVec(reward_);
+  r.GetVec(terminal_);
+  r.GetVec(action_);
+  r.GetVec(rects_);
+  if (r.pos != bytes.size()) throw std::runtime_error("replay state has trailing bytes");
+}
+
+}  // namespace ddq

@@ -1,0 +1,63 @@
+#include "learner/replay.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+namespace ddq {
+namespace {
+
+void AddTagged(ReplayBuffer& rb, float tag) {
+  float obs[kObsDim], next[kObsDim];
+  for (int k = 0; k < kObsDim; ++k) obs[k] = tag, next[k] = tag + 0.5f;
+  StaticRectSet rects{};
+  rects[0].center.x = tag;
+  rb.Add(obs, int(tag) % 9, -tag, next, false, rects);
+}
+
+TEST(Replay, RingKeepsTheNewestCapacityTransitions) {
+  ReplayBuffer rb(5);
+  for (int t = 0; t < 3; ++t) AddTagged(rb, float(t));
+  EXPECT_EQ(rb.size(), 3);
+  for (int t = 3; t < 12; ++t) AddTagged(rb, float(t));
+  EXPECT_EQ(rb.size(), 5);
+  EXPECT_EQ(rb.added(), 12u);
+  // Only the newest five (7..11) can be sampled, each with its own fields intact.
+  Rng rng(1);
+  Batch b;
+  rb.Sample(500, rng, &b);
+  std::set<float> seen;
+  for (int j = 0; j < b.size(); ++j) {
+    const float tag = b.obs[size_t(j) * kObsDim];
+    EXPECT_GE(tag, 7.0f);
+    EXPECT_LE(tag, 11.0f);
+    EXPECT_EQ(b.next_obs[size_t(j) * kObsDim + 29], tag + 0.5f);
+    EXPECT_EQ(b.reward[j], -tag);
+    EXPECT_EQ(b.action[j], int(tag) % 9);
+    EXPECT_EQ(rb.rects(int(b.index[j]))[0].center.x, tag);
+    seen.insert(tag);
+  }
+  EXPECT_EQ(seen.size(), 5u);  // uniform sampling reaches every slot
+}
+
+TEST(Replay, SerializeRestoresExactlyAndRefusesMismatch) {
+  ReplayBuffer a(7);
+  for (int t = 0; t < 10; ++t) AddTagged(a, float(t));
+  ReplayBuffer b(7);
+  b.Restore(a.Serialize());
+  EXPECT_EQ(b.Serialize(), a.Serialize());
+  EXPECT_EQ(b.size(), 7);
+  Rng r1(4), r2(4);
+  Batch x, y;
+  a.Sample(20, r1, &x);
+  b.Sample(20, r2, &y);
+  EXPECT_EQ(x.obs, y.obs);
+  ReplayBuffer wrong(8);
+  EXPECT_THROW(wrong.Restore(a.Serialize()), std::runtime_error);
+  const std::string bytes = a.Serialize();
+  EXPECT_THROW(b.Restore(bytes.substr(0, bytes.size() - 3)), std::runtime_error);
+  EXPECT_THROW(b.Restore(bytes + "x"), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace ddq

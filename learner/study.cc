@@ -1,0 +1,267 @@
+#include "learner/study.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "core/plot.h"
+#include "core/render.h"
+#include "core/snapshot_io.h"
+
+namespace ddq {
+namespace fs = std::filesystem;
+
+std::vector<StudyRun> PaperStudyRuns() {
+  auto ddq = [](const std::string& lr, const std::string& g) {
+    return StudyRun{"ddq_lr" + lr + "_g" + g, "DDQ (" + lr + ", γ " + g + ")",
+                    {"learner.algorithm=ddq", "learner.learning_rate=" + lr, "learner.discount=" + g}};
+  };
+  return {ddq("0.01", "0.85"), ddq("0.01", "0.9"),  ddq("0.01", "0.95"), ddq("0.001", "0.9"),
+          ddq("0.04", "0.9"),  ddq("0.08", "0.9"),
+          {"dqn_lr0.01_g0.9", "DQN (0.01, γ 0.9)",
+           {"learner.algorithm=dqn", "learner.learning_rate=0.01", "learner.discount=0.9"}}};
+}
+
+std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& h, int window) {
+  std::vector<double> out(h.size());
+  double sum = 0;
+  for (size_t k = 0; k < h.size(); ++k) {
+    sum += h[k].total_reward;
+    if (k >= size_t(window)) sum -= h[k - window].total_reward;
+    out[k] = sum / double(std::min(k + 1, size_t(window)));
+  }
+  return out;
+}
+
+uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& h, int window, double threshold) {
+  const auto ma = MovingAverage(h, window);
+  // Only full windows count, so an early lucky stretch does not.
+  for (size_t k = size_t(window) - 1; k < ma.size(); ++k)
+    if (ma[k] >= threshold) return h[k].episode;
+  return 0;
+}
+
+namespace {
+
+std::string Fixed(double v, int digits) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+std::string Percent(double v) { return Fixed(100.0 * v, 0) + "%"; }
+
+StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& opt,
+                     const std::atomic<bool>* stop) {
+  StudyResult r;
+  r.run = run;
+  r.config = base;
+  ConfigSchema schema = MakeSchema(r.config);
+  for (const auto& s : run.sets) schema.ApplySet(s);
+  schema.Validate();
+  const std::string dir = opt.out_dir + "/" + run.name;
+  fs::create_directories(dir);
+  std::ofstream(dir + "/config.yaml") << ConfigToYaml(r.config, true);
+  SyncTrainer trainer(r.config, dir + "/checkpoints");
+  if (opt.resume) trainer.Resume([&](const std::string& m) { spdlog::info("{}: {}", run.name, m); });
+  trainer.Run(stop, [&](const Progress& p) {
+    spdlog::info("{}: episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  eps {:.3f}  "
+                 "{:.0f} steps/s  ETA {:.0f}s",
+                 run.name, p.episode, p.budget, p.mean_reward, p.achievement_rate, p.epsilon,
+                 p.steps_per_second, p.eta_seconds);
+  });
+  r.history = trainer.history();
+  r.evals = trainer.evals();
+  r.completed = trainer.episodes() >= uint64_t(r.config.train.episodes);
+  // The final eval is the one taken at the end of the budget; a stopped run is evaluated now.
+  if (r.completed && !r.evals.empty() && r.evals.back().episode == trainer.episodes()) {
+    r.final_eval = r.evals.back().metrics;
+  } else {
+    r.final_eval = trainer.Evaluate(r.config.train.eval_episodes);
+  }
+  r.wall_seconds = trainer.wall_seconds();
+  WriteSnapshot(dir + "/final.ddq", trainer.MakeSnapshot());
+  // The final policy on one fixed layout (paper Fig. 14-20).
+  GreedyController greedy(trainer.agent().q());
+  Arena arena(r.config.arena);
+  arena.set_record(true);
+  arena.Reset(EvalSeed(0));
+  float obs[kNumRobots * kObsDim], rew[kNumRobots];
+  int act[kNumRobots];
+  for (bool done = false; !done;) {
+    arena.Observe(obs);
+    greedy.Act(arena, obs, act);
+    done = arena.Step(act, rew);
+  }
+  RenderDef rd;
+  rd.title = run.label + (arena.stats().achieved ? ": formation achieved" : ": not achieved");
+  RenderEpisodePng(r.config.arena, arena.layout(), arena.trajectory(),
+                   opt.out_dir + "/trajectory_" + run.name + ".png", rd);
+  return r;
+}
+
+}  // namespace
+
+std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt,
+                                  const std::atomic<bool>* stop) {
+  std::vector<StudyRun> runs;
+  for (const StudyRun& r : PaperStudyRuns())
+    if (opt.only.empty() || std::find(opt.only.begin(), opt.only.end(), r.name) != opt.only.end())
+      runs.push_back(r);
+  for (const std::string& name : opt.only) {
+    bool known = false;
+    for (const StudyRun& r : PaperStudyRuns()) known = known || r.name == name;
+    if (!known) throw ConfigError("study run '" + name + "' is not one of the paper's runs");
+  }
+  fs::create_directories(opt.out_dir);
+  std::ofstream(opt.out_dir + "/config.yaml") << ConfigToYaml(base, true);
+  std::vector<StudyResult> results(runs.size());
+  std::atomic<size_t> next{0};
+  std::mutex error_mu;
+  std::string error;
+  auto worker = [&] {
+    for (size_t k = next++; k < runs.size(); k = next++) {
+      if (stop && stop->load()) return;
+      try {
+        results[k] = TrainOne(base, runs[k], opt, stop);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(error_mu);
+        error = runs[k].name + ": " + e.what();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 0; t < std::max(1, opt.parallel); ++t) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  if (!error.empty()) throw std::runtime_error("study run failed: " + error);
+  std::vector<StudyResult> done;
+  for (auto& r : results)
+    if (!r.run.name.empty()) done.push_back(std::move(r));
+  WriteStudyReport(done, opt.out_dir, base.train.moving_average);
+  return done;
+}
+
+void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out,
+                      int window) {
+  std::map<std::string, const StudyResult*> by_name;
+  for (const auto& r : results) by_name[r.run.name] = &r;
+  // Per-run CSVs.
+  for (const auto& r : results) {
+    std::ofstream csv(out + "/" + r.run.name + "/curve.csv");
+    csv << "episode,total_reward,moving_average,achieved,agent_collisions,object_collisions\n";
+    const auto ma = MovingAverage(r.history, window);
+    for (size_t k = 0; k < r.history.size(); ++k) {
+      const EpisodeRecord& h = r.history[k];
+      csv << h.episode << "," << h.total_reward << "," << ma[k] << "," << (h.achieved ? 1 : 0)
+          << "," << h.agent_collisions << "," << h.object_collisions << "\n";
+    }
+    std::ofstream ev(out + "/" + r.run.name + "/eval.csv");
+    ev << "episode,achievement_rate,agent_collisions,object_collisions,mean_reward,wall_seconds\n";
+    for (const EvalPoint& e : r.evals)
+      ev << e.episode << "," << e.metrics.achievement_rate << "," << e.metrics.agent_collisions << ","
+         << e.metrics.object_collisions << "," << e.metrics.mean_reward << "," << e.wall_seconds << "\n";
+  }
+  auto cell = [&](const std::string& name, int row) -> std::string {
+    auto it = by_name.find(name);
+    if (it == by_name.end()) return "–";
+    const EvalMetrics& m = it->second->final_eval;
+    switch (row) {
+      case 0: return Percent(m.achievement_rate);
+      case 1: return Fixed(m.agent_collisions, 2);
+      case 2: return Fixed(m.object_collisions, 2);
+      default: return Fixed(m.mean_reward, 1);
+    }
+  };
+  const char* rows[4] = {"Formation change achievement rate", "Collisions among agents",
+                         "Collisions between agents and transport objects", "Mean total reward"};
+  {
+    std::ofstream t(out + "/table1.md");
+    t << "# Table 1: DDQ (lr 0.01) at three discount rates, " << "greedy policy over the "
+      << "evaluation episodes\n\n| Evaluation | γ 0.85 | γ 0.9 | γ 0.95 | paper 0.85 | paper 0.9 | paper 0.95 |\n"
+      << "|---|---|---|---|---|---|---|\n";
+    const char* paper[4][3] = {{"100%", "100%", "100%"}, {"0", "0", "0"}, {"1.35", "1.01", "1.23"}, {"–", "–", "–"}};
+    for (int row = 0; row < 4; ++row) {
+      t << "| " << rows[row];
+      for (const char* g : {"0.85", "0.9", "0.95"}) t << " | " << cell(std::string("ddq_lr0.01_g") + g, row);
+      for (int c = 0; c < 3; ++c) t << " | " << paper[row][c];
+      t << " |\n";
+    }
+  }
+  {
+    std::ofstream t(out + "/table2.md");
+    t << "# Table 2: DDQ at four learning rates and DQN (γ 0.9)\n\n"
+      << "| Evaluation | DDQ (0.001) | DDQ (0.01) | DDQ (0.04) | DDQ (0.08) | DQN |\n|---|---|---|---|---|---|\n";
+    const char* names[5] = {"ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9", "ddq_lr0.08_g0.9",
+                            "dqn_lr0.01_g0.9"};
+    const char* paper[3][5] = {{"94%", "100%", "72%", "10%", "91%"}, {"0", "0", "0.76", "0.92", "0.06"},
+                               {"2.15", "1.01", "1.75", "3.01", "3.69"}};
+    for (int row = 0; row < 4; ++row) {
+      t << "| " << rows[row];
+      for (const char* n : names) t << " | " << cell(n, row);
+      t << " |\n";
+    }
+    for (int row = 0; row < 3; ++row) {
+      t << "| paper: " << rows[row];
+      for (int c = 0; c < 5; ++c) t << " | " << paper[row][c];
+      t << " |\n";
+    }
+  }
+  // Fig. 13 and the summary.
+  const StudyResult* dqn = by_name.count("dqn_lr0.01_g0.9") ? by_name["dqn_lr0.01_g0.9"] : nullptr;
+  double dqn_best = -1e300;
+  uint64_t dqn_reach = 0;
+  if (dqn && !dqn->history.empty()) {
+    const auto ma = MovingAverage(dqn->history, window);
+    for (size_t k = size_t(window) - 1; k < ma.size(); ++k) dqn_best = std::max(dqn_best, ma[k]);
+    dqn_reach = EpisodesToReach(dqn->history, window, dqn_best);
+  }
+  std::vector<Series> series;
+  for (const char* n : {"dqn_lr0.01_g0.9", "ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9", "ddq_lr0.08_g0.9"}) {
+    auto it = by_name.find(n);
+    if (it == by_name.end() || it->second->history.empty()) continue;
+    Series s;
+    s.label = it->second->run.label;
+    const auto ma = MovingAverage(it->second->history, window);
+    const size_t stride = std::max<size_t>(1, ma.size() / 2000);
+    for (size_t k = 0; k < ma.size(); k += stride) {
+      s.x.push_back(double(it->second->history[k].episode));
+      s.y.push_back(ma[k]);
+    }
+    series.push_back(std::move(s));
+  }
+  if (!series.empty()) {
+    PlotDef pd;
+    pd.title = "Total reward per episode (moving average over " + std::to_string(window) + " episodes)";
+    pd.x_label = "episode";
+    pd.y_label = "total reward (3 robots x 35 steps)";
+    if (dqn_best > -1e300) pd.hlines.push_back({"DQN best " + Fixed(dqn_best, 1), dqn_best});
+    WriteLinePlotPng(out + "/fig13.png", series, pd);
+  }
+  std::ofstream s(out + "/summary.md");
+  s << "# Study summary\n\nMoving-average window: " << window << " episodes.\n\n";
+  if (dqn_best > -1e300)
+    s << "DQN's best moving-average reward: **" << Fixed(dqn_best, 1) << "**, first reached at episode "
+      << dqn_reach << ".\n\n";
+  s << "| run | episodes | first reaches DQN's best at | ratio to DQN | best moving average | "
+       "final achievement | wall time (s) |\n|---|---|---|---|---|---|---|\n";
+  for (const auto& r : results) {
+    double best = -1e300;
+    const auto ma = MovingAverage(r.history, window);
+    for (size_t k = size_t(window) - 1; k < ma.size(); ++k) best = std::max(best, ma[k]);
+    const uint64_t reach = dqn_best > -1e300 ? EpisodesToReach(r.history, window, dqn_best) : 0;
+    s << "| " << r.run.name << " | " << r.history.size() << (r.completed ? "" : " (stopped)") << " | "
+      << (reach ? std::to_string(reach) : "never") << " | "
+      << (reach && dqn_reach ? Fixed(double(reach) / double(dqn_reach), 2) : "–") << " | "
+      << (best > -1e300 ? Fixed(best, 1) : "–") << " | " << Percent(r.final_eval.achievement_rate)
+      << " | " << Fixed(r.wall_seconds, 0) << " |\n";
+  }
+}
+
+}  // namespace ddq

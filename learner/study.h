@@ -1,0 +1,55 @@
+// The paper's study (DESIGN §5, paper §4): DDQ at three discount rates and four learning rates,
+// and DQN, on one config; tables 1 and 2, the Fig. 13 curves, trajectory pictures and the
+// "episodes to reach DQN's best reward" summary.
+#pragma once
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "core/run_config.h"
+#include "learner/trainer.h"
+
+namespace ddq {
+
+struct StudyRun {
+  std::string name;               // e.g. "ddq_lr0.01_g0.9"
+  std::string label;              // e.g. "DDQ (0.01)"
+  std::vector<std::string> sets;  // overrides on top of the study config
+};
+
+// The paper's seven distinct runs: DDQ(lr 0.01) at gamma 0.85/0.9/0.95, DDQ at lr
+// 0.001/0.04/0.08 (gamma 0.9), and DQN (lr 0.01, gamma 0.9).
+std::vector<StudyRun> PaperStudyRuns();
+
+struct StudyResult {
+  StudyRun run;
+  DdqConfig config;
+  std::vector<EpisodeRecord> history;
+  std::vector<EvalPoint> evals;
+  EvalMetrics final_eval;
+  double wall_seconds = 0;
+  bool completed = false;  // false when stopped early
+};
+
+struct StudyOptions {
+  std::string out_dir;
+  std::vector<std::string> only;  // run names to include (empty = all)
+  int parallel = 2;               // runs trained at once (one thread each)
+  bool resume = true;             // continue runs from their checkpoints
+};
+
+// Trains every selected run and writes the report into out_dir. Returns the results.
+std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& options,
+                                  const std::atomic<bool>* stop);
+
+// Moving average of the total episode reward over `window` episodes (shorter at the start).
+std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& history, int window);
+// First episode at which the moving average reaches `threshold`, or 0 if never.
+uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, double threshold);
+
+// Writes table1.md, table2.md, fig13.png, summary.md, curve CSVs and trajectory pictures.
+void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out_dir,
+                      int moving_average_window);
+
+}  // namespace ddq

@@ -1,0 +1,149 @@
+#include "learner/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/snapshot_io.h"
+
+namespace ddq {
+namespace {
+namespace fs = std::filesystem;
+
+std::string FreshDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/ddq_trainer_test_" + name;
+  fs::remove_all(dir);
+  return dir;
+}
+
+DdqConfig Config(int episodes, std::vector<std::string> extra = {}) {
+  std::vector<std::string> sets = {"run.arenas=4", "learner.learning_starts=500",
+                                   "learner.model_warmup_updates=20", "learner.planning_steps=2",
+                                   "learner.epsilon_decay_episodes=40", "train.eval_interval=0",
+                                   "train.eval_episodes=4", "train.checkpoint_interval=16",
+                                   "train.episodes=" + std::to_string(episodes)};
+  sets.insert(sets.end(), extra.begin(), extra.end());
+  return LoadConfig("", sets);
+}
+
+TEST(Trainer, EpsilonFallsLinearlyToItsFloor) {
+  DdqConfig cfg = Config(8, {"learner.epsilon_start=1", "learner.epsilon_end=0.1",
+                             "learner.epsilon_decay_episodes=8"});
+  SyncTrainer t(cfg, "");
+  EXPECT_DOUBLE_EQ(t.Epsilon(), 1.0);
+  t.Run(nullptr, nullptr);  // 8 episodes: the end of the decay
+  EXPECT_NEAR(t.Epsilon(), 0.1, 1e-12);
+}
+
+TEST(Trainer, ResumeIsBitExact) {
+  // Unbroken: 48 episodes.
+  SyncTrainer whole(Config(48), "");
+  whole.Run(nullptr, nullptr);
+  // Broken: 24 episodes, checkpoint, a new process-equivalent trainer resumes to 48.
+  const std::string dir = FreshDir("resume");
+  {
+    SyncTrainer first(Config(24), dir);
+    first.Run(nullptr, nullptr);
+  }
+  SyncTrainer second(Config(48), dir);
+  std::vector<std::string> log;
+  ASSERT_TRUE(second.Resume([&](const std::string& m) { log.push_back(m); }));
+  EXPECT_EQ(second.episodes(), 24u);
+  second.Run(nullptr, nullptr);
+  EXPECT_EQ(second.agent().q().q().FlattenParams(), whole.agent().q().q().FlattenParams());
+  EXPECT_EQ(second.agent().q().target().FlattenParams(), whole.agent().q().target().FlattenParams());
+  EXPECT_EQ(second.agent().model()->transition().FlattenParams(),
+            whole.agent().model()->transition().FlattenParams());
+  ASSERT_EQ(second.history().size(), whole.history().size());
+  for (size_t k = 0; k < whole.history().size(); ++k)
+    ASSERT_EQ(second.history()[k].total_reward, whole.history()[k].total_reward) << k;
+  EXPECT_EQ(second.env_steps(), whole.env_steps());
+}
+
+TEST(Trainer, StopRequestEndsAtAnEpisodeBoundaryWithACheckpoint) {
+  const std::string dir = FreshDir("stop");
+  SyncTrainer t(Config(400, {"train.progress_seconds=0"}), dir);
+  std::atomic<bool> stop{false};
+  t.Run(&stop, [&](const Progress& p) {
+    if (p.episode >= 8) stop = true;
+  });
+  EXPECT_EQ(t.episodes(), 8u);  // two batches of 4 arenas, then the stop
+  const auto files = ListCheckpoints(dir);
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(files[0], CheckpointPath(dir, 8));
+  SyncTrainer resumed(Config(400), dir);
+  ASSERT_TRUE(resumed.Resume([](const std::string&) {}));
+  EXPECT_EQ(resumed.episodes(), 8u);
+}
+
+TEST(Trainer, CorruptLatestCheckpointFallsBackToThePreviousOne) {
+  const std::string dir = FreshDir("corrupt");
+  {
+    SyncTrainer t(Config(32), dir);  // checkpoints at 16 and 32
+    t.Run(nullptr, nullptr);
+  }
+  const auto files = ListCheckpoints(dir);
+  ASSERT_EQ(files.size(), 2u);
+  {
+    std::fstream f(files[0], std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(200);
+    f.put('\x5a');
+  }
+  SyncTrainer t(Config(48), dir);
+  std::vector<std::string> log;
+  ASSERT_TRUE(t.Resume([&](const std::string& m) { log.push_back(m); }));
+  EXPECT_EQ(t.episodes(), 16u);
+  ASSERT_GE(log.size(), 2u);
+  EXPECT_NE(log[0].find(files[0]), std::string::npos) << log[0];  // says which file was bad
+}
+
+TEST(Trainer, ResumeRefusesADifferentConfig) {
+  const std::string dir = FreshDir("mismatch");
+  {
+    SyncTrainer t(Config(16), dir);
+    t.Run(nullptr, nullptr);
+  }
+  SyncTrainer other(Config(32, {"learner.discount=0.95"}), dir);
+  EXPECT_THROW(other.Resume([](const std::string&) {}), ConfigError);
+}
+
+TEST(Trainer, SnapshotLoadsAsAPolicyAndBadOnesAreRefused) {
+  const std::string dir = FreshDir("snapshot");
+  fs::create_directories(dir);
+  SyncTrainer t(Config(8), "");
+  t.Run(nullptr, nullptr);
+  const std::string path = dir + "/final.ddq";
+  WriteSnapshot(path, t.MakeSnapshot());
+  const LoadedPolicy p = LoadPolicy(path);
+  EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
+  EXPECT_EQ(p.config.run.arenas, 4);
+  // A wrongly shaped Q-network is refused, naming the layer.
+  pb::Snapshot bad = t.MakeSnapshot();
+  bad.mutable_q_network(0)->set_shape(1, 31);
+  WriteSnapshot(path, bad);
+  try {
+    LoadPolicy(path);
+    FAIL() << "wrong shape accepted";
+  } catch (const SnapshotError& e) {
+    EXPECT_NE(std::string(e.what()).find("q.0.weight"), std::string::npos) << e.what();
+  }
+}
+
+// The CI study: a short DDQ run must learn: its greedy policy beats random play by a clear
+// margin on the same evaluation seeds.
+TEST(Trainer, ShortTrainingBeatsRandomPlay) {
+  DdqConfig cfg = LoadConfig("", {"train.episodes=1200", "train.eval_interval=0", "train.eval_episodes=50",
+                                  "learner.epsilon_decay_episodes=800", "learner.learning_starts=2000"});
+  SyncTrainer t(cfg, "");
+  t.Run(nullptr, nullptr);
+  const EvalMetrics learned = t.Evaluate(50);
+  RandomController random(7);
+  const EvalMetrics rand = ddq::Evaluate(cfg.arena, random, 50);
+  EXPECT_GT(learned.mean_reward, rand.mean_reward + 25.0)
+      << "learned " << learned.mean_reward << " vs random " << rand.mean_reward;
+  EXPECT_LT(learned.mean_final_distance, 0.6 * rand.mean_final_distance);
+}
+
+}  // namespace
+}  // namespace ddq

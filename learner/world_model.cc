@@ -1,0 +1,182 @@
+#include "learner/world_model.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/arena.h"
+#include "core/assignment.h"
+
+namespace ddq {
+namespace {
+
+// Observation offsets (DESIGN §4): P 0-1, V 2-3, G 4-9, R 10-13, L 14-29.
+constexpr int kP = 0, kV = 2, kG = 4, kR = 10, kL = 14;
+constexpr int kStructuredDims = 8;  // dP(2), dV(2), dR(4)
+
+std::vector<int> Hidden(const LearnerDef& d, int in, int out) {
+  std::vector<int> sizes = {in};
+  for (int l = 0; l < d.model_layers; ++l) sizes.push_back(d.model_hidden);
+  sizes.push_back(out);
+  return sizes;
+}
+
+int Dims(const LearnerDef& d) { return d.model == "structured" ? kStructuredDims : kObsDim; }
+
+float StandardNormal(Rng& rng) {
+  const double u1 = std::max(rng.Uniform(), 1e-12), u2 = rng.Uniform();
+  return float(std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2));
+}
+
+// The least-cost assignment from one robot's observation (robot 0 = the observer).
+Assignment AssignmentFromObs(const float* obs) {
+  return LeastCostAssignment([&](int i, int j) {
+    float dx = obs[kG + 2 * j], dy = obs[kG + 2 * j + 1];
+    if (i > 0) dx -= obs[kR + 2 * (i - 1)], dy -= obs[kR + 2 * (i - 1) + 1];
+    return std::sqrt(dx * dx + dy * dy);
+  });
+}
+
+// Re-sorts G1-3 so the observer's assigned target comes first, as the arena's "assigned"
+// target order does after the robot has moved.
+void PutAssignedTargetFirst(float* obs) {
+  const int own = AssignmentFromObs(obs).target[0];
+  if (own == 0) return;
+  float g[2 * kNumTargets];
+  std::copy(obs + kG, obs + kG + 2 * kNumTargets, g);
+  int k = 0;
+  obs[kG + 2 * k] = g[2 * own], obs[kG + 2 * k + 1] = g[2 * own + 1], ++k;
+  for (int j = 0; j < kNumTargets; ++j)
+    if (j != own) obs[kG + 2 * k] = g[2 * j], obs[kG + 2 * k + 1] = g[2 * j + 1], ++k;
+}
+
+}  // namespace
+
+std::vector<int> TransitionNetworkSizes(const LearnerDef& d, int num_actions) {
+  return Hidden(d, kObsDim + num_actions, 2 * Dims(d));
+}
+std::vector<int> RewardNetworkSizes(const LearnerDef& d, int num_actions) {
+  return Hidden(d, kObsDim + num_actions, 1);
+}
+
+float DistanceRewardFromObs(const ArenaDef& arena, const float* obs) {
+  // Robot 0 here is the observing robot; robots 1-2 are the others, at R relative to it. The
+  // offset of target j from robot k is G_j - R_k.
+  const Assignment as = AssignmentFromObs(obs);
+  return -float(arena.distance_weight) * as.distance[0] * float(arena.position_scale);
+}
+
+WorldModel::WorldModel(const ArenaDef& arena, const LearnerDef& def, Rng& init_rng)
+    : arena_(arena),
+      def_(def),
+      structured_(def.model == "structured"),
+      num_actions_(arena.NumActions()),
+      dims_(Dims(def)),
+      transition_(TransitionNetworkSizes(def, arena.NumActions()), init_rng),
+      reward_(RewardNetworkSizes(def, arena.NumActions()), init_rng),
+      transition_opt_(transition_, AdamDef{def.model_learning_rate}),
+      reward_opt_(reward_, AdamDef{def.model_learning_rate}) {}
+
+void WorldModel::Inputs(const float* obs, const int* actions, int n, Eigen::MatrixXf* x) const {
+  // x: (kObsDim + |A|, n) = [observation; one-hot action].
+  x->resize(kObsDim + num_actions_, n);
+  for (int j = 0; j < n; ++j) {
+    auto col = x->col(j);
+    col.head(kObsDim) = Eigen::Map<const Eigen::VectorXf>(obs + size_t(j) * kObsDim, kObsDim);
+    col.tail(num_actions_).setZero();
+    col(kObsDim + actions[j]) = 1.0f;
+  }
+}
+
+void WorldModel::Targets(const Batch& b, Eigen::MatrixXf* delta, Eigen::MatrixXf* reward) const {
+  const int n = b.size();
+  delta->resize(dims_, n);
+  reward->resize(1, n);
+  for (int j = 0; j < n; ++j) {
+    const float* s = &b.obs[size_t(j) * kObsDim];
+    const float* s2 = &b.next_obs[size_t(j) * kObsDim];
+    if (structured_) {
+      for (int k = 0; k < 4; ++k) (*delta)(k, j) = s2[kP + k] - s[kP + k];  // dP, dV
+      for (int k = 0; k < 4; ++k) (*delta)(4 + k, j) = s2[kR + k] - s[kR + k];
+      // Only the part of the reward the next observation does not determine: collisions.
+      (*reward)(0, j) = b.reward[j] - DistanceRewardFromObs(arena_, s2);
+    } else {
+      for (int k = 0; k < kObsDim; ++k) (*delta)(k, j) = s2[k] - s[k];
+      (*reward)(0, j) = b.reward[j];
+    }
+  }
+}
+
+ModelLoss WorldModel::Update(const Batch& b) {
+  const int n = b.size();
+  Inputs(b.obs.data(), b.action.data(), n, &x_);
+  Targets(b, &delta_, &rtarget_);
+  ModelLoss loss;
+  // Transition net: Gaussian NLL of the observed change under (mean, log_std) heads.
+  const Eigen::MatrixXf& out = transition_.Forward(x_);
+  mean_ = out.topRows(dims_);
+  log_std_ = out.bottomRows(dims_);
+  loss.transition_nll = nn::GaussianNllLoss(mean_, log_std_, delta_, float(def_.min_log_std),
+                                            float(def_.max_log_std), &dmean_, &dlog_std_);
+  grad_.resize(2 * dims_, n);
+  grad_.topRows(dims_) = dmean_;
+  grad_.bottomRows(dims_) = dlog_std_;
+  transition_.ZeroGrad();
+  transition_.Backward(grad_);
+  nn::ClipGradNorm(transition_, float(def_.grad_clip));
+  transition_opt_.Step(transition_);
+  // Reward net: MSE.
+  const Eigen::MatrixXf& r = reward_.Forward(x_);
+  loss.reward_mse = nn::MseLoss(r, rtarget_, &rgrad_);
+  reward_.ZeroGrad();
+  reward_.Backward(rgrad_);
+  nn::ClipGradNorm(reward_, float(def_.grad_clip));
+  reward_opt_.Step(reward_);
+  ++updates_;
+  return loss;
+}
+
+void WorldModel::Predict(const float* obs, const int* actions, const StaticRectSet* rects, int n,
+                         Rng& rng, float* next_obs, float* reward) {
+  thread_local Eigen::MatrixXf x, out, rout;
+  Inputs(obs, actions, n, &x);
+  transition_.Infer(x, &out);
+  reward_.Infer(x, &rout);
+  const float lo = float(def_.min_log_std), hi = float(def_.max_log_std);
+  const float scale = float(arena_.position_scale);
+  const float half_w = float(arena_.field_width) / 2, half_h = float(arena_.field_height) / 2;
+  const float r = float(arena_.robot_diameter) / 2;
+  float delta[kObsDim];
+  for (int j = 0; j < n; ++j) {
+    for (int k = 0; k < dims_; ++k) {
+      delta[k] = out(k, j);
+      if (def_.model_sample) delta[k] += std::exp(std::clamp(out(dims_ + k, j), lo, hi)) * StandardNormal(rng);
+    }
+    const float* s = obs + size_t(j) * kObsDim;
+    float* s2 = next_obs + size_t(j) * kObsDim;
+    if (structured_) {
+      // Own position, kept inside the field; the targets move by minus the robot's motion.
+      float px = std::clamp(s[kP] + delta[0], (r - half_w) / scale, (half_w - r) / scale);
+      float py = std::clamp(s[kP + 1] + delta[1], (r - half_h) / scale, (half_h - r) / scale);
+      const float dpx = px - s[kP], dpy = py - s[kP + 1];
+      s2[kP] = px, s2[kP + 1] = py;
+      // Velocity, at most max_speed (normalised: 1).
+      float vx = s[kV] + delta[2], vy = s[kV + 1] + delta[3];
+      const float speed = std::sqrt(vx * vx + vy * vy);
+      if (speed > 1.0f) vx /= speed, vy /= speed;
+      s2[kV] = vx, s2[kV + 1] = vy;
+      for (int t = 0; t < kNumTargets; ++t) s2[kG + 2 * t] = s[kG + 2 * t] - dpx, s2[kG + 2 * t + 1] = s[kG + 2 * t + 1] - dpy;
+      for (int k = 0; k < 4; ++k) s2[kR + k] = s[kR + k] + delta[4 + k];
+      // Lidar from the known static layout at the new absolute position.
+      LidarScan(arena_, rects[j], {px * scale + half_w, py * scale + half_h}, s2 + kL);
+      if (arena_.target_order == "assigned") PutAssignedTargetFirst(s2);
+      // Distance part computed, collision part learned (never a bonus).
+      reward[j] = DistanceRewardFromObs(arena_, s2) + std::min(rout(0, j), 0.0f);
+    } else {
+      for (int k = 0; k < kObsDim; ++k) s2[k] = s[k] + delta[k];
+      for (int k = kL; k < kObsDim; ++k) s2[k] = std::clamp(s2[k], 0.0f, 1.0f);
+      reward[j] = rout(0, j);
+    }
+  }
+}
+
+}  // namespace ddq

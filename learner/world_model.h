@@ -1,0 +1,73 @@
+// The Deep Dyna-Q world model (DESIGN §5, paper Fig. 11-12): a transition network that predicts
+// the next state as a Gaussian (mean and log-deviation heads, trained by Gaussian NLL) and a
+// reward network (trained by MSE). Two forms:
+//   structured: the transition net predicts only what the robot cannot know in advance, the
+//     change of its own P and V and of the other robots' offsets R1-2 (8 values); the targets'
+//     offsets G1-3 follow from the robot's own motion, the lidar is recomputed from the known
+//     static layout, and the distance part of the reward is computed from the predicted next
+//     observation, so the reward net only learns the collision penalties.
+//   full: the transition net predicts the change of the whole 30-float observation and the
+//     reward net the whole reward.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/arena_def.h"
+#include "core/learner_def.h"
+#include "core/nn.h"
+#include "learner/adam.h"
+#include "learner/replay.h"
+
+namespace ddq {
+
+struct ModelLoss {
+  float transition_nll = 0;
+  float reward_mse = 0;
+};
+
+class WorldModel {
+ public:
+  WorldModel(const ArenaDef& arena, const LearnerDef& def, Rng& init_rng);
+
+  // One update of both networks on real transitions.
+  ModelLoss Update(const Batch& batch);
+  // Imagined steps for n transitions: obs (kObsDim x n), actions (n), each transition's static
+  // rectangles. Writes next_obs (kObsDim x n) and reward (n). `rng` is used only when sampling.
+  void Predict(const float* obs, const int* actions, const StaticRectSet* rects, int n, Rng& rng,
+               float* next_obs, float* reward);
+
+  bool structured() const { return structured_; }
+  int predicted_dims() const { return dims_; }
+  uint64_t updates() const { return updates_; }
+  void set_updates(uint64_t n) { updates_ = n; }
+  nn::Mlp& transition() { return transition_; }
+  nn::Mlp& reward() { return reward_; }
+  Adam& transition_optimizer() { return transition_opt_; }
+  Adam& reward_optimizer() { return reward_opt_; }
+
+ private:
+  void Inputs(const float* obs, const int* actions, int n, Eigen::MatrixXf* x) const;
+  void Targets(const Batch& b, Eigen::MatrixXf* delta, Eigen::MatrixXf* reward) const;
+
+  ArenaDef arena_;
+  LearnerDef def_;
+  bool structured_;
+  int num_actions_;
+  int dims_;  // predicted values per transition: 8 (structured) or kObsDim (full)
+  nn::Mlp transition_, reward_;
+  Adam transition_opt_, reward_opt_;
+  uint64_t updates_ = 0;
+  Eigen::MatrixXf x_, delta_, rtarget_, mean_, log_std_, dmean_, dlog_std_, grad_, rgrad_, out_;
+};
+
+// The distance part of robot's reward, -distance_weight * d, where d is its distance to its
+// target under the least-cost assignment, computed from its own observation alone (targets G
+// relative to it, the other robots R relative to it).
+float DistanceRewardFromObs(const ArenaDef& arena, const float* obs);
+
+// Layer sizes of the transition and reward networks for a config.
+std::vector<int> TransitionNetworkSizes(const LearnerDef& def, int num_actions);
+std::vector<int> RewardNetworkSizes(const LearnerDef& def, int num_actions);
+
+}  // namespace ddq
