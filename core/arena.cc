@@ -281,8 +281,12 @@ struct Arena::Impl {
 
 Vec2 ActionAcceleration(const ArenaDef& def, int action) {
   if (action <= 0) return {0, 0};
-  const float th = 2.0f * std::numbers::pi_v<float> * float(action - 1) / def.action_directions;
-  return {float(def.acceleration) * std::cos(th), float(def.acceleration) * std::sin(th)};
+  // Actions 1..dirs are the outer ring (full acceleration), then the next ring inwards.
+  const int dir = (action - 1) % def.action_directions;
+  const int ring = def.action_magnitudes - (action - 1) / def.action_directions;
+  const float mag = float(def.acceleration) * float(ring) / float(def.action_magnitudes);
+  const float th = 2.0f * std::numbers::pi_v<float> * float(dir) / def.action_directions;
+  return {mag * std::cos(th), mag * std::sin(th)};
 }
 
 Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action) {

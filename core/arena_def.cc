@@ -41,6 +41,8 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
           "metres/second^2 of every non-zero action");
   v.Field("action_directions", d.action_directions, 1, 64,
           "non-zero actions, evenly spaced from +x; action 0 is zero acceleration");
+  v.Field("action_magnitudes", d.action_magnitudes, 1, 8,
+          "rings of non-zero actions; ring k (1-based) accelerates at acceleration * k / rings");
   v.Field("damping", d.damping, 0.0, 100.0,
           "1/second; v <- v (1 - damping dt) + a dt, then clamp, then low-pass");
   v.Field("lowpass_time_constant", d.lowpass_time_constant, 0.0, 10.0,

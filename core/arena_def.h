@@ -47,6 +47,7 @@ struct ArenaDef {
   double max_speed = 0.3;           // metres per second; the paper's robots top out near 0.3
   double acceleration = 0.3;        // metres per second^2 of every non-zero action
   int action_directions = 8;        // non-zero actions, evenly spaced; action 0 is zero accel
+  int action_magnitudes = 2;        // rings of non-zero actions, at acceleration * k / rings
   double damping = 0.5;             // 1/second; v <- v (1 - damping dt) + a dt before the clamp
   double lowpass_time_constant = 0.2; // seconds; first-order filter on the command (paper Pn)
 
@@ -65,7 +66,7 @@ struct ArenaDef {
   double obstacle_collision_penalty = 1.0; // per new robot-obstacle contact (not in the paper)
   double wall_collision_penalty = 0.0;   // per new robot-wall contact (not in the paper)
 
-  int NumActions() const { return 1 + action_directions; }
+  int NumActions() const { return 1 + action_directions * action_magnitudes; }
   double SubstepDt() const { return decision_dt / substeps; }
 };
 

@@ -25,7 +25,7 @@ TEST(Config, DefaultsAreThePapers) {
   EXPECT_EQ(cfg.arena.episode_steps, 35);
   EXPECT_EQ(cfg.arena.robot_diameter, 0.08);
   EXPECT_EQ(cfg.arena.obstacle_gap, 0.90);
-  EXPECT_EQ(cfg.arena.NumActions(), 9);
+  EXPECT_EQ(cfg.arena.NumActions(), 17);  // zero + 8 directions x 2 magnitudes
 }
 
 TEST(Config, SetOverridesAField) {

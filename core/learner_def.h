@@ -13,7 +13,7 @@ struct LearnerDef {
   std::string algorithm = "ddq";  // "ddq" (Deep Dyna-Q) or "dqn" (the baseline)
   // --- Q-network (paper Fig. 8: 30 -> 64 -> |A|), shared by the three robots ---
   int q_hidden = 64;                  // neurons in the one hidden layer
-  double learning_rate = 0.01;        // Adam step size of the Q-network (paper's best: 0.01)
+  double learning_rate = 0.001;       // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
   double discount = 0.9;              // gamma (paper's best: 0.9)
   int batch_size = 64;                // transitions per Q update
   int replay_capacity = 100000;       // real transitions kept (each robot's step is one)

@@ -24,11 +24,15 @@
 // GCC 12's AVX-512 intrinsics (_mm512_undefined_*) trip -W(maybe-)uninitialized inside Eigen's
 // packing code, in Release for double and under the sanitizers for float (GCC bug 105593, fixed
 // in GCC 13). The warnings concern the compiler's own headers, so they are silenced for Eigen.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
 #include <Eigen/Core>
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 
 #include "core/rng.h"
 

@@ -52,6 +52,32 @@ void RegisterStudy(CLI::App& app) {
   });
 }
 
+void RegisterTrainSync(CLI::App& app) {
+  auto* cmd = app.add_subcommand("train-sync", "train one config in this process (deterministic; resumable)");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto out = std::make_shared<std::string>();
+  auto fresh = std::make_shared<bool>(false);
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--out", *out, "directory for the results")->required();
+  cmd->add_flag("--fresh", *fresh, "ignore existing checkpoints in --out");
+  cmd->callback([opts, out, fresh] {
+    const DdqConfig cfg = Load(*opts);
+    StudyOptions so;
+    so.out_dir = *out;
+    so.resume = !*fresh;
+    const StudyRun run{"train", cfg.learner.algorithm == "ddq" ? "DDQ" : "DQN", {}};
+    const auto* stop = InstallStopSignals();
+    StudyResult r = TrainOne(cfg, run, so, stop);
+    WriteStudyReport({r}, *out, cfg);
+    nlohmann::json j = ToJson(r.final_eval);
+    j["episodes_trained"] = r.history.size();
+    j["completed"] = r.completed;
+    j["wall_seconds"] = r.wall_seconds;
+    j["snapshot"] = *out + "/train/final.ddq";
+    PrintMetrics(j, opts->json);
+  });
+}
+
 void RegisterEval(CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "evaluate a snapshot's greedy policy on the evaluation seeds");
   auto snapshot = std::make_shared<std::string>();
@@ -76,6 +102,7 @@ void RegisterEval(CLI::App& app) {
 
 void RegisterLearnCommands(CLI::App& app) {
   RegisterStudy(app);
+  RegisterTrainSync(app);
   RegisterEval(app);
 }
 

@@ -13,8 +13,8 @@ constexpr int kHeaderSize = 5;  // version + four 16-bit chunks of t
 
 // Applies one Adam update to a parameter block p with gradient g and moments m, v.
 // alpha = lr sqrt(1 - b2^t) / (1 - b1^t) and eps_hat = eps sqrt(1 - b2^t) fold both bias
-// corrections into two scalars (Kingma & Ba, end of §2): m / (sqrt(v) + eps_hat) * alpha equals
-// lr m_hat / (sqrt(v_hat) + eps) exactly, without two divisions per parameter.
+// corrections into two scalars (Kingma & Ba, end of §2): alpha m / (sqrt(v) + eps_hat) is
+// algebraically lr m_hat / (sqrt(v_hat) + eps), with two fewer operations per parameter.
 template <typename M>  // Eigen::MatrixXf or Eigen::VectorXf
 void AdamUpdate(M& p, const M& g, M& m, M& v, float b1, float b2, float alpha, float eps_hat) {
   m.array() = b1 * m.array() + (1 - b1) * g.array();
@@ -30,7 +30,8 @@ Adam::Adam(const nn::Mlp& net, const AdamDef& def) : sizes_(net.sizes()) {
   if (!(def.beta1 >= 0 && def.beta1 < 1) || !(def.beta2 >= 0 && def.beta2 < 1)) {
     throw std::invalid_argument("Adam: beta1 and beta2 must be in [0, 1)");
   }
-  if (!(def.epsilon >= 0)) throw std::invalid_argument("Adam: epsilon must be >= 0");
+  // epsilon = 0 would turn a parameter whose gradient has always been 0 into 0 / 0 = NaN.
+  if (!(def.epsilon > 0)) throw std::invalid_argument("Adam: epsilon must be > 0");
   def_ = def;
   num_params_ = net.NumParams();
   moments_.resize(net.layers().size());

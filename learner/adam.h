@@ -13,7 +13,7 @@ struct AdamDef {
   double learning_rate = 0.01;  // step size; the paper's best (DESIGN §5), studied 0.001 .. 0.08
   double beta1 = 0.9;           // first-moment decay per step
   double beta2 = 0.999;         // second-moment decay per step
-  double epsilon = 1e-8;        // added to sqrt(v_hat); keeps tiny gradients from exploding
+  double epsilon = 1e-8;        // added to sqrt(v_hat): keeps the step finite where v_hat ~ 0
 };
 
 // One layer's moments, shaped like its parameters.
@@ -26,7 +26,7 @@ class Adam {
  public:
   // Bound to `net`'s layer shapes (the values of its parameters do not matter). Moments start at
   // zero, steps() at 0. Throws std::invalid_argument on hyperparameters outside their range
-  // (learning_rate >= 0, beta in [0, 1), epsilon >= 0).
+  // (learning_rate >= 0, beta in [0, 1), epsilon > 0).
   Adam(const nn::Mlp& net, const AdamDef& def = {});
 
   // One update from net's accumulated gradients (it does not zero them):

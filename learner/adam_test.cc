@@ -48,12 +48,12 @@ TEST(AdamTest, MinimisesAQuadratic) {
   for (float& x : goal) x = float(rng.Uniform(-2, 2));
   Adam adam(net, {.learning_rate = 0.05});
   const double initial = QuadraticGrad(net, goal);
-  double loss = initial;
-  for (int step = 0; step < 2000; ++step) {
-    loss = QuadraticGrad(net, goal);
+  adam.Step(net);
+  for (int step = 1; step < 2000; ++step) {
+    QuadraticGrad(net, goal);
     adam.Step(net);
   }
-  loss = QuadraticGrad(net, goal);
+  const double loss = QuadraticGrad(net, goal);
   EXPECT_EQ(adam.steps(), 2000u);
   EXPECT_LT(loss, 1e-4 * initial) << "initial " << initial << ", final " << loss;
 }
@@ -70,15 +70,14 @@ TEST(AdamTest, FitsATinyRegression) {
   nn::Mlp net({2, 32, 32, 1}, rng);
   Adam adam(net, {.learning_rate = 0.01});
   MatrixXf grad;
-  const float initial = nn::MseLoss(net.Forward(x), y, &grad);
-  float loss = initial;
+  const float initial = nn::MseLoss(net.Forward(x), y, nullptr);
   for (int step = 0; step < 1500; ++step) {
     net.ZeroGrad();
-    loss = nn::MseLoss(net.Forward(x), y, &grad);
+    nn::MseLoss(net.Forward(x), y, &grad);
     net.Backward(grad);
     adam.Step(net);
   }
-  loss = nn::MseLoss(net.Forward(x), y, nullptr);
+  const float loss = nn::MseLoss(net.Forward(x), y, nullptr);
   EXPECT_LT(loss, 0.01f * initial) << "initial " << initial << ", final " << loss;
 }
 

@@ -65,7 +65,8 @@ void QLearner::Greedy(const float* obs, int n, int* actions) const {
   }
 }
 
-void QLearner::EpsilonGreedy(const float* obs, int n, double epsilon, Rng& rng, int* actions) const {
+void QLearner::EpsilonGreedy(const float* obs, int n, double epsilon, Rng& rng,
+                             int* actions) const {
   Greedy(obs, n, actions);
   // Two draws per robot whatever the outcome, so the stream does not depend on the network.
   for (int j = 0; j < n; ++j) {

@@ -21,9 +21,9 @@
 namespace ddq {
 
 struct LearnStats {
-  float q_loss = 0;       // last direct update
-  float plan_loss = 0;    // last planning update
-  ModelLoss model_loss;   // last model update
+  float q_loss = 0;      // last direct update
+  float plan_loss = 0;   // last planning update
+  ModelLoss model_loss;  // last model update
 };
 
 class DynaQAgent {

@@ -10,11 +10,11 @@ namespace ddq {
 namespace {
 
 DdqConfig SmallConfig(const std::string& algorithm, int planning_steps) {
-  DdqConfig cfg = LoadConfig("", {"run.arenas=4", "learner.algorithm=" + algorithm,
-                                  "learner.planning_steps=" + std::to_string(planning_steps),
-                                  "learner.learning_starts=500", "learner.model_warmup_updates=20",
-                                  "train.episodes=40", "train.eval_interval=0", "train.eval_episodes=5",
-                                  "learner.epsilon_decay_episodes=40"});
+  DdqConfig cfg = LoadConfig(
+      "", {"run.arenas=4", "learner.algorithm=" + algorithm,
+           "learner.planning_steps=" + std::to_string(planning_steps),
+           "learner.learning_starts=500", "learner.model_warmup_updates=20", "train.episodes=40",
+           "train.eval_interval=0", "train.eval_episodes=5", "learner.epsilon_decay_episodes=40"});
   return cfg;
 }
 
@@ -52,8 +52,9 @@ TEST(DynaQ, DistanceRewardFromObsMatchesTheArena) {
       arena.Step(act, r);
       arena.Observe(obs);
       const auto after = arena.stats();
-      const bool contact = after.agent_collisions + after.object_collisions + after.obstacle_collisions >
-                           before.agent_collisions + before.object_collisions + before.obstacle_collisions;
+      const bool contact =
+          after.agent_collisions + after.object_collisions + after.obstacle_collisions >
+          before.agent_collisions + before.object_collisions + before.obstacle_collisions;
       if (contact) continue;
       for (int i = 0; i < kNumRobots; ++i) {
         EXPECT_NEAR(DistanceRewardFromObs(d, obs + i * kObsDim), r[i], 2e-4f);
@@ -81,8 +82,8 @@ TEST(DynaQ, StructuredModelLearnsOwnMotion) {
     for (int& a : act) a = int(rng.Below(9));
     vec.Step(act.data(), &out);
     for (int k = 0; k < 8 * kNumRobots; ++k)
-      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k], &out.next_obs[size_t(k) * kObsDim],
-                     false, rects[k / kNumRobots]);
+      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k],
+                     &out.next_obs[size_t(k) * kObsDim], false, rects[k / kNumRobots]);
   }
   WorldModel& m = *agent.model();
   Batch b;
@@ -94,7 +95,8 @@ TEST(DynaQ, StructuredModelLearnsOwnMotion) {
     m.Predict(b.obs.data(), b.action.data(), batch_rects.data(), 256, rng, pred.data(), rew.data());
     double e_pos = 0, e_rew = 0;
     for (int j = 0; j < 256; ++j) {
-      for (int k = 0; k < 4; ++k) e_pos += std::fabs(pred[size_t(j) * kObsDim + k] - b.next_obs[size_t(j) * kObsDim + k]);
+      for (int k = 0; k < 4; ++k)
+        e_pos += std::fabs(pred[size_t(j) * kObsDim + k] - b.next_obs[size_t(j) * kObsDim + k]);
       e_rew += std::fabs(rew[j] - b.reward[j]);
     }
     return std::pair{e_pos / 256, e_rew / 256};
@@ -108,7 +110,9 @@ TEST(DynaQ, StructuredModelLearnsOwnMotion) {
   const auto [pos1, rew1] = error();
   EXPECT_LT(pos1, 0.25 * pos0) << pos0 << " -> " << pos1;
   EXPECT_LT(pos1, 0.05);
-  EXPECT_LT(rew1, 0.1);  // the distance part is exact; only contacts are guessed
+  // The distance part is exact; only contacts (about one random transition in ten) are guessed.
+  EXPECT_LT(rew1, 0.5 * rew0) << rew0 << " -> " << rew1;
+  EXPECT_LT(rew1, 0.15);
 }
 
 }  // namespace

@@ -44,7 +44,8 @@ void ReplayBuffer::Sample(int n, Rng& rng, Batch* out) const {
   for (int i = 0; i < n; ++i) {
     const uint32_t k = rng.Below(uint32_t(size_));
     out->index[i] = k;
-    std::memcpy(&out->obs[size_t(i) * kObsDim], &obs_[size_t(k) * kObsDim], kObsDim * sizeof(float));
+    std::memcpy(&out->obs[size_t(i) * kObsDim], &obs_[size_t(k) * kObsDim],
+                kObsDim * sizeof(float));
     std::memcpy(&out->next_obs[size_t(i) * kObsDim], &next_obs_[size_t(k) * kObsDim],
                 kObsDim * sizeof(float));
     out->action[i] = action_[k];

@@ -41,7 +41,8 @@ class ReplayBuffer {
   // Uniform sample with replacement into `out` (resized to n); needs size() > 0.
   void Sample(int n, Rng& rng, Batch* out) const;
   // Uniform sample of start states only (obs and rects), for imagined rollouts.
-  void SampleStates(int n, Rng& rng, std::vector<float>* obs, std::vector<StaticRectSet>* rects) const;
+  void SampleStates(int n, Rng& rng, std::vector<float>* obs,
+                    std::vector<StaticRectSet>* rects) const;
 
   const float* obs(int slot) const { return &obs_[size_t(slot) * kObsDim]; }
   const StaticRectSet& rects(int slot) const { return rects_[slot]; }

@@ -19,15 +19,33 @@
 namespace ddq {
 namespace fs = std::filesystem;
 
-std::vector<StudyRun> PaperStudyRuns() {
-  auto ddq = [](const std::string& lr, const std::string& g) {
-    return StudyRun{"ddq_lr" + lr + "_g" + g, "DDQ (" + lr + ", γ " + g + ")",
-                    {"learner.algorithm=ddq", "learner.learning_rate=" + lr, "learner.discount=" + g}};
+namespace {
+std::string Short(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+}  // namespace
+
+std::string StudyRunName(const std::string& algorithm, double lr, double discount) {
+  return algorithm + "_lr" + Short(lr) + "_g" + Short(discount);
+}
+
+std::vector<StudyRun> PaperStudyRuns(const DdqConfig& base) {
+  std::vector<StudyRun> runs;
+  auto add = [&](const std::string& algo, double lr, double g) {
+    const std::string name = StudyRunName(algo, lr, g);
+    for (const StudyRun& r : runs)
+      if (r.name == name) return;
+    runs.push_back({name, (algo == "ddq" ? "DDQ (" : "DQN (") + Short(lr) + ", γ " + Short(g) + ")",
+                    {"learner.algorithm=" + algo, "learner.learning_rate=" + Short(lr),
+                     "learner.discount=" + Short(g)}});
   };
-  return {ddq("0.01", "0.85"), ddq("0.01", "0.9"),  ddq("0.01", "0.95"), ddq("0.001", "0.9"),
-          ddq("0.04", "0.9"),  ddq("0.08", "0.9"),
-          {"dqn_lr0.01_g0.9", "DQN (0.01, γ 0.9)",
-           {"learner.algorithm=dqn", "learner.learning_rate=0.01", "learner.discount=0.9"}}};
+  const double lr = base.learner.learning_rate;
+  for (double g : {0.85, 0.9, 0.95}) add("ddq", lr, g);
+  for (double l : {0.001, 0.01, 0.04, 0.08}) add("ddq", l, 0.9);
+  add("dqn", lr, 0.9);
+  return runs;
 }
 
 std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& h, int window) {
@@ -58,6 +76,8 @@ std::string Fixed(double v, int digits) {
 }
 std::string Percent(double v) { return Fixed(100.0 * v, 0) + "%"; }
 
+}  // namespace
+
 StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& opt,
                      const std::atomic<bool>* stop) {
   StudyResult r;
@@ -70,12 +90,14 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   fs::create_directories(dir);
   std::ofstream(dir + "/config.yaml") << ConfigToYaml(r.config, true);
   SyncTrainer trainer(r.config, dir + "/checkpoints");
-  if (opt.resume) trainer.Resume([&](const std::string& m) { spdlog::info("{}: {}", run.name, m); });
+  if (opt.resume)
+    trainer.Resume([&](const std::string& m) { spdlog::info("{}: {}", run.name, m); });
   trainer.Run(stop, [&](const Progress& p) {
-    spdlog::info("{}: episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  eps {:.3f}  "
-                 "{:.0f} steps/s  ETA {:.0f}s",
-                 run.name, p.episode, p.budget, p.mean_reward, p.achievement_rate, p.epsilon,
-                 p.steps_per_second, p.eta_seconds);
+    spdlog::info(
+        "{}: episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  eps {:.3f}  "
+        "{:.0f} steps/s  ETA {:.0f}s",
+        run.name, p.episode, p.budget, p.mean_reward, p.achievement_rate, p.epsilon,
+        p.steps_per_second, p.eta_seconds);
   });
   r.history = trainer.history();
   r.evals = trainer.evals();
@@ -107,18 +129,18 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   return r;
 }
 
-}  // namespace
-
 std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt,
                                   const std::atomic<bool>* stop) {
   std::vector<StudyRun> runs;
-  for (const StudyRun& r : PaperStudyRuns())
+  const std::vector<StudyRun> all = PaperStudyRuns(base);
+  for (const StudyRun& r : all)
     if (opt.only.empty() || std::find(opt.only.begin(), opt.only.end(), r.name) != opt.only.end())
       runs.push_back(r);
   for (const std::string& name : opt.only) {
     bool known = false;
-    for (const StudyRun& r : PaperStudyRuns()) known = known || r.name == name;
-    if (!known) throw ConfigError("study run '" + name + "' is not one of the paper's runs");
+    std::string names;
+    for (const StudyRun& r : all) known = known || r.name == name, names += " " + r.name;
+    if (!known) throw ConfigError("study run '" + name + "' is not one of this config's runs:" + names);
   }
   fs::create_directories(opt.out_dir);
   std::ofstream(opt.out_dir + "/config.yaml") << ConfigToYaml(base, true);
@@ -144,12 +166,14 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
   std::vector<StudyResult> done;
   for (auto& r : results)
     if (!r.run.name.empty()) done.push_back(std::move(r));
-  WriteStudyReport(done, opt.out_dir, base.train.moving_average);
+  WriteStudyReport(done, opt.out_dir, base);
   return done;
 }
 
 void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out,
-                      int window) {
+                      const DdqConfig& base) {
+  const int window = base.train.moving_average;
+  const double lr = base.learner.learning_rate;
   std::map<std::string, const StudyResult*> by_name;
   for (const auto& r : results) by_name[r.run.name] = &r;
   // Per-run CSVs.
@@ -165,46 +189,55 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
     std::ofstream ev(out + "/" + r.run.name + "/eval.csv");
     ev << "episode,achievement_rate,agent_collisions,object_collisions,mean_reward,wall_seconds\n";
     for (const EvalPoint& e : r.evals)
-      ev << e.episode << "," << e.metrics.achievement_rate << "," << e.metrics.agent_collisions << ","
-         << e.metrics.object_collisions << "," << e.metrics.mean_reward << "," << e.wall_seconds << "\n";
+      ev << e.episode << "," << e.metrics.achievement_rate << "," << e.metrics.agent_collisions
+         << "," << e.metrics.object_collisions << "," << e.metrics.mean_reward << ","
+         << e.wall_seconds << "\n";
   }
   auto cell = [&](const std::string& name, int row) -> std::string {
     auto it = by_name.find(name);
     if (it == by_name.end()) return "–";
     const EvalMetrics& m = it->second->final_eval;
     switch (row) {
-      case 0: return Percent(m.achievement_rate);
-      case 1: return Fixed(m.agent_collisions, 2);
-      case 2: return Fixed(m.object_collisions, 2);
-      default: return Fixed(m.mean_reward, 1);
+      case 0:
+        return Percent(m.achievement_rate);
+      case 1:
+        return Fixed(m.agent_collisions, 2);
+      case 2:
+        return Fixed(m.object_collisions, 2);
+      default:
+        return Fixed(m.mean_reward, 1);
     }
   };
   const char* rows[4] = {"Formation change achievement rate", "Collisions among agents",
                          "Collisions between agents and transport objects", "Mean total reward"};
   {
     std::ofstream t(out + "/table1.md");
-    t << "# Table 1: DDQ (lr 0.01) at three discount rates, " << "greedy policy over the "
-      << "evaluation episodes\n\n| Evaluation | γ 0.85 | γ 0.9 | γ 0.95 | paper 0.85 | paper 0.9 | paper 0.95 |\n"
+    t << "# Table 1: DDQ (lr " << Short(lr) << ") at three discount rates, greedy policy over "
+      << "the evaluation episodes (the paper's runs used lr 0.01)\n\n| Evaluation | γ 0.85 | γ 0.9 | γ 0.95 | paper 0.85 | paper 0.9 | "
+         "paper 0.95 |\n"
       << "|---|---|---|---|---|---|---|\n";
-    const char* paper[4][3] = {{"100%", "100%", "100%"}, {"0", "0", "0"}, {"1.35", "1.01", "1.23"}, {"–", "–", "–"}};
+    const char* paper[4][3] = {
+        {"100%", "100%", "100%"}, {"0", "0", "0"}, {"1.35", "1.01", "1.23"}, {"–", "–", "–"}};
     for (int row = 0; row < 4; ++row) {
       t << "| " << rows[row];
-      for (const char* g : {"0.85", "0.9", "0.95"}) t << " | " << cell(std::string("ddq_lr0.01_g") + g, row);
+      for (double g : {0.85, 0.9, 0.95}) t << " | " << cell(StudyRunName("ddq", lr, g), row);
       for (int c = 0; c < 3; ++c) t << " | " << paper[row][c];
       t << " |\n";
     }
   }
   {
     std::ofstream t(out + "/table2.md");
-    t << "# Table 2: DDQ at four learning rates and DQN (γ 0.9)\n\n"
-      << "| Evaluation | DDQ (0.001) | DDQ (0.01) | DDQ (0.04) | DDQ (0.08) | DQN |\n|---|---|---|---|---|---|\n";
-    const char* names[5] = {"ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9", "ddq_lr0.08_g0.9",
-                            "dqn_lr0.01_g0.9"};
-    const char* paper[3][5] = {{"94%", "100%", "72%", "10%", "91%"}, {"0", "0", "0.76", "0.92", "0.06"},
+    t << "# Table 2: DDQ at four learning rates and DQN (lr " << Short(lr) << "), γ 0.9\n\n"
+      << "| Evaluation | DDQ (0.001) | DDQ (0.01) | DDQ (0.04) | DDQ (0.08) | DQN "
+         "|\n|---|---|---|---|---|---|\n";
+    const std::string names[5] = {"ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9",
+                                  "ddq_lr0.08_g0.9", StudyRunName("dqn", lr, 0.9)};
+    const char* paper[3][5] = {{"94%", "100%", "72%", "10%", "91%"},
+                               {"0", "0", "0.76", "0.92", "0.06"},
                                {"2.15", "1.01", "1.75", "3.01", "3.69"}};
     for (int row = 0; row < 4; ++row) {
       t << "| " << rows[row];
-      for (const char* n : names) t << " | " << cell(n, row);
+      for (const std::string& n : names) t << " | " << cell(n, row);
       t << " |\n";
     }
     for (int row = 0; row < 3; ++row) {
@@ -214,7 +247,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
     }
   }
   // Fig. 13 and the summary.
-  const StudyResult* dqn = by_name.count("dqn_lr0.01_g0.9") ? by_name["dqn_lr0.01_g0.9"] : nullptr;
+  const std::string dqn_name = StudyRunName("dqn", lr, 0.9);
+  const StudyResult* dqn = by_name.count(dqn_name) ? by_name[dqn_name] : nullptr;
   double dqn_best = -1e300;
   uint64_t dqn_reach = 0;
   if (dqn && !dqn->history.empty()) {
@@ -223,7 +257,9 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
     dqn_reach = EpisodesToReach(dqn->history, window, dqn_best);
   }
   std::vector<Series> series;
-  for (const char* n : {"dqn_lr0.01_g0.9", "ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9", "ddq_lr0.08_g0.9"}) {
+  const std::string curves[5] = {dqn_name, "ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9",
+                                 "ddq_lr0.08_g0.9"};
+  for (const std::string& n : curves) {
     auto it = by_name.find(n);
     if (it == by_name.end() || it->second->history.empty()) continue;
     Series s;
@@ -238,7 +274,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   }
   if (!series.empty()) {
     PlotDef pd;
-    pd.title = "Total reward per episode (moving average over " + std::to_string(window) + " episodes)";
+    pd.title =
+        "Total reward per episode (moving average over " + std::to_string(window) + " episodes)";
     pd.x_label = "episode";
     pd.y_label = "total reward (3 robots x 35 steps)";
     if (dqn_best > -1e300) pd.hlines.push_back({"DQN best " + Fixed(dqn_best, 1), dqn_best});
@@ -247,8 +284,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   std::ofstream s(out + "/summary.md");
   s << "# Study summary\n\nMoving-average window: " << window << " episodes.\n\n";
   if (dqn_best > -1e300)
-    s << "DQN's best moving-average reward: **" << Fixed(dqn_best, 1) << "**, first reached at episode "
-      << dqn_reach << ".\n\n";
+    s << "DQN's best moving-average reward: **" << Fixed(dqn_best, 1)
+      << "**, first reached at episode " << dqn_reach << ".\n\n";
   s << "| run | episodes | first reaches DQN's best at | ratio to DQN | best moving average | "
        "final achievement | wall time (s) |\n|---|---|---|---|---|---|---|\n";
   for (const auto& r : results) {
@@ -256,8 +293,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
     const auto ma = MovingAverage(r.history, window);
     for (size_t k = size_t(window) - 1; k < ma.size(); ++k) best = std::max(best, ma[k]);
     const uint64_t reach = dqn_best > -1e300 ? EpisodesToReach(r.history, window, dqn_best) : 0;
-    s << "| " << r.run.name << " | " << r.history.size() << (r.completed ? "" : " (stopped)") << " | "
-      << (reach ? std::to_string(reach) : "never") << " | "
+    s << "| " << r.run.name << " | " << r.history.size() << (r.completed ? "" : " (stopped)")
+      << " | " << (reach ? std::to_string(reach) : "never") << " | "
       << (reach && dqn_reach ? Fixed(double(reach) / double(dqn_reach), 2) : "–") << " | "
       << (best > -1e300 ? Fixed(best, 1) : "–") << " | " << Percent(r.final_eval.achievement_rate)
       << " | " << Fixed(r.wall_seconds, 0) << " |\n";

@@ -18,9 +18,12 @@ struct StudyRun {
   std::vector<std::string> sets;  // overrides on top of the study config
 };
 
-// The paper's seven distinct runs: DDQ(lr 0.01) at gamma 0.85/0.9/0.95, DDQ at lr
-// 0.001/0.04/0.08 (gamma 0.9), and DQN (lr 0.01, gamma 0.9).
-std::vector<StudyRun> PaperStudyRuns();
+// The paper's runs: DDQ at gamma 0.85/0.9/0.95 (Table 1, at the base config's learning rate;
+// the paper used 0.01, its best), DDQ at lr 0.001/0.01/0.04/0.08 with gamma 0.9 (Table 2), and
+// DQN at the base learning rate and gamma 0.9. Duplicates are listed once.
+std::vector<StudyRun> PaperStudyRuns(const DdqConfig& base);
+// "ddq_lr0.001_g0.9"-style names.
+std::string StudyRunName(const std::string& algorithm, double learning_rate, double discount);
 
 struct StudyResult {
   StudyRun run;
@@ -39,6 +42,11 @@ struct StudyOptions {
   bool resume = true;             // continue runs from their checkpoints
 };
 
+// Trains one run (base + run.sets) into out_dir/run.name: config.yaml, checkpoints/, final.ddq
+// and out_dir/trajectory_<name>.png. Resumes from its checkpoints when options.resume is set.
+StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& options,
+                     const std::atomic<bool>* stop);
+
 // Trains every selected run and writes the report into out_dir. Returns the results.
 std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& options,
                                   const std::atomic<bool>* stop);
@@ -50,6 +58,6 @@ uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, 
 
 // Writes table1.md, table2.md, fig13.png, summary.md, curve CSVs and trajectory pictures.
 void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out_dir,
-                      int moving_average_window);
+                      const DdqConfig& base);
 
 }  // namespace ddq

@@ -20,9 +20,9 @@ void SaveNet(const nn::Mlp& net, const Adam* opt, pb::NetState* out) {
 
 void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) {
   if (in.params_size() != net->NumParams())
-    throw SnapshotError("checkpoint", std::string(what) + " has " +
-                        std::to_string(in.params_size()) + " parameters, expected " +
-                        std::to_string(net->NumParams()));
+    throw SnapshotError("checkpoint",
+                        std::string(what) + " has " + std::to_string(in.params_size()) +
+                            " parameters, expected " + std::to_string(net->NumParams()));
   net->UnflattenParams(std::span<const float>(in.params().data(), in.params_size()));
   if (opt) opt->ImportState(std::vector<float>(in.adam().begin(), in.adam().end()));
 }
@@ -63,7 +63,8 @@ void SyncTrainer::Step() {
     }
   agent_.Learn(eps);
   for (const EpisodeStats& e : out_.finished)
-    history_.push_back({++episodes_, e.total_reward, e.achieved, e.agent_collisions, e.object_collisions});
+    history_.push_back(
+        {++episodes_, e.total_reward, e.achieved, e.agent_collisions, e.object_collisions});
 }
 
 EvalMetrics SyncTrainer::Evaluate(int episodes) const {
@@ -145,13 +146,14 @@ pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
 void SyncTrainer::RestoreCheckpoint(const pb::Checkpoint& c) {
   if (c.format_version() != kCheckpointFormat)
     throw SnapshotError("checkpoint", "format " + std::to_string(c.format_version()) + " is not " +
-                        std::to_string(kCheckpointFormat));
+                                          std::to_string(kCheckpointFormat));
   // The run's definition must match; only the budget and cadence may change on resume.
   DdqConfig saved = LoadConfigText(c.snapshot().config_yaml(), "checkpoint config");
   saved.train = cfg_.train;
   if (ConfigToYaml(saved) != ConfigToYaml(cfg_))
-    throw ConfigError("checkpoint was written with a different config (other than the train "
-                      "section); resume with the config it was trained with");
+    throw ConfigError(
+        "checkpoint was written with a different config (other than the train "
+        "section); resume with the config it was trained with");
   if (c.arena_episodes_size() != vec_.size() || c.rng_state_size() != 16)
     throw SnapshotError("checkpoint", "arena or RNG state does not match this run");
   DynaQAgent& a = agent_;
@@ -224,9 +226,11 @@ void SyncTrainer::AtEpisodeBoundary() {
   const uint64_t m = uint64_t(vec_.size());
   // "Every N episodes" fires when a batch of M episodes crosses a multiple of N.
   auto crossed = [&](int interval) {
-    return interval > 0 && (episodes_ / uint64_t(interval)) != ((episodes_ - m) / uint64_t(interval));
+    return interval > 0 &&
+           (episodes_ / uint64_t(interval)) != ((episodes_ - m) / uint64_t(interval));
   };
-  if (crossed(t.eval_interval) || last) evals_.push_back({episodes_, Evaluate(t.eval_episodes), wall_seconds_});
+  if (crossed(t.eval_interval) || last)
+    evals_.push_back({episodes_, Evaluate(t.eval_episodes), wall_seconds_});
   if (crossed(t.checkpoint_interval)) SaveCheckpoint();
 }
 
@@ -243,12 +247,14 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
     if (stop && stop->load() && vec_.arena(0).step() == 0) break;
     const uint64_t before = episodes_;
     Step();
-    wall_seconds_ = wall_at_start + std::chrono::duration<double>(Clock::now() - segment_start).count();
+    wall_seconds_ =
+        wall_at_start + std::chrono::duration<double>(Clock::now() - segment_start).count();
     if (episodes_ == before) continue;
     AtEpisodeBoundary();
     const auto now = Clock::now();
-    if (progress && (std::chrono::duration<double>(now - last_report).count() >= t.progress_seconds ||
-                     episodes_ >= uint64_t(t.episodes))) {
+    if (progress &&
+        (std::chrono::duration<double>(now - last_report).count() >= t.progress_seconds ||
+         episodes_ >= uint64_t(t.episodes))) {
       last_report = now;
       Progress p;
       p.episode = episodes_;
@@ -262,8 +268,10 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
       }
       const double secs = std::chrono::duration<double>(now - segment_start).count();
       p.steps_per_second = double(env_steps_ - steps_at_start) * vec_.size() / std::max(secs, 1e-9);
-      const double per_episode = secs / double(std::max<uint64_t>(1, episodes_ - episodes_at_start));
-      p.eta_seconds = per_episode * double(uint64_t(t.episodes) - std::min(episodes_, uint64_t(t.episodes)));
+      const double per_episode =
+          secs / double(std::max<uint64_t>(1, episodes_ - episodes_at_start));
+      p.eta_seconds =
+          per_episode * double(uint64_t(t.episodes) - std::min(episodes_, uint64_t(t.episodes)));
       p.learn = agent_.stats();
       progress(p);
     }
@@ -279,8 +287,9 @@ LoadedPolicy LoadPolicy(const std::string& path) {
   p.config = LoadConfigText(p.snapshot.config_yaml(), path + " (embedded config)");
   Rng unused(0);
   p.q = std::make_unique<QLearner>(p.config.learner, p.config.arena.NumActions(), unused);
-  p.q->q() = MlpFromTensors(p.snapshot.q_network(), QNetworkSizes(p.config.learner, p.config.arena.NumActions()),
-                            "q", path + " q_network");
+  p.q->q() = MlpFromTensors(p.snapshot.q_network(),
+                            QNetworkSizes(p.config.learner, p.config.arena.NumActions()), "q",
+                            path + " q_network");
   return p;
 }
 

@@ -46,7 +46,9 @@ struct Progress {
 class GreedyController : public Controller {
  public:
   explicit GreedyController(const QLearner& q) : q_(q) {}
-  void Act(const Arena&, const float* obs, int* actions) override { q_.Greedy(obs, kNumRobots, actions); }
+  void Act(const Arena&, const float* obs, int* actions) override {
+    q_.Greedy(obs, kNumRobots, actions);
+  }
 
  private:
   const QLearner& q_;

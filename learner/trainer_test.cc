@@ -18,10 +18,14 @@ std::string FreshDir(const std::string& name) {
 }
 
 DdqConfig Config(int episodes, std::vector<std::string> extra = {}) {
-  std::vector<std::string> sets = {"run.arenas=4", "learner.learning_starts=500",
-                                   "learner.model_warmup_updates=20", "learner.planning_steps=2",
-                                   "learner.epsilon_decay_episodes=40", "train.eval_interval=0",
-                                   "train.eval_episodes=4", "train.checkpoint_interval=16",
+  std::vector<std::string> sets = {"run.arenas=4",
+                                   "learner.learning_starts=500",
+                                   "learner.model_warmup_updates=20",
+                                   "learner.planning_steps=2",
+                                   "learner.epsilon_decay_episodes=40",
+                                   "train.eval_interval=0",
+                                   "train.eval_episodes=4",
+                                   "train.checkpoint_interval=16",
                                    "train.episodes=" + std::to_string(episodes)};
   sets.insert(sets.end(), extra.begin(), extra.end());
   return LoadConfig("", sets);
@@ -52,7 +56,8 @@ TEST(Trainer, ResumeIsBitExact) {
   EXPECT_EQ(second.episodes(), 24u);
   second.Run(nullptr, nullptr);
   EXPECT_EQ(second.agent().q().q().FlattenParams(), whole.agent().q().q().FlattenParams());
-  EXPECT_EQ(second.agent().q().target().FlattenParams(), whole.agent().q().target().FlattenParams());
+  EXPECT_EQ(second.agent().q().target().FlattenParams(),
+            whole.agent().q().target().FlattenParams());
   EXPECT_EQ(second.agent().model()->transition().FlattenParams(),
             whole.agent().model()->transition().FlattenParams());
   ASSERT_EQ(second.history().size(), whole.history().size());
@@ -133,8 +138,9 @@ TEST(Trainer, SnapshotLoadsAsAPolicyAndBadOnesAreRefused) {
 // The CI study: a short DDQ run must learn: its greedy policy beats random play by a clear
 // margin on the same evaluation seeds.
 TEST(Trainer, ShortTrainingBeatsRandomPlay) {
-  DdqConfig cfg = LoadConfig("", {"train.episodes=1200", "train.eval_interval=0", "train.eval_episodes=50",
-                                  "learner.epsilon_decay_episodes=800", "learner.learning_starts=2000"});
+  DdqConfig cfg =
+      LoadConfig("", {"train.episodes=1200", "train.eval_interval=0", "train.eval_episodes=50",
+                      "learner.epsilon_decay_episodes=800", "learner.learning_starts=2000"});
   SyncTrainer t(cfg, "");
   t.Run(nullptr, nullptr);
   const EvalMetrics learned = t.Evaluate(50);

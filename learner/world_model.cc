@@ -149,7 +149,8 @@ void WorldModel::Predict(const float* obs, const int* actions, const StaticRectS
   for (int j = 0; j < n; ++j) {
     for (int k = 0; k < dims_; ++k) {
       delta[k] = out(k, j);
-      if (def_.model_sample) delta[k] += std::exp(std::clamp(out(dims_ + k, j), lo, hi)) * StandardNormal(rng);
+      if (def_.model_sample)
+        delta[k] += std::exp(std::clamp(out(dims_ + k, j), lo, hi)) * StandardNormal(rng);
     }
     const float* s = obs + size_t(j) * kObsDim;
     float* s2 = next_obs + size_t(j) * kObsDim;
@@ -164,7 +165,8 @@ void WorldModel::Predict(const float* obs, const int* actions, const StaticRectS
       const float speed = std::sqrt(vx * vx + vy * vy);
       if (speed > 1.0f) vx /= speed, vy /= speed;
       s2[kV] = vx, s2[kV + 1] = vy;
-      for (int t = 0; t < kNumTargets; ++t) s2[kG + 2 * t] = s[kG + 2 * t] - dpx, s2[kG + 2 * t + 1] = s[kG + 2 * t + 1] - dpy;
+      for (int t = 0; t < kNumTargets; ++t)
+        s2[kG + 2 * t] = s[kG + 2 * t] - dpx, s2[kG + 2 * t + 1] = s[kG + 2 * t + 1] - dpy;
       for (int k = 0; k < 4; ++k) s2[kR + k] = s[kR + k] + delta[4 + k];
       // Lidar from the known static layout at the new absolute position.
       LidarScan(arena_, rects[j], {px * scale + half_w, py * scale + half_h}, s2 + kL);
