@@ -26,24 +26,25 @@ EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
   return m;
 }
 
+EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed) {
+  float obs[kNumRobots * kObsDim];
+  int actions[kNumRobots];
+  float rewards[kNumRobots];
+  arena.Reset(seed);
+  controller.Reset(arena);
+  for (bool done = false; !done;) {
+    arena.Observe(obs);
+    controller.Act(arena, obs, actions);
+    done = arena.Step(actions, rewards);
+  }
+  return arena.stats();
+}
+
 std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
                                       const std::vector<uint64_t>& seeds) {
   std::vector<EpisodeStats> out;
   Arena arena(def);
-  float obs[kNumRobots * kObsDim];
-  int actions[kNumRobots];
-  float rewards[kNumRobots];
-  for (uint64_t seed : seeds) {
-    arena.Reset(seed);
-    controller.Reset(arena);
-    bool done = false;
-    while (!done) {
-      arena.Observe(obs);
-      controller.Act(arena, obs, actions);
-      done = arena.Step(actions, rewards);
-    }
-    out.push_back(arena.stats());
-  }
+  for (uint64_t seed : seeds) out.push_back(PlayEpisode(arena, controller, seed));
   return out;
 }
 

@@ -36,6 +36,10 @@ uint64_t EvalSeed(int k);
 
 EvalMetrics Summarise(const std::vector<EpisodeStats>& episodes);
 
+// Plays one whole episode of `arena` from layout `seed` with `controller`; returns its stats.
+// The arena keeps the final state (and the trajectory, when recording is on).
+EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed);
+
 // Runs one episode per seed, in order.
 std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
                                       const std::vector<uint64_t>& seeds);

@@ -65,15 +65,7 @@ void RegisterRender(CLI::App& app) {
     }
     Arena arena(cfg.arena);
     arena.set_record(true);
-    arena.Reset(args->seed);
-    ctl->Reset(arena);
-    float obs[kNumRobots * kObsDim], rewards[kNumRobots];
-    int actions[kNumRobots];
-    for (bool done = false; !done;) {
-      arena.Observe(obs);
-      ctl->Act(arena, obs, actions);
-      done = arena.Step(actions, rewards);
-    }
+    PlayEpisode(arena, *ctl, args->seed);
     RenderDef rd;
     rd.title = args->policy + " policy, seed " + std::to_string(args->seed) +
                (arena.stats().achieved ? ", formation achieved" : ", formation not achieved");

@@ -3,16 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
-// GCC 12 false positives inside Eigen's AVX-512 kernels; see the note in core/nn.h.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#endif
-#include <Eigen/Core>
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+#include "core/nn.h"  // Eigen, behind the GCC 12 AVX-512 warning workaround
 
 namespace ddq {
 

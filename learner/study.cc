@@ -114,14 +114,7 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   GreedyController greedy(trainer.agent().q());
   Arena arena(r.config.arena);
   arena.set_record(true);
-  arena.Reset(EvalSeed(0));
-  float obs[kNumRobots * kObsDim], rew[kNumRobots];
-  int act[kNumRobots];
-  for (bool done = false; !done;) {
-    arena.Observe(obs);
-    greedy.Act(arena, obs, act);
-    done = arena.Step(act, rew);
-  }
+  PlayEpisode(arena, greedy, EvalSeed(0));
   RenderDef rd;
   rd.title = run.label + (arena.stats().achieved ? ": formation achieved" : ": not achieved");
   RenderEpisodePng(r.config.arena, arena.layout(), arena.trajectory(),
