@@ -26,7 +26,9 @@ class QLearner {
   nn::Mlp& q() { return q_; }
   const nn::Mlp& q() const { return q_; }
   nn::Mlp& target() { return target_; }
+  const nn::Mlp& target() const { return target_; }
   Adam& optimizer() { return opt_; }
+  const Adam& optimizer() const { return opt_; }
   uint64_t updates() const { return updates_; }
   void set_updates(uint64_t n) { updates_ = n; }
   int num_actions() const { return num_actions_; }

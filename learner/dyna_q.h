@@ -42,12 +42,15 @@ class DynaQAgent {
   QLearner& q() { return q_; }
   const QLearner& q() const { return q_; }
   WorldModel* model() { return model_.get(); }
+  const WorldModel* model() const { return model_.get(); }
   ReplayBuffer& replay() { return replay_; }
+  const ReplayBuffer& replay() const { return replay_; }
   const LearnStats& stats() const { return stats_; }
   uint64_t planning_updates() const { return planning_updates_; }
   void set_planning_updates(uint64_t n) { planning_updates_ = n; }
   // RNG streams in checkpoint order: act, q, model, plan.
   std::array<Rng*, 4> rngs() { return {&rng_act_, &rng_q_, &rng_model_, &rng_plan_}; }
+  std::array<const Rng*, 4> rngs() const { return {&rng_act_, &rng_q_, &rng_model_, &rng_plan_}; }
 
  private:
   void Plan(double epsilon);

@@ -29,6 +29,24 @@ void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) 
 
 StaticRectSet RectsOf(const Arena& a) { return StaticRects(a.layout()); }
 
+void ToProto(const EvalMetrics& e, pb::EvalMetrics* out) {
+  out->set_episodes(e.episodes);
+  out->set_achievement_rate(e.achievement_rate);
+  out->set_agent_collisions(e.agent_collisions);
+  out->set_object_collisions(e.object_collisions);
+  out->set_mean_reward(e.mean_reward);
+}
+
+EvalMetrics FromProto(const pb::EvalMetrics& p) {
+  EvalMetrics e;
+  e.episodes = int(p.episodes());
+  e.achievement_rate = p.achievement_rate();
+  e.agent_collisions = p.agent_collisions();
+  e.object_collisions = p.object_collisions();
+  e.mean_reward = p.mean_reward();
+  return e;
+}
+
 }  // namespace
 
 SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
@@ -82,37 +100,27 @@ pb::Snapshot SyncTrainer::MakeSnapshot() const {
   s.set_config_yaml(ConfigToYaml(cfg_));
   s.set_algorithm(cfg_.learner.algorithm);
   MlpToTensors(agent_.q().q(), "q", s.mutable_q_network());
-  auto* self = const_cast<SyncTrainer*>(this);
-  if (WorldModel* m = self->agent_.model()) {
+  if (const WorldModel* m = agent_.model()) {
     MlpToTensors(m->transition(), "transition", s.mutable_transition_network());
     MlpToTensors(m->reward(), "reward", s.mutable_reward_network());
   }
-  if (!evals_.empty()) {
-    const EvalMetrics& e = evals_.back().metrics;
-    pb::EvalMetrics* pe = s.mutable_eval();
-    pe->set_episodes(e.episodes);
-    pe->set_achievement_rate(e.achievement_rate);
-    pe->set_agent_collisions(e.agent_collisions);
-    pe->set_object_collisions(e.object_collisions);
-    pe->set_mean_reward(e.mean_reward);
-  }
+  if (!evals_.empty()) ToProto(evals_.back().metrics, s.mutable_eval());
   return s;
 }
 
 pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
-  auto* self = const_cast<SyncTrainer*>(this);
-  DynaQAgent& a = self->agent_;
+  const DynaQAgent& a = agent_;
   pb::Checkpoint c;
   c.set_format_version(kCheckpointFormat);
   *c.mutable_snapshot() = MakeSnapshot();
   SaveNet(a.q().q(), &a.q().optimizer(), c.mutable_q());
   SaveNet(a.q().target(), nullptr, c.mutable_q_target());
-  if (WorldModel* m = a.model()) {
+  if (const WorldModel* m = a.model()) {
     SaveNet(m->transition(), &m->transition_optimizer(), c.mutable_transition());
     SaveNet(m->reward(), &m->reward_optimizer(), c.mutable_reward());
     c.set_model_updates(m->updates());
   }
-  for (Rng* rng : a.rngs())
+  for (const Rng* rng : a.rngs())
     for (int k = 0; k < 4; ++k) c.add_rng_state(rng->state()[k]);
   for (int i = 0; i < vec_.size(); ++i) c.add_arena_episodes(vec_.episodes_started(i));
   if (cfg_.train.checkpoint_replay) c.set_replay(a.replay().Serialize());
@@ -132,12 +140,7 @@ pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
     pb::EvalPoint* p = c.add_evals();
     p->set_episode(e.episode);
     p->set_wall_seconds(e.wall_seconds);
-    pb::EvalMetrics* m = p->mutable_metrics();
-    m->set_episodes(e.metrics.episodes);
-    m->set_achievement_rate(e.metrics.achievement_rate);
-    m->set_agent_collisions(e.metrics.agent_collisions);
-    m->set_object_collisions(e.metrics.object_collisions);
-    m->set_mean_reward(e.metrics.mean_reward);
+    ToProto(e.metrics, p->mutable_metrics());
   }
   c.set_wall_seconds(wall_seconds_);
   return c;
@@ -185,15 +188,7 @@ void SyncTrainer::RestoreCheckpoint(const pb::Checkpoint& c) {
                         int(r.object_collisions())});
   evals_.clear();
   for (const auto& p : c.evals()) {
-    EvalPoint e;
-    e.episode = p.episode();
-    e.wall_seconds = p.wall_seconds();
-    e.metrics.episodes = int(p.metrics().episodes());
-    e.metrics.achievement_rate = p.metrics().achievement_rate();
-    e.metrics.agent_collisions = p.metrics().agent_collisions();
-    e.metrics.object_collisions = p.metrics().object_collisions();
-    e.metrics.mean_reward = p.metrics().mean_reward();
-    evals_.push_back(e);
+    evals_.push_back({p.episode(), FromProto(p.metrics()), p.wall_seconds()});
   }
   wall_seconds_ = c.wall_seconds();
   checkpoint_index_ = episodes_;

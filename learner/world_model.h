@@ -42,9 +42,13 @@ class WorldModel {
   uint64_t updates() const { return updates_; }
   void set_updates(uint64_t n) { updates_ = n; }
   nn::Mlp& transition() { return transition_; }
+  const nn::Mlp& transition() const { return transition_; }
   nn::Mlp& reward() { return reward_; }
+  const nn::Mlp& reward() const { return reward_; }
   Adam& transition_optimizer() { return transition_opt_; }
+  const Adam& transition_optimizer() const { return transition_opt_; }
   Adam& reward_optimizer() { return reward_opt_; }
+  const Adam& reward_optimizer() const { return reward_opt_; }
 
  private:
   void Inputs(const float* obs, const int* actions, int n, Eigen::MatrixXf* x) const;
