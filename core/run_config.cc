@@ -17,6 +17,9 @@ ConfigSchema MakeSchema(DdqConfig& cfg) {
   schema.Add({"learner", [&cfg](FieldVisitor& v) { VisitLearnerDef(cfg.learner, v); },
               [&cfg] { ValidateLearnerDef(cfg.learner); }});
   schema.Add({"train", [&cfg](FieldVisitor& v) { VisitTrainDef(cfg.train, v); }, nullptr});
+  schema.Add({"dds", [&cfg](FieldVisitor& v) { VisitDdsDef(cfg.dds, v); },
+              [&cfg] { ValidateDdsDef(cfg.dds); }});
+  schema.Add({"service", [&cfg](FieldVisitor& v) { VisitServiceDef(cfg.service, v); }, nullptr});
   return schema;
 }
 
@@ -37,6 +40,15 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
   for (const auto& s : sets) schema.ApplySet(s);
   schema.Validate();
   return cfg;
+}
+
+bool SameRun(const DdqConfig& a, const DdqConfig& b) {
+  DdqConfig x = a;
+  x.train = b.train;
+  x.run.threads = b.run.threads;
+  x.dds = b.dds;
+  x.service = b.service;
+  return ConfigToYaml(x) == ConfigToYaml(b);
 }
 
 std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs) {

@@ -3,6 +3,7 @@
 //   arena:  ArenaDef (core/arena_def.h)
 //   oracle: OracleDef (core/oracle.h)
 //   learner: LearnerDef, train: TrainDef (core/learner_def.h)
+//   dds, service: DdsDef, ServiceDef (core/service_def.h): the distributed service
 #pragma once
 
 #include <cstdint>
@@ -13,6 +14,7 @@
 #include "core/config.h"
 #include "core/learner_def.h"
 #include "core/oracle.h"
+#include "core/service_def.h"
 
 namespace ddq {
 
@@ -29,7 +31,14 @@ struct DdqConfig {
   OracleDef oracle;
   LearnerDef learner;
   TrainDef train;
+  DdsDef dds;
+  ServiceDef service;
 };
+
+// True when `a` and `b` define the same training run: everything but the budget/cadence
+// (`train`) and the deployment (`run.threads`, `dds`, `service`) is equal. A checkpoint only
+// resumes under a config that is the same run.
+bool SameRun(const DdqConfig& a, const DdqConfig& b);
 
 // A schema whose sections refer to `cfg`; keep `cfg` alive while using it.
 ConfigSchema MakeSchema(DdqConfig& cfg);

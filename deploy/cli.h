@@ -29,5 +29,9 @@ void PrintMetrics(const nlohmann::json& j, bool json);
 void RegisterArenaCommands(CLI::App& app);  // oracle, render, config
 void RegisterBenchCommands(CLI::App& app);  // bench arena, bench learner
 void RegisterLearnCommands(CLI::App& app);  // study, eval
+void RegisterServiceCommands(CLI::App& app);  // learner, actor, train
+
+// Thrown by a command that stopped early on SIGINT/SIGTERM after a clean shutdown: exit 130.
+struct StoppedBySignal {};
 
 }  // namespace ddq::cli

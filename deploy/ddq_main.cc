@@ -18,10 +18,13 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterArenaCommands(app);
   ddq::cli::RegisterLearnCommands(app);
   ddq::cli::RegisterBenchCommands(app);
+  ddq::cli::RegisterServiceCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const ddq::cli::StoppedBySignal&) {
+    return 130;
   } catch (const ddq::ConfigError& e) {
     spdlog::error("{}", e.what());
     return 2;

@@ -78,6 +78,36 @@ std::string Percent(double v) { return Fixed(100.0 * v, 0) + "%"; }
 
 }  // namespace
 
+void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,
+                            const std::string& path) {
+  GreedyController greedy(q);
+  Arena arena(cfg.arena);
+  arena.set_record(true);
+  PlayEpisode(arena, greedy, EvalSeed(0));
+  RenderDef rd;
+  rd.title = label + (arena.stats().achieved ? ": formation achieved" : ": not achieved");
+  RenderEpisodePng(cfg.arena, arena.layout(), arena.trajectory(), path, rd);
+}
+
+void WriteRunCurves(const std::vector<EpisodeRecord>& history, const std::vector<EvalPoint>& evals,
+                    int window, const std::string& dir) {
+  fs::create_directories(dir);
+  std::ofstream csv(dir + "/curve.csv");
+  csv << "episode,total_reward,moving_average,achieved,agent_collisions,object_collisions\n";
+  const auto ma = MovingAverage(history, window);
+  for (size_t k = 0; k < history.size(); ++k) {
+    const EpisodeRecord& h = history[k];
+    csv << h.episode << "," << h.total_reward << "," << ma[k] << "," << (h.achieved ? 1 : 0) << ","
+        << h.agent_collisions << "," << h.object_collisions << "\n";
+  }
+  std::ofstream ev(dir + "/eval.csv");
+  ev << "episode,achievement_rate,agent_collisions,object_collisions,mean_reward,wall_seconds\n";
+  for (const EvalPoint& e : evals)
+    ev << e.episode << "," << e.metrics.achievement_rate << "," << e.metrics.agent_collisions << ","
+       << e.metrics.object_collisions << "," << e.metrics.mean_reward << "," << e.wall_seconds
+       << "\n";
+}
+
 StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& opt,
                      const std::atomic<bool>* stop) {
   StudyResult r;
@@ -110,15 +140,8 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   }
   r.wall_seconds = trainer.wall_seconds();
   WriteSnapshot(dir + "/final.ddq", trainer.MakeSnapshot());
-  // The final policy on one fixed layout (paper Fig. 14-20).
-  GreedyController greedy(trainer.agent().q());
-  Arena arena(r.config.arena);
-  arena.set_record(true);
-  PlayEpisode(arena, greedy, EvalSeed(0));
-  RenderDef rd;
-  rd.title = run.label + (arena.stats().achieved ? ": formation achieved" : ": not achieved");
-  RenderEpisodePng(r.config.arena, arena.layout(), arena.trajectory(),
-                   opt.out_dir + "/trajectory_" + run.name + ".png", rd);
+  RenderPolicyTrajectory(r.config, trainer.agent().q().q(), run.label,
+                         opt.out_dir + "/trajectory_" + run.name + ".png");
   return r;
 }
 
@@ -169,23 +192,7 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   const double lr = base.learner.learning_rate;
   std::map<std::string, const StudyResult*> by_name;
   for (const auto& r : results) by_name[r.run.name] = &r;
-  // Per-run CSVs.
-  for (const auto& r : results) {
-    std::ofstream csv(out + "/" + r.run.name + "/curve.csv");
-    csv << "episode,total_reward,moving_average,achieved,agent_collisions,object_collisions\n";
-    const auto ma = MovingAverage(r.history, window);
-    for (size_t k = 0; k < r.history.size(); ++k) {
-      const EpisodeRecord& h = r.history[k];
-      csv << h.episode << "," << h.total_reward << "," << ma[k] << "," << (h.achieved ? 1 : 0)
-          << "," << h.agent_collisions << "," << h.object_collisions << "\n";
-    }
-    std::ofstream ev(out + "/" + r.run.name + "/eval.csv");
-    ev << "episode,achievement_rate,agent_collisions,object_collisions,mean_reward,wall_seconds\n";
-    for (const EvalPoint& e : r.evals)
-      ev << e.episode << "," << e.metrics.achievement_rate << "," << e.metrics.agent_collisions
-         << "," << e.metrics.object_collisions << "," << e.metrics.mean_reward << ","
-         << e.wall_seconds << "\n";
-  }
+  for (const auto& r : results) WriteRunCurves(r.history, r.evals, window, out + "/" + r.run.name);
   auto cell = [&](const std::string& name, int row) -> std::string {
     auto it = by_name.find(name);
     if (it == by_name.end()) return "–";

@@ -56,6 +56,13 @@ std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& history, int
 // First episode at which the moving average reaches `threshold`, or 0 if never.
 uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, double threshold);
 
+// The greedy policy `q` on the fixed layout of evaluation seed 0, as a PNG (paper Fig. 14-20).
+void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,
+                            const std::string& path);
+// dir/curve.csv (reward per episode, raw and moving average) and dir/eval.csv (eval points).
+void WriteRunCurves(const std::vector<EpisodeRecord>& history, const std::vector<EvalPoint>& evals,
+                    int window, const std::string& dir);
+
 // Writes table1.md, table2.md, fig13.png, summary.md, curve CSVs and trajectory pictures.
 void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out_dir,
                       const DdqConfig& base);

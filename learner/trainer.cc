@@ -12,40 +12,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr uint32_t kCheckpointFormat = 1;
 
-void SaveNet(const nn::Mlp& net, const Adam* opt, pb::NetState* out) {
-  for (float v : net.FlattenParams()) out->add_params(v);
-  if (opt)
-    for (float v : opt->ExportState()) out->add_adam(v);
-}
-
-void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) {
-  if (in.params_size() != net->NumParams())
-    throw SnapshotError("checkpoint",
-                        std::string(what) + " has " + std::to_string(in.params_size()) +
-                            " parameters, expected " + std::to_string(net->NumParams()));
-  net->UnflattenParams(std::span<const float>(in.params().data(), in.params_size()));
-  if (opt) opt->ImportState(std::vector<float>(in.adam().begin(), in.adam().end()));
-}
-
 StaticRectSet RectsOf(const Arena& a) { return StaticRects(a.layout()); }
-
-void ToProto(const EvalMetrics& e, pb::EvalMetrics* out) {
-  out->set_episodes(e.episodes);
-  out->set_achievement_rate(e.achievement_rate);
-  out->set_agent_collisions(e.agent_collisions);
-  out->set_object_collisions(e.object_collisions);
-  out->set_mean_reward(e.mean_reward);
-}
-
-EvalMetrics FromProto(const pb::EvalMetrics& p) {
-  EvalMetrics e;
-  e.episodes = int(p.episodes());
-  e.achievement_rate = p.achievement_rate();
-  e.agent_collisions = p.agent_collisions();
-  e.object_collisions = p.object_collisions();
-  e.mean_reward = p.mean_reward();
-  return e;
-}
 
 }  // namespace
 
@@ -91,105 +58,34 @@ EvalMetrics SyncTrainer::Evaluate(int episodes) const {
 }
 
 pb::Snapshot SyncTrainer::MakeSnapshot() const {
-  pb::Snapshot s;
-  s.set_format_version(1);
-  s.set_version(agent_.q().updates());
-  s.set_updates(agent_.q().updates());
-  s.set_env_steps(env_steps_ * uint64_t(vec_.size()));
-  s.set_episodes(episodes_);
-  s.set_config_yaml(ConfigToYaml(cfg_));
-  s.set_algorithm(cfg_.learner.algorithm);
-  MlpToTensors(agent_.q().q(), "q", s.mutable_q_network());
-  if (const WorldModel* m = agent_.model()) {
-    MlpToTensors(m->transition(), "transition", s.mutable_transition_network());
-    MlpToTensors(m->reward(), "reward", s.mutable_reward_network());
-  }
-  if (!evals_.empty()) ToProto(evals_.back().metrics, s.mutable_eval());
-  return s;
+  return AgentSnapshot(agent_, cfg_, agent_.q().updates(), env_steps_ * uint64_t(vec_.size()),
+                       episodes_, evals_.empty() ? nullptr : &evals_.back().metrics);
 }
 
 pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
-  const DynaQAgent& a = agent_;
   pb::Checkpoint c;
   c.set_format_version(kCheckpointFormat);
   *c.mutable_snapshot() = MakeSnapshot();
-  SaveNet(a.q().q(), &a.q().optimizer(), c.mutable_q());
-  SaveNet(a.q().target(), nullptr, c.mutable_q_target());
-  if (const WorldModel* m = a.model()) {
-    SaveNet(m->transition(), &m->transition_optimizer(), c.mutable_transition());
-    SaveNet(m->reward(), &m->reward_optimizer(), c.mutable_reward());
-    c.set_model_updates(m->updates());
-  }
-  for (const Rng* rng : a.rngs())
-    for (int k = 0; k < 4; ++k) c.add_rng_state(rng->state()[k]);
+  SaveAgentState(agent_, cfg_.train.checkpoint_replay, &c);
   for (int i = 0; i < vec_.size(); ++i) c.add_arena_episodes(vec_.episodes_started(i));
-  if (cfg_.train.checkpoint_replay) c.set_replay(a.replay().Serialize());
-  c.set_q_updates(a.q().updates());
-  c.set_planning_updates(a.planning_updates());
   c.set_env_steps(env_steps_);
   c.set_episodes(episodes_);
-  for (const EpisodeRecord& h : history_) {
-    pb::EpisodeRecord* r = c.add_history();
-    r->set_episode(h.episode);
-    r->set_total_reward(h.total_reward);
-    r->set_achieved(h.achieved);
-    r->set_agent_collisions(h.agent_collisions);
-    r->set_object_collisions(h.object_collisions);
-  }
-  for (const EvalPoint& e : evals_) {
-    pb::EvalPoint* p = c.add_evals();
-    p->set_episode(e.episode);
-    p->set_wall_seconds(e.wall_seconds);
-    ToProto(e.metrics, p->mutable_metrics());
-  }
+  SaveCurves(history_, evals_, &c);
   c.set_wall_seconds(wall_seconds_);
   return c;
 }
 
 void SyncTrainer::RestoreCheckpoint(const pb::Checkpoint& c) {
-  if (c.format_version() != kCheckpointFormat)
-    throw SnapshotError("checkpoint", "format " + std::to_string(c.format_version()) + " is not " +
-                                          std::to_string(kCheckpointFormat));
-  // The run's definition must match; only the budget and cadence may change on resume.
-  DdqConfig saved = LoadConfigText(c.snapshot().config_yaml(), "checkpoint config");
-  saved.train = cfg_.train;
-  if (ConfigToYaml(saved) != ConfigToYaml(cfg_))
-    throw ConfigError(
-        "checkpoint was written with a different config (other than the train "
-        "section); resume with the config it was trained with");
-  if (c.arena_episodes_size() != vec_.size() || c.rng_state_size() != 16)
-    throw SnapshotError("checkpoint", "arena or RNG state does not match this run");
-  DynaQAgent& a = agent_;
-  LoadNet(c.q(), &a.q().q(), &a.q().optimizer(), "q");
-  LoadNet(c.q_target(), &a.q().target(), nullptr, "q_target");
-  if (WorldModel* m = a.model()) {
-    LoadNet(c.transition(), &m->transition(), &m->transition_optimizer(), "transition");
-    LoadNet(c.reward(), &m->reward(), &m->reward_optimizer(), "reward");
-    m->set_updates(c.model_updates());
-  }
-  auto rngs = a.rngs();
-  for (int s = 0; s < 4; ++s) {
-    uint64_t st[4];
-    for (int k = 0; k < 4; ++k) st[k] = c.rng_state(4 * s + k);
-    rngs[s]->set_state(st);
-  }
-  if (c.replay().empty())
-    throw SnapshotError("checkpoint", "holds no replay buffer (train.checkpoint_replay was off)");
-  a.replay().Restore(c.replay());
-  a.q().set_updates(c.q_updates());
-  a.set_planning_updates(c.planning_updates());
+  // The run's definition must match; only the budget, cadence and deployment may change.
+  CheckCheckpointFits(c, kCheckpointFormat, cfg_);
+  if (c.arena_episodes_size() != vec_.size())
+    throw SnapshotError("checkpoint", "arena state does not match this run");
+  RestoreAgentState(c, &agent_);
   std::vector<uint64_t> eps(c.arena_episodes().begin(), c.arena_episodes().end());
   vec_.RestoreEpisodes(eps);
   env_steps_ = c.env_steps();
   episodes_ = c.episodes();
-  history_.clear();
-  for (const auto& r : c.history())
-    history_.push_back({r.episode(), r.total_reward(), r.achieved(), int(r.agent_collisions()),
-                        int(r.object_collisions())});
-  evals_.clear();
-  for (const auto& p : c.evals()) {
-    evals_.push_back({p.episode(), FromProto(p.metrics()), p.wall_seconds()});
-  }
+  RestoreCurves(c, &history_, &evals_);
   wall_seconds_ = c.wall_seconds();
   checkpoint_index_ = episodes_;
 }
@@ -256,11 +152,7 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
       p.budget = uint64_t(t.episodes);
       p.env_steps = env_steps_ * uint64_t(vec_.size());
       p.epsilon = Epsilon();
-      const size_t w = std::min(history_.size(), size_t(t.moving_average));
-      for (size_t k = history_.size() - w; k < history_.size(); ++k) {
-        p.mean_reward += history_[k].total_reward / double(w);
-        p.achievement_rate += (history_[k].achieved ? 1.0 : 0.0) / double(w);
-      }
+      RecentAverages(history_, t.moving_average, &p.mean_reward, &p.achievement_rate);
       const double secs = std::chrono::duration<double>(now - segment_start).count();
       p.steps_per_second = double(env_steps_ - steps_at_start) * vec_.size() / std::max(secs, 1e-9);
       const double per_episode =

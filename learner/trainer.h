@@ -12,25 +12,13 @@
 
 #include "checkpoint.pb.h"
 #include "core/evaluate.h"
+#include "core/q_policy.h"
 #include "core/run_config.h"
 #include "core/vec_arena.h"
+#include "learner/agent_state.h"
 #include "learner/dyna_q.h"
 
 namespace ddq {
-
-struct EpisodeRecord {
-  uint64_t episode = 0;
-  double total_reward = 0;
-  bool achieved = false;
-  int agent_collisions = 0;
-  int object_collisions = 0;
-};
-
-struct EvalPoint {
-  uint64_t episode = 0;
-  EvalMetrics metrics;
-  double wall_seconds = 0;
-};
 
 struct Progress {
   uint64_t episode = 0, budget = 0, env_steps = 0;
@@ -45,13 +33,14 @@ struct Progress {
 // The greedy Q-network policy as a Controller (evaluation, rendering).
 class GreedyController : public Controller {
  public:
-  explicit GreedyController(const QLearner& q) : q_(q) {}
+  explicit GreedyController(const QLearner& q) : q_(q.q()) {}
+  explicit GreedyController(const nn::Mlp& q) : q_(q) {}
   void Act(const Arena&, const float* obs, int* actions) override {
-    q_.Greedy(obs, kNumRobots, actions);
+    GreedyActions(q_, obs, kNumRobots, actions);
   }
 
  private:
-  const QLearner& q_;
+  const nn::Mlp& q_;
 };
 
 class SyncTrainer {

@@ -1,0 +1,156 @@
+#include "core/dds.h"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+
+namespace ddq::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+namespace frtps = eprosima::fastrtps::rtps;
+using eprosima::fastdds::rtps::SharedMemTransportDescriptor;
+using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
+
+namespace {
+
+// Participants on one host find each other through up to this many loopback ports.
+constexpr uint32_t kLoopbackPeers = 32;
+
+fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name) {
+  fdds::DomainParticipantQos q;
+  q.name(name);
+  auto& t = q.transport();
+  t.use_builtin_transports = false;
+  if (def.shared_memory) t.user_transports.push_back(std::make_shared<SharedMemTransportDescriptor>());
+  auto udp = std::make_shared<UDPv4TransportDescriptor>();
+  udp->maxInitialPeersRange = kLoopbackPeers;
+  auto& b = q.wire_protocol().builtin;
+  // A dead peer is noticed within seconds, not the default 20 s, so its unacknowledged
+  // transitions stop holding up the writers.
+  b.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(4, 0);
+  b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
+  if (def.profile == "local") {
+    udp->interfaceWhiteList.emplace_back("127.0.0.1");
+    frtps::Locator_t peer;
+    frtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
+    b.initialPeersList.push_back(peer);
+  } else {
+    for (const std::string& ip : ParseInterfaces(def.interfaces)) udp->interfaceWhiteList.push_back(ip);
+    const auto [host, port] = ParseHostPort(def.discovery_server);
+    eprosima::fastdds::rtps::RemoteServerAttributes server;
+    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
+                                                                       server.guidPrefix))
+      throw std::runtime_error("dds.discovery_server_id " + std::to_string(def.discovery_server_id) +
+                               " has no default GUID prefix");
+    frtps::Locator_t loc;
+    frtps::IPLocator::setIPv4(loc, host);
+    loc.port = uint32_t(port);
+    server.metatrafficUnicastLocatorList.push_back(loc);
+    b.discovery_config.discoveryProtocol = frtps::DiscoveryProtocol_t::CLIENT;
+    b.discovery_config.m_DiscoveryServers.push_back(server);
+  }
+  t.user_transports.push_back(udp);
+  return q;
+}
+
+}  // namespace
+
+fdds::DataWriterQos WriterQos(Channel c, int depth) {
+  fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
+  q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+  q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  q.history().depth = std::max(1, depth);
+  switch (c) {
+    case Channel::kTransitions:
+      q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+      q.resource_limits().max_samples = std::max(1, depth);
+      q.resource_limits().max_instances = 1;
+      q.resource_limits().max_samples_per_instance = std::max(1, depth);
+      // write() waits this long for room before it gives up (the actor counts a stall).
+      q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
+      break;
+    case Channel::kWeights:
+      q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().depth = 1;
+      break;
+    case Channel::kEvents:
+      break;
+    case Channel::kStatus:
+      q.history().depth = 1;
+      break;
+  }
+  // Large samples are not copied into a fixed pool sized from the type's bound.
+  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  return q;
+}
+
+fdds::DataReaderQos ReaderQos(Channel c, int depth) {
+  fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
+  q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+  q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  q.history().depth = std::max(1, depth);
+  switch (c) {
+    case Channel::kTransitions:
+      q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+      q.resource_limits().max_samples = std::max(1, depth);
+      q.resource_limits().max_instances = 1;
+      q.resource_limits().max_samples_per_instance = std::max(1, depth);
+      break;
+    case Channel::kWeights:
+      q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().depth = std::max(1, depth);
+      break;
+    case Channel::kEvents:
+      break;
+    case Channel::kStatus:
+      q.history().depth = 1;
+      break;
+  }
+  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  return q;
+}
+
+Participant::Participant(const DdsDef& def, const std::string& name) {
+  // Roles that share a process (tests, benches) talk through the same transports as separate
+  // processes do; Fast DDS's intra-process shortcut also does not honour the transitions'
+  // KEEP_ALL flow control the same way.
+  static const bool intraprocess_off = [] {
+    eprosima::fastrtps::LibrarySettingsAttributes lib;
+    lib.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(lib);
+    return true;
+  }();
+  (void)intraprocess_off;
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  participant_ = factory->create_participant(def.domain, MakeParticipantQos(def, name));
+  if (!participant_)
+    throw std::runtime_error("Fast DDS refused the participant '" + name + "' on domain " +
+                             std::to_string(def.domain) + " (profile " + def.profile + ")");
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    throw std::runtime_error("cannot create a DDS publisher/subscriber for '" + name + "'");
+  }
+}
+
+Participant::~Participant() {
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::FindOrCreateTopic(const std::string& name, fdds::TypeSupport type) {
+  if (!participant_->find_type(type.get_type_name())) type.register_type(participant_);
+  if (auto* d = participant_->lookup_topicdescription(name)) return static_cast<fdds::Topic*>(d);
+  fdds::Topic* t = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (!t) throw std::runtime_error("cannot create the DDS topic " + name);
+  return t;
+}
+
+}  // namespace ddq::dds

@@ -1,0 +1,151 @@
+#include "learner/agent_state.h"
+
+#include "core/nn_snapshot.h"
+#include "core/snapshot_io.h"
+
+namespace ddq {
+namespace {
+
+void SaveNet(const nn::Mlp& net, const Adam* opt, pb::NetState* out) {
+  for (float v : net.FlattenParams()) out->add_params(v);
+  if (opt)
+    for (float v : opt->ExportState()) out->add_adam(v);
+}
+
+void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) {
+  if (in.params_size() != net->NumParams())
+    throw SnapshotError("checkpoint",
+                        std::string(what) + " has " + std::to_string(in.params_size()) +
+                            " parameters, expected " + std::to_string(net->NumParams()));
+  net->UnflattenParams(std::span<const float>(in.params().data(), in.params_size()));
+  if (opt) opt->ImportState(std::vector<float>(in.adam().begin(), in.adam().end()));
+}
+
+}  // namespace
+
+void EvalToProto(const EvalMetrics& e, pb::EvalMetrics* out) {
+  out->set_episodes(e.episodes);
+  out->set_achievement_rate(e.achievement_rate);
+  out->set_agent_collisions(e.agent_collisions);
+  out->set_object_collisions(e.object_collisions);
+  out->set_mean_reward(e.mean_reward);
+}
+
+EvalMetrics EvalFromProto(const pb::EvalMetrics& p) {
+  EvalMetrics e;
+  e.episodes = int(p.episodes());
+  e.achievement_rate = p.achievement_rate();
+  e.agent_collisions = p.agent_collisions();
+  e.object_collisions = p.object_collisions();
+  e.mean_reward = p.mean_reward();
+  return e;
+}
+
+void SaveAgentState(const DynaQAgent& a, bool with_replay, pb::Checkpoint* c) {
+  SaveNet(a.q().q(), &a.q().optimizer(), c->mutable_q());
+  SaveNet(a.q().target(), nullptr, c->mutable_q_target());
+  if (const WorldModel* m = a.model()) {
+    SaveNet(m->transition(), &m->transition_optimizer(), c->mutable_transition());
+    SaveNet(m->reward(), &m->reward_optimizer(), c->mutable_reward());
+    c->set_model_updates(m->updates());
+  }
+  for (const Rng* rng : a.rngs())
+    for (int k = 0; k < 4; ++k) c->add_rng_state(rng->state()[k]);
+  if (with_replay) c->set_replay(a.replay().Serialize());
+  c->set_q_updates(a.q().updates());
+  c->set_planning_updates(a.planning_updates());
+}
+
+void RestoreAgentState(const pb::Checkpoint& c, DynaQAgent* a) {
+  if (c.rng_state_size() != 16) throw SnapshotError("checkpoint", "RNG state does not match this run");
+  LoadNet(c.q(), &a->q().q(), &a->q().optimizer(), "q");
+  LoadNet(c.q_target(), &a->q().target(), nullptr, "q_target");
+  if (WorldModel* m = a->model()) {
+    LoadNet(c.transition(), &m->transition(), &m->transition_optimizer(), "transition");
+    LoadNet(c.reward(), &m->reward(), &m->reward_optimizer(), "reward");
+    m->set_updates(c.model_updates());
+  }
+  auto rngs = a->rngs();
+  for (int s = 0; s < 4; ++s) {
+    uint64_t st[4];
+    for (int k = 0; k < 4; ++k) st[k] = c.rng_state(4 * s + k);
+    rngs[s]->set_state(st);
+  }
+  if (c.replay().empty())
+    throw SnapshotError("checkpoint", "holds no replay buffer (train.checkpoint_replay was off)");
+  a->replay().Restore(c.replay());
+  a->q().set_updates(c.q_updates());
+  a->set_planning_updates(c.planning_updates());
+}
+
+void SaveCurves(const std::vector<EpisodeRecord>& history, const std::vector<EvalPoint>& evals,
+                pb::Checkpoint* c) {
+  for (const EpisodeRecord& h : history) {
+    pb::EpisodeRecord* r = c->add_history();
+    r->set_episode(h.episode);
+    r->set_total_reward(h.total_reward);
+    r->set_achieved(h.achieved);
+    r->set_agent_collisions(uint32_t(h.agent_collisions));
+    r->set_object_collisions(uint32_t(h.object_collisions));
+  }
+  for (const EvalPoint& e : evals) {
+    pb::EvalPoint* p = c->add_evals();
+    p->set_episode(e.episode);
+    p->set_wall_seconds(e.wall_seconds);
+    EvalToProto(e.metrics, p->mutable_metrics());
+  }
+}
+
+void RestoreCurves(const pb::Checkpoint& c, std::vector<EpisodeRecord>* history,
+                   std::vector<EvalPoint>* evals) {
+  history->clear();
+  for (const auto& r : c.history())
+    history->push_back({r.episode(), r.total_reward(), r.achieved(), int(r.agent_collisions()),
+                        int(r.object_collisions())});
+  evals->clear();
+  for (const auto& p : c.evals())
+    evals->push_back({p.episode(), EvalFromProto(p.metrics()), p.wall_seconds()});
+}
+
+pb::Snapshot AgentSnapshot(const DynaQAgent& a, const DdqConfig& cfg, uint64_t version,
+                           uint64_t env_steps, uint64_t episodes, const EvalMetrics* eval) {
+  pb::Snapshot s;
+  s.set_format_version(1);
+  s.set_version(version);
+  s.set_updates(a.q().updates());
+  s.set_env_steps(env_steps);
+  s.set_episodes(episodes);
+  s.set_config_yaml(ConfigToYaml(cfg));
+  s.set_algorithm(cfg.learner.algorithm);
+  MlpToTensors(a.q().q(), "q", s.mutable_q_network());
+  if (const WorldModel* m = a.model()) {
+    MlpToTensors(m->transition(), "transition", s.mutable_transition_network());
+    MlpToTensors(m->reward(), "reward", s.mutable_reward_network());
+  }
+  if (eval) EvalToProto(*eval, s.mutable_eval());
+  return s;
+}
+
+void CheckCheckpointFits(const pb::Checkpoint& c, uint32_t format, const DdqConfig& cfg) {
+  if (c.format_version() != format)
+    throw SnapshotError("checkpoint", "format " + std::to_string(c.format_version()) + " is not " +
+                                          std::to_string(format));
+  const DdqConfig saved = LoadConfigText(c.snapshot().config_yaml(), "checkpoint config");
+  if (!SameRun(saved, cfg))
+    throw ConfigError(
+        "checkpoint was written with a different config (other than the train, dds and "
+        "service sections); resume with the config it was trained with");
+}
+
+void RecentAverages(const std::vector<EpisodeRecord>& h, int window, double* mean_reward,
+                    double* achievement_rate) {
+  *mean_reward = 0;
+  *achievement_rate = 0;
+  const size_t w = std::min(h.size(), size_t(std::max(1, window)));
+  for (size_t k = h.size() - w; k < h.size(); ++k) {
+    *mean_reward += h[k].total_reward / double(w);
+    *achievement_rate += (h[k].achieved ? 1.0 : 0.0) / double(w);
+  }
+}
+
+}  // namespace ddq

@@ -1,0 +1,371 @@
+#include "learner/service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include "core/dds.h"
+#include "core/snapshot_io.h"
+#include "core/wire_check.h"
+#include "learner/study.h"
+#include "learner/trainer.h"
+#include "trainingPubSubTypes.h"
+
+namespace ddq {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr uint32_t kServiceCheckpointFormat = 1;
+constexpr size_t kVersionsKept = 4096;  // published versions remembered for the lag measure
+
+uint64_t NowMillis() {
+  return uint64_t(std::chrono::duration_cast<std::chrono::milliseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count());
+}
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+struct ServiceLearner::Impl {
+  Impl(const DdqConfig& c, std::string out)
+      : cfg(c),
+        out_dir(std::move(out)),
+        agent(c.arena, c.learner, c.run.seed),
+        participant(c.dds, "ddq-learner"),
+        transitions(participant, dds::kTransitionsTopic, dds::Channel::kTransitions,
+                    c.service.history_depth),
+        episodes_in(participant, dds::kEpisodesTopic, dds::Channel::kEvents, 4096),
+        weights_out(participant, dds::kWeightsTopic, dds::Channel::kWeights),
+        status_out(participant, dds::kStatusTopic, dds::Channel::kStatus) {
+    const LearnerDef& l = c.learner;
+    unit = double(std::max(1, l.updates_per_step) * l.batch_size);
+    spi = c.service.samples_per_insert > 0
+              ? c.service.samples_per_insert
+              : double(l.updates_per_step * l.batch_size) / double(kNumRobots * c.run.arenas);
+    if (spi <= 0) spi = unit / double(kNumRobots * c.run.arenas);
+  }
+
+  // --- flow control ---
+  // Transitions that count towards the samples-per-insert budget (learning starts later).
+  double Counted() const { return double(inserted) - double(cfg.learner.learning_starts); }
+  bool LearnAllowed() const {
+    return agent.replay().size() >= cfg.learner.learning_starts &&
+           double(learn_calls) * unit < spi * Counted();
+  }
+  bool InsertAllowed() const {
+    if (agent.replay().size() < cfg.learner.learning_starts) return true;
+    return Counted() - double(learn_calls) * unit / spi <= double(cfg.service.insert_slack);
+  }
+
+  double Epsilon() const {
+    const LearnerDef& l = cfg.learner;
+    const double frac = std::min(1.0, double(episodes) / l.epsilon_decay_episodes);
+    return l.epsilon_start + (l.epsilon_end - l.epsilon_start) * frac;
+  }
+
+  void Publish() {
+    version = std::max(version + 1, NowMillis() << 20);
+    wire::Weights w;
+    WeightsFromMlp(agent.q().q(), version, agent.q().updates(), &w);
+    weights_out.Write(w);
+    published[version] = agent.q().updates();
+    while (published.size() > kVersionsKept) published.erase(published.begin());
+  }
+
+  void Ingest(const wire::TransitionBatch& b) {
+    ++batches_received;
+    const std::string why = CheckTransitionBatch(b, cfg.arena.NumActions());
+    if (!why.empty()) {
+      ++batches_invalid;
+      if (batches_invalid <= 10 || batches_invalid % 1000 == 0)
+        spdlog::warn("learner: dropped a transition batch from actor {} ({} so far): {}",
+                     b.actor_id(), batches_invalid, why);
+      return;
+    }
+    // Sequence gaps: batches an actor sent that never arrived. A restarted actor starts at 0.
+    auto [it, fresh] = next_sequence.try_emplace(b.actor_id(), 0);
+    if (!fresh && b.batch_seq() > it->second) batches_lost += b.batch_seq() - it->second;
+    it->second = b.batch_seq() + 1;
+    const auto v = published.find(b.policy_version());
+    if (v == published.end() || agent.q().updates() - v->second > uint64_t(cfg.service.max_policy_lag)) {
+      ++batches_stale;
+      return;
+    }
+    const uint64_t lag = agent.q().updates() - v->second;
+    lag_sum += double(lag);
+    ++lag_count;
+    lag_max = std::max(lag_max, lag);
+    const size_t layouts = b.rects().size() / (size_t(kNumBoxes + kNumObstacles) * kRectFloats);
+    std::vector<StaticRectSet> rects(layouts);
+    for (size_t l = 0; l < layouts; ++l)
+      for (int r = 0; r < kNumBoxes + kNumObstacles; ++r)
+        rects[l][size_t(r)] = RectAt(b.rects(), l * size_t(kNumBoxes + kNumObstacles) + size_t(r));
+    for (size_t k = 0; k < b.count(); ++k)
+      agent.Remember(&b.obs()[k * kObsDim], b.action()[k], b.reward()[k], &b.next_obs()[k * kObsDim],
+                     b.terminal()[k] != 0, rects[b.layout()[k]]);
+    inserted += b.count();
+  }
+
+  bool DrainEpisodes() {
+    bool any = false;
+    wire::EpisodeStats e;
+    while (episodes_in.Take(&e)) {
+      any = true;
+      const std::string why = CheckEpisodeStats(e);
+      if (!why.empty()) {
+        ++episodes_invalid;
+        spdlog::warn("learner: dropped episode stats from actor {}: {}", e.actor_id(), why);
+        continue;
+      }
+      actors.insert(e.actor_id());
+      if (episodes >= uint64_t(cfg.train.episodes)) continue;  // past the budget
+      history.push_back({++episodes, e.total_reward(), e.achieved(), int(e.agent_collisions()),
+                         int(e.object_collisions())});
+      const int every = cfg.train.eval_interval;
+      if (every > 0 && episodes % uint64_t(every) == 0) RunEval();
+    }
+    return any;
+  }
+
+  void RunEval() {
+    GreedyController greedy(agent.q().q());
+    const EvalMetrics m = ddq::Evaluate(cfg.arena, greedy, cfg.train.eval_episodes);
+    evals.push_back({episodes, m, WallSeconds()});
+    spdlog::info("learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
+                 episodes, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
+    const bool better = !best || m.achievement_rate > best->achievement_rate ||
+                        (m.achievement_rate == best->achievement_rate && m.mean_reward > best->mean_reward);
+    if (better) {
+      best = m;
+      fs::create_directories(out_dir);
+      WriteSnapshot(out_dir + "/best.ddq", MakeSnapshot(&m));
+    }
+  }
+
+  double WallSeconds() const { return wall_before + Seconds(segment_start, Clock::now()); }
+
+  pb::Snapshot MakeSnapshot(const EvalMetrics* eval) const {
+    return AgentSnapshot(agent, cfg, version, inserted / kNumRobots, episodes, eval);
+  }
+
+  void SaveCheckpoint() {
+    pb::Checkpoint c;
+    c.set_format_version(kServiceCheckpointFormat);
+    *c.mutable_snapshot() = MakeSnapshot(evals.empty() ? nullptr : &evals.back().metrics);
+    SaveAgentState(agent, cfg.train.checkpoint_replay, &c);
+    c.set_env_steps(inserted / kNumRobots);
+    c.set_episodes(episodes);
+    SaveCurves(history, evals, &c);
+    c.set_wall_seconds(WallSeconds());
+    c.set_learn_calls(learn_calls);
+    c.set_policy_version(version);
+    c.set_transitions_inserted(inserted);
+    const std::string dir = out_dir + "/checkpoints";
+    fs::create_directories(dir);
+    ++checkpoints_written;
+    WriteEnvelope(CheckpointPath(dir, episodes), "checkpoint", c.SerializeAsString());
+    PruneCheckpoints(dir, cfg.train.checkpoint_keep);
+  }
+
+  void Restore(const pb::Checkpoint& c) {
+    CheckCheckpointFits(c, kServiceCheckpointFormat, cfg);
+    if (c.arena_episodes_size() != 0)
+      throw SnapshotError("checkpoint", "is a synchronous trainer's (ddq train-sync / study), not a learner's");
+    RestoreAgentState(c, &agent);
+    RestoreCurves(c, &history, &evals);
+    episodes = c.episodes();
+    wall_before = c.wall_seconds();
+    learn_calls = c.learn_calls();
+    version = c.policy_version();
+    inserted = c.transitions_inserted();
+    for (const EvalPoint& e : evals)
+      if (!best || e.metrics.achievement_rate > best->achievement_rate) best = e.metrics;
+  }
+
+  wire::LearnerStatus MakeStatus(uint8_t state) {
+    const auto now = Clock::now();
+    const double dt = std::max(1e-9, Seconds(last_status_time, now));
+    wire::LearnerStatus s;
+    s.status_seq(status_sequence++);
+    s.state(state);
+    s.policy_version(version);
+    s.episodes(episodes);
+    s.episode_budget(uint64_t(cfg.train.episodes));
+    s.transitions_inserted(inserted);
+    s.batches_received(batches_received);
+    s.batches_invalid(batches_invalid);
+    s.batches_stale(batches_stale);
+    s.batches_lost(batches_lost);
+    s.q_updates(agent.q().updates());
+    s.planning_updates(agent.planning_updates());
+    s.model_updates(agent.model() ? agent.model()->updates() : 0);
+    s.inserts_per_second(double(inserted - last_status_inserted) / dt);
+    s.updates_per_second(double(agent.q().updates() - last_status_updates) / dt);
+    s.samples_per_insert(Counted() > 0 ? double(learn_calls) * unit / Counted() : 0.0);
+    s.policy_lag_mean(lag_count ? lag_sum / double(lag_count) : 0.0);
+    s.policy_lag_max(lag_max);
+    s.q_loss(agent.stats().q_loss);
+    s.model_loss(agent.stats().model_loss.transition_nll);
+    double mr = 0, ar = 0;
+    RecentAverages(history, cfg.train.moving_average, &mr, &ar);
+    s.mean_reward(mr);
+    s.achievement_rate(ar);
+    if (!evals.empty()) {
+      const EvalPoint& e = evals.back();
+      s.eval_episode(e.episode);
+      s.eval_achievement_rate(float(e.metrics.achievement_rate));
+      s.eval_agent_collisions(float(e.metrics.agent_collisions));
+      s.eval_object_collisions(float(e.metrics.object_collisions));
+      s.eval_mean_reward(float(e.metrics.mean_reward));
+    }
+    s.wall_seconds(WallSeconds());
+    s.actors_seen(uint32_t(actors.size()));
+    last_status_time = now;
+    last_status_inserted = inserted;
+    last_status_updates = agent.q().updates();
+    return s;
+  }
+
+  DdqConfig cfg;
+  std::string out_dir;
+  DynaQAgent agent;
+  dds::Participant participant;
+  dds::Reader<wire::TransitionBatch, wire::TransitionBatchPubSubType> transitions;
+  dds::Reader<wire::EpisodeStats, wire::EpisodeStatsPubSubType> episodes_in;
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> weights_out;
+  dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> status_out;
+
+  double unit = 64, spi = 1;
+  uint64_t learn_calls = 0, version = 0, inserted = 0, episodes = 0;
+  uint64_t batches_received = 0, batches_invalid = 0, batches_stale = 0, batches_lost = 0;
+  uint64_t episodes_invalid = 0, checkpoints_written = 0;
+  double lag_sum = 0;
+  uint64_t lag_count = 0, lag_max = 0;
+  std::map<uint64_t, uint64_t> published;  // version -> Q updates behind it
+  std::map<uint32_t, uint64_t> next_sequence;
+  std::set<uint32_t> actors;
+  std::vector<EpisodeRecord> history;
+  std::vector<EvalPoint> evals;
+  std::optional<EvalMetrics> best;
+  bool finished = false;
+  double wall_before = 0;
+  Clock::time_point segment_start = Clock::now(), last_status_time = Clock::now();
+  uint64_t last_status_inserted = 0, last_status_updates = 0, status_sequence = 0;
+  wire::LearnerStatus last_status;
+};
+
+ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir)
+    : impl_(std::make_unique<Impl>(cfg, std::move(out_dir))) {}
+
+ServiceLearner::~ServiceLearner() = default;
+
+bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) {
+  const std::string dir = impl_->out_dir + "/checkpoints";
+  if (!fs::exists(dir)) return false;
+  auto loaded = LoadLatestGoodCheckpoint(dir, "checkpoint");
+  if (!loaded) return false;
+  for (const std::string& s : loaded->skipped) log("skipped bad checkpoint " + s);
+  pb::Checkpoint c;
+  if (!c.ParseFromString(loaded->payload))
+    throw SnapshotError(loaded->path, "checkpoint payload does not parse");
+  impl_->Restore(c);
+  log("resumed from " + loaded->path + " at episode " + std::to_string(impl_->episodes) + ", " +
+      std::to_string(impl_->agent.q().updates()) + " Q updates");
+  return true;
+}
+
+void ServiceLearner::Run(const std::atomic<bool>* stop,
+                         const std::function<void(const wire::LearnerStatus&)>& status) {
+  Impl& s = *impl_;
+  const ServiceDef& sv = s.cfg.service;
+  s.segment_start = Clock::now();
+  s.last_status_time = s.segment_start;
+  s.last_status_inserted = s.inserted;
+  s.last_status_updates = s.agent.q().updates();
+  fs::create_directories(s.out_dir);
+  std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
+  s.Publish();  // the current weights, at once, for actors already waiting
+  auto last_checkpoint = Clock::now(), last_data = Clock::now(), last_status = Clock::now();
+  auto emit = [&](uint8_t state) {
+    s.last_status = s.MakeStatus(state);
+    s.status_out.Write(s.last_status);
+    if (status) status(s.last_status);
+  };
+  wire::TransitionBatch batch;
+  while (!(stop && stop->load())) {
+    if (s.episodes >= uint64_t(s.cfg.train.episodes)) {
+      s.finished = true;
+      break;
+    }
+    bool busy = s.DrainEpisodes();
+    for (int taken = 0; taken < 64 && s.InsertAllowed() && s.transitions.Take(&batch); ++taken) {
+      s.Ingest(batch);
+      busy = true;
+    }
+    if (s.LearnAllowed()) {
+      s.agent.Learn(s.Epsilon());
+      ++s.learn_calls;
+      if (s.learn_calls % uint64_t(sv.publish_interval) == 0) s.Publish();
+      busy = true;
+    }
+    const auto now = Clock::now();
+    if (busy) {
+      last_data = now;
+    } else {
+      s.transitions.Wait(0.005);
+      if (sv.idle_exit_seconds > 0 && Seconds(last_data, now) > sv.idle_exit_seconds) {
+        spdlog::warn("learner: no data for {:.0f} s; stopping", sv.idle_exit_seconds);
+        break;
+      }
+    }
+    if (Seconds(last_status, now) >= sv.status_seconds) {
+      last_status = now;
+      emit(s.agent.replay().size() < s.cfg.learner.learning_starts ? 0 : 1);
+    }
+    if (sv.checkpoint_seconds > 0 && Seconds(last_checkpoint, now) >= sv.checkpoint_seconds) {
+      last_checkpoint = now;
+      s.SaveCheckpoint();
+    }
+  }
+  if (s.finished && (s.evals.empty() || s.evals.back().episode != s.episodes)) s.RunEval();
+  s.Publish();
+  s.SaveCheckpoint();
+  // Say how it ended a few times, so every actor hears it before this participant goes.
+  for (int k = 0; k < 5; ++k) {
+    emit(s.finished ? 2 : 3);
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  }
+}
+
+void ServiceLearner::WriteResults() {
+  Impl& s = *impl_;
+  WriteRunCurves(s.history, s.evals, s.cfg.train.moving_average, s.out_dir);
+  const EvalMetrics* last = s.evals.empty() ? nullptr : &s.evals.back().metrics;
+  WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
+  RenderPolicyTrajectory(s.cfg, s.agent.q().q(), "service " + s.cfg.learner.algorithm,
+                         s.out_dir + "/trajectory.png");
+}
+
+bool ServiceLearner::finished() const { return impl_->finished; }
+const std::vector<EpisodeRecord>& ServiceLearner::history() const { return impl_->history; }
+const std::vector<EvalPoint>& ServiceLearner::evals() const { return impl_->evals; }
+const wire::LearnerStatus& ServiceLearner::last_status() const { return impl_->last_status; }
+EvalMetrics ServiceLearner::Evaluate(int episodes) const {
+  GreedyController greedy(impl_->agent.q().q());
+  return ddq::Evaluate(impl_->cfg.arena, greedy, episodes);
+}
+
+}  // namespace ddq

@@ -1,0 +1,222 @@
+// The learner and actors in one process, over real DDS (shared memory + loopback, a domain of
+// the test's own): training through the service, and a rogue publisher that sends garbage on
+// every training topic.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include "actors/actor.h"
+#include "core/dds.h"
+#include "core/q_policy.h"
+#include "core/wire_check.h"
+#include "learner/service.h"
+#include "trainingPubSubTypes.h"
+
+namespace ddq {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// Domains 120-129 belong to this file (fault_test.cc has 130-149): parallel ctest runs
+// never hear each other.
+DdqConfig SmallConfig(int domain, int episodes) {
+  return LoadConfig("", {"dds.domain=" + std::to_string(domain), "run.arenas=4",
+                         "train.episodes=" + std::to_string(episodes), "train.eval_interval=0",
+                         "train.eval_episodes=10", "learner.learning_starts=500",
+                         "learner.replay_capacity=20000", "learner.planning_steps=1",
+                         "service.checkpoint_seconds=0", "service.status_seconds=0.05",
+                         "train.progress_seconds=0"});
+}
+
+std::string TempDir(const std::string& name) {
+  const std::string d = (fs::temp_directory_path() / ("ddq_" + name + "_" + std::to_string(getpid()))).string();
+  fs::remove_all(d);
+  return d;
+}
+
+template <class Pred>
+bool WaitFor(Pred pred, double seconds) {
+  const auto t0 = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < seconds) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return pred();
+}
+
+TEST(Service, LearnerAndActorTrainOverDds) {
+  const DdqConfig cfg = SmallConfig(120, 120);
+  const std::string dir = TempDir("service_train");
+  ServiceLearner learner(cfg, dir);
+  std::atomic<bool> stop_actor{false};
+  std::thread learner_thread([&] { learner.Run(nullptr); });
+  Actor actor(cfg, 0, 1);
+  actor.Run(&stop_actor);  // returns when the learner reports it has finished
+  learner_thread.join();
+  learner.WriteResults();
+
+  EXPECT_TRUE(learner.finished());
+  EXPECT_TRUE(actor.counters().learner_finished);
+  EXPECT_EQ(learner.history().size(), 120u);
+  const wire::LearnerStatus& s = learner.last_status();
+  EXPECT_EQ(s.state(), 2);
+  EXPECT_EQ(s.batches_invalid(), 0u);
+  EXPECT_EQ(s.batches_lost(), 0u);
+  EXPECT_GT(s.q_updates(), 100u);
+  EXPECT_GT(s.planning_updates(), 0u);
+  // The samples-per-insert gate: never above the synchronous trainer's ratio (64 / 12 here),
+  // and close to it once the run is going.
+  const double target = 64.0 / (3 * 4);
+  EXPECT_LE(s.samples_per_insert(), target * 1.001);
+  EXPECT_GT(s.samples_per_insert(), target * 0.5);
+  // The actor swapped in new weights as the learner published them.
+  EXPECT_GT(actor.counters().weights_received, 5u);
+  EXPECT_EQ(actor.counters().weights_rejected, 0u);
+  EXPECT_LE(actor.counters().batches_dropped, 1u);  // the one in flight when the budget ran out
+  EXPECT_TRUE(fs::exists(dir + "/curve.csv"));
+  EXPECT_TRUE(fs::exists(dir + "/final.ddq"));
+  EXPECT_FALSE(fs::is_empty(dir + "/checkpoints"));
+  fs::remove_all(dir);
+}
+
+TEST(Service, ActorEpsilonSpreadsApeXStyle) {
+  DdqConfig cfg = LoadConfig("", {"service.epsilon=apex", "service.epsilon_base=0.4",
+                                  "service.epsilon_alpha=7"});
+  EXPECT_DOUBLE_EQ(ActorEpsilon(cfg, 0, 8, 0), 0.4);
+  EXPECT_NEAR(ActorEpsilon(cfg, 7, 8, 0), std::pow(0.4, 8.0), 1e-12);
+  EXPECT_GT(ActorEpsilon(cfg, 3, 8, 0), ActorEpsilon(cfg, 4, 8, 0));
+  cfg = LoadConfig("", {"service.epsilon_alpha=1"});  // linear: the learner's schedule
+  EXPECT_DOUBLE_EQ(ActorEpsilon(cfg, 0, 2, 0), 1.0);
+  EXPECT_NEAR(ActorEpsilon(cfg, 0, 2, 2000), 1.0 + (0.05 - 1.0) * 0.5, 1e-12);
+  EXPECT_NEAR(ActorEpsilon(cfg, 1, 2, 2000), std::pow(1.0 + (0.05 - 1.0) * 0.5, 2.0), 1e-12);
+  EXPECT_NEAR(ActorEpsilon(cfg, 0, 1, 1000000), 0.05, 1e-12);
+}
+
+// Garbage on every topic: the learner and the actor drop and count it, and keep working.
+TEST(Service, RoguePublisherIsDroppedAndCounted) {
+  const DdqConfig cfg = SmallConfig(121, 1000000);
+  const std::string dir = TempDir("service_rogue");
+  ServiceLearner learner(cfg, dir);
+  std::atomic<bool> stop_learner{false}, stop_actor{false};
+  std::mutex mu;
+  wire::LearnerStatus status;
+  std::thread learner_thread([&] {
+    learner.Run(&stop_learner, [&](const wire::LearnerStatus& s) {
+      std::lock_guard<std::mutex> lock(mu);
+      status = s;
+    });
+  });
+  ActorCounters seen;
+  Actor actor(cfg, 0, 1);
+  std::thread actor_thread([&] {
+    actor.Run(&stop_actor, 0, [&](const ActorCounters& k) {
+      std::lock_guard<std::mutex> lock(mu);
+      seen = k;
+    });
+  });
+  auto actor_counters = [&] {
+    std::lock_guard<std::mutex> lock(mu);
+    return seen;
+  };
+  auto learner_status = [&] {
+    std::lock_guard<std::mutex> lock(mu);
+    return status;
+  };
+  ASSERT_TRUE(WaitFor([&] { return actor_counters().weights_received > 0; }, 20));
+
+  dds::Participant rogue(cfg.dds, "rogue");
+  dds::Writer<wire::TransitionBatch, wire::TransitionBatchPubSubType> tw(
+      rogue, dds::kTransitionsTopic, dds::Channel::kTransitions, 16);
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(rogue, dds::kWeightsTopic, dds::Channel::kWeights);
+  dds::Writer<wire::EpisodeStats, wire::EpisodeStatsPubSubType> ew(rogue, dds::kEpisodesTopic,
+                                                                   dds::Channel::kEvents, 16);
+  dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> sw(rogue, dds::kStatusTopic,
+                                                                    dds::Channel::kStatus);
+  ASSERT_TRUE(WaitFor([&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0; }, 10));
+
+  // Five malformed transition batches, each wrong in another way.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int k = 0; k < 5; ++k) {
+    wire::TransitionBatch b;
+    b.actor_id(900);
+    b.batch_seq(uint64_t(k));
+    b.count(2);
+    b.obs().assign(2 * kObsDim, k == 0 ? nan : 0.1f);
+    b.next_obs().assign(k == 1 ? 7 : 2 * kObsDim, 0.1f);
+    b.action() = {k == 2 ? 9999 : 1, 2};
+    b.reward() = {0, 0};
+    b.terminal() = {0, uint8_t(k == 3 ? 7 : 0)};
+    b.layout() = {0, 0};
+    b.rects().assign(k == 4 ? 3 : size_t(kNumBoxes + kNumObstacles) * kRectFloats, 0.2f);
+    ASSERT_TRUE(tw.Write(b));
+  }
+  // Three implausible episodes.
+  for (int k = 0; k < 3; ++k) {
+    wire::EpisodeStats e;
+    e.actor_id(900);
+    e.total_reward(k == 0 ? nan : -10.0f);
+    e.epsilon(k == 1 ? 3.0f : 0.1f);
+    e.agent_collisions(k == 2 ? 4000000000u : 0u);
+    ASSERT_TRUE(ew.Write(e));
+  }
+  // A status with an unknown state must not make the actor stop.
+  wire::LearnerStatus bogus;
+  bogus.state(9);
+  ASSERT_TRUE(sw.Write(bogus));
+
+  ASSERT_TRUE(WaitFor([&] { return learner_status().batches_invalid() >= 5; }, 10));
+  // The learner is still training on the real actor's data.
+  const uint64_t updates = learner_status().q_updates();
+  EXPECT_TRUE(WaitFor([&] { return learner_status().q_updates() > updates + 50; }, 30));
+  // The learner stops publishing, so nothing of its own can overtake the rogue's weights.
+  stop_learner = true;
+  learner_thread.join();
+  const uint64_t version_before = actor_counters().policy_version;
+  // Weights with a bad checksum, with the wrong shape, and with a NaN (checksum made to match).
+  Rng rng(1);
+  nn::Mlp net(QLayerSizes(cfg.learner.q_hidden, cfg.arena.NumActions()), rng);
+  const uint64_t future = std::numeric_limits<uint64_t>::max() - 10;
+  for (int k = 0; k < 3; ++k) {
+    const uint64_t rejected_before = actor_counters().weights_rejected;
+    wire::Weights w;
+    WeightsFromMlp(net, future + uint64_t(k), 1, &w);
+    if (k == 0) w.params()[3] += 1;
+    if (k == 1) {
+      w.layer_sizes() = {30, 8, 17};
+      w.checksum(WeightsChecksum(w));
+    }
+    if (k == 2) {
+      w.params()[0] = nan;
+      w.checksum(WeightsChecksum(w));
+    }
+    ASSERT_TRUE(ww.Write(w));
+    EXPECT_TRUE(WaitFor([&] { return actor_counters().weights_rejected > rejected_before; }, 10))
+        << "weights sample " << k << " was not refused";
+  }
+  // The actor still acts on the learner's weights, not the rogue's.
+  EXPECT_EQ(actor_counters().policy_version, version_before);
+  stop_actor = true;
+  actor_thread.join();
+
+  const wire::LearnerStatus s = learner.last_status();
+  EXPECT_EQ(s.batches_invalid(), 5u);
+  EXPECT_GE(s.batches_received(), 5u);
+  // Only the real actor's episodes were counted.
+  for (const EpisodeRecord& r : learner.history()) EXPECT_TRUE(std::isfinite(r.total_reward));
+  EXPECT_LE(learner.history().size(), actor.counters().episodes);
+  EXPECT_GT(learner.history().size(), 0u);
+  EXPECT_EQ(actor.counters().weights_rejected, 3u);
+  EXPECT_LT(actor.counters().policy_version, future);
+  EXPECT_FALSE(actor.counters().learner_finished);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ddq
