@@ -118,6 +118,7 @@ struct Actor::Impl {
     }
   }
 
+  Clock::time_point created = Clock::now();  // before the participant: its start-up counts too
   DdqConfig cfg;
   std::function<void(const ActorCounters&)> progress;
   Clock::time_point last_progress = Clock::now();
@@ -165,6 +166,9 @@ void Actor::Run(const std::atomic<bool>* stop, uint64_t max_steps,
       last_note = now;
     }
   }
+  if (s.have_weights)
+    spdlog::info("actor {}: first weights (version {}) after {:.0f} ms", s.id, k.policy_version,
+                 1000.0 * std::chrono::duration<double>(Clock::now() - s.created).count());
   const int m = s.vec.size();
   const int n = m * kNumRobots;
   std::vector<int> actions(size_t(n), 0);

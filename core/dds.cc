@@ -7,6 +7,13 @@
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <random>
+
 namespace ddq::dds {
 
 namespace fdds = eprosima::fastdds::dds;
@@ -17,28 +24,42 @@ using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
 namespace {
 
 // Participants on one host find each other through up to this many loopback ports.
-constexpr uint32_t kLoopbackPeers = 32;
+constexpr uint32_t kLoopbackPeers = 64;
 
-fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name) {
+fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name,
+                                             int participant_id) {
   fdds::DomainParticipantQos q;
   q.name(name);
+  q.wire_protocol().participant_id = participant_id;
   auto& t = q.transport();
   t.use_builtin_transports = false;
-  if (def.shared_memory) t.user_transports.push_back(std::make_shared<SharedMemTransportDescriptor>());
+  if (def.shared_memory) {
+    auto shm = std::make_shared<SharedMemTransportDescriptor>();
+    // A port left by a killed process is declared dead after this long (default 1 s), which is
+    // what a restarted peer waits for before it can talk to the survivors.
+    shm->healthy_check_timeout_ms(200);
+    t.user_transports.push_back(shm);
+  }
   auto udp = std::make_shared<UDPv4TransportDescriptor>();
   udp->maxInitialPeersRange = kLoopbackPeers;
   auto& b = q.wire_protocol().builtin;
   // A dead peer is noticed within seconds, not the default 20 s, so its unacknowledged
   // transitions stop holding up the writers.
   b.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(4, 0);
-  b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
+  // Announcing every 250 ms lets a restarted peer be found well within a second.
+  b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 250000000);
   if (def.profile == "local") {
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
     frtps::Locator_t peer;
     frtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
     b.initialPeersList.push_back(peer);
   } else {
-    for (const std::string& ip : ParseInterfaces(def.interfaces)) udp->interfaceWhiteList.push_back(ip);
+    // Loopback always stays in the list: Fast DDS 2.9 rewrites the addresses of same-host
+    // peers (e.g. a discovery server next to the learner) to 127.0.0.1, and would drop them
+    // if loopback were filtered out.
+    udp->interfaceWhiteList.emplace_back("127.0.0.1");
+    for (const std::string& ip : ParseInterfaces(def.interfaces))
+      if (ip != "127.0.0.1") udp->interfaceWhiteList.push_back(ip);
     const auto [host, port] = ParseHostPort(def.discovery_server);
     eprosima::fastdds::rtps::RemoteServerAttributes server;
     if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
@@ -54,6 +75,24 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
   }
   t.user_transports.push_back(udp);
   return q;
+}
+
+// RTPS well-known ports (PB 7400, DG 250, PG 2, d1 10, d3 11) of participant `id`.
+bool PortFree(int port) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return true;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(uint16_t(port));
+  a.sin_addr.s_addr = htonl(INADDR_ANY);
+  const bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  close(fd);
+  return ok;
+}
+
+bool PortsFree(int domain, int id) {
+  const int base = 7400 + 250 * domain;
+  return PortFree(base + 10 + 2 * id) && PortFree(base + 11 + 2 * id);
 }
 
 }  // namespace
@@ -127,7 +166,17 @@ Participant::Participant(const DdsDef& def, const std::string& name) {
   }();
   (void)intraprocess_off;
   auto* factory = fdds::DomainParticipantFactory::get_instance();
-  participant_ = factory->create_participant(def.domain, MakeParticipantQos(def, name));
+  // A participant id (hence its ports) drawn at random rather than the lowest free one: a
+  // process restarted after kill -9 would otherwise take over the dead one's shared-memory
+  // port, and the survivors need over a second to notice that the port changed hands.
+  // Fast DDS binds its unicast ports shared (SO_REUSEADDR), so two processes could end up on
+  // one id; an id is only taken when both of its ports can be bound exclusively right now.
+  std::random_device rd;
+  for (int attempt = 0; attempt < 64 && !participant_; ++attempt) {
+    const int id = int(rd() % kLoopbackPeers);
+    if (attempt < 60 && !PortsFree(def.domain, id)) continue;
+    participant_ = factory->create_participant(def.domain, MakeParticipantQos(def, name, id));
+  }
   if (!participant_)
     throw std::runtime_error("Fast DDS refused the participant '" + name + "' on domain " +
                              std::to_string(def.domain) + " (profile " + def.profile + ")");

@@ -5,7 +5,7 @@
 namespace ddq {
 
 void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
-  v.Field("domain", d.domain, 0, 232, "DDS domain of the training topics (not ROS 2's 0)");
+  v.Field("domain", d.domain, 0, 231, "DDS domain of the training topics (not ROS 2's 0)");
   v.Field("profile", d.profile, {"local", "cluster"},
           "local: shared memory + loopback only; cluster: discovery server at discovery_server");
   v.Field("discovery_server", d.discovery_server, {}, "host:port of `fastdds discovery` (cluster)");

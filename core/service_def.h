@@ -19,8 +19,8 @@ struct DdsDef {
   std::string profile = "local";
   std::string discovery_server = "127.0.0.1:11811";  // host:port of the discovery server
   int discovery_server_id = 0;                        // the server's `fastdds discovery -i`
-  // Interface allow-list (comma-separated IPv4 addresses) for UDP. "local" always uses
-  // 127.0.0.1, whatever this says.
+  // Interface allow-list (comma-separated IPv4 addresses) for UDP in "cluster" (127.0.0.1 is
+  // always added); "local" uses 127.0.0.1 only, whatever this says.
   std::string interfaces = "127.0.0.1";
   bool shared_memory = true;  // add the shared-memory transport (same-host peers)
 };

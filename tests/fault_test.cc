@@ -1,0 +1,281 @@
+// Fault tolerance with real processes (issue: "Faults"): bin/ddq learner and actors started,
+// killed with -9 and restarted; a corrupted checkpoint; two hosts in network namespaces. Each
+// test uses a DDS domain of its own (130-139), so parallel ctest runs never meet.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <regex>
+
+#include "core/dds.h"
+#include "core/run_config.h"
+#include "core/wire_check.h"
+#include "tests/proc_util.h"
+#include "trainingPubSubTypes.h"
+
+namespace ddq {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::DdqBinary;
+using testing::Proc;
+using Clock = std::chrono::steady_clock;
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kSlow = 5.0;  // sanitizer builds run several times slower
+#else
+constexpr double kSlow = 1.0;
+#endif
+
+std::string TempDir(const std::string& name) {
+  const std::string d = (fs::temp_directory_path() / ("ddq_fault_" + name + "_" + std::to_string(getpid()))).string();
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::vector<std::string> Common(int domain) {
+  return {"--set", "dds.domain=" + std::to_string(domain), "run.arenas=4", "learner.learning_starts=500",
+          "learner.planning_steps=1", "train.eval_interval=0", "train.eval_episodes=10",
+          "service.status_seconds=0.1"};
+}
+
+std::vector<std::string> Cmd(std::vector<std::string> head, const std::vector<std::string>& sets) {
+  head.insert(head.end(), sets.begin(), sets.end());
+  return head;
+}
+
+// Watches ddq/learner_status from the test process.
+class StatusWatcher {
+ public:
+  explicit StatusWatcher(int domain)
+      : cfg_(LoadConfig("", {"dds.domain=" + std::to_string(domain)})),
+        p_(cfg_.dds, "test-watcher"),
+        r_(p_, dds::kStatusTopic, dds::Channel::kStatus),
+        e_(p_, dds::kEpisodesTopic, dds::Channel::kEvents, 4096) {}
+  const wire::LearnerStatus& Latest() {
+    wire::LearnerStatus s;
+    while (r_.Take(&s))
+      if (CheckLearnerStatus(s).empty()) last_ = s;
+    wire::EpisodeStats e;
+    while (e_.Take(&e)) episodes_.push_back(e);
+    return last_;
+  }
+  std::vector<wire::EpisodeStats>& episodes() { return episodes_; }
+  template <class Pred>
+  bool WaitFor(Pred pred, double seconds) {
+    const auto t0 = Clock::now();
+    while (std::chrono::duration<double>(Clock::now() - t0).count() < seconds * kSlow) {
+      if (pred(Latest())) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return pred(Latest());
+  }
+
+ private:
+  DdqConfig cfg_;
+  dds::Participant p_;
+  dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> r_;
+  dds::Reader<wire::EpisodeStats, wire::EpisodeStatsPubSubType> e_;
+  wire::LearnerStatus last_;
+  std::vector<wire::EpisodeStats> episodes_;
+};
+
+double FirstWeightsMillis(const std::string& log) {
+  std::smatch m;
+  static const std::regex re("first weights \\(version [0-9]+\\) after ([0-9]+) ms");
+  return std::regex_search(log, m, re) ? std::stod(m[1]) : -1;
+}
+
+TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
+  const int domain = 130;
+  const std::string d = TempDir("actor");
+  const auto sets = Common(domain);
+  StatusWatcher w(domain);
+  Proc learner(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, Cmd(sets, {"train.episodes=100000000"})),
+               d + "/learner.out", d + "/learner.err");
+  Proc a0(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "2"}, sets), d + "/a0.out", d + "/a0.err");
+  auto a1 = std::make_unique<Proc>(Cmd({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
+                                   d + "/a1.out", d + "/a1.err");
+  ASSERT_TRUE(w.WaitFor([](const auto& s) { return s.q_updates() > 200 && s.actors_seen() == 2; }, 60))
+      << learner.err();
+  a1->Signal(SIGKILL);
+  ASSERT_TRUE(a1->Wait(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const uint64_t after_kill = w.Latest().q_updates();
+  EXPECT_TRUE(w.WaitFor([&](const auto& s) { return s.q_updates() > after_kill + 100; }, 30))
+      << "the learner stopped training when an actor died";
+  EXPECT_TRUE(learner.running());
+  EXPECT_TRUE(a0.running());
+
+  // The restarted actor gets the current weights within a second and plays again.
+  w.episodes().clear();
+  a1 = std::make_unique<Proc>(Cmd({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
+                              d + "/a1b.out", d + "/a1b.err");
+  const bool rejoined = w.WaitFor(
+      [&](const auto&) {
+        for (const auto& e : w.episodes())
+          if (e.actor_id() == 1) return true;
+        return false;
+      },
+      60);
+  EXPECT_TRUE(rejoined) << a1->err();
+  const double ms = FirstWeightsMillis(a1->err());
+  ASSERT_GE(ms, 0) << a1->err();
+  RecordProperty("restarted_actor_first_weights_ms", std::to_string(ms));
+  EXPECT_LE(ms, 1000.0 * kSlow) << "restarted actor waited " << ms << " ms for weights";
+
+  for (Proc* p : {&learner, &a0, a1.get()}) p->Signal(SIGTERM);
+  for (Proc* p : {&learner, &a0, a1.get()}) {
+    ASSERT_TRUE(p->Wait(60));
+    EXPECT_EQ(p->exit_code(), 0) << p->err();
+  }
+  fs::remove_all(d);
+}
+
+TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
+  const int domain = 131;
+  const std::string d = TempDir("learner");
+  const auto sets = Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=1"});
+  StatusWatcher w(domain);
+  auto learner = std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets),
+                                        d + "/learner.out", d + "/learner.err");
+  Proc actor(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "1"}, sets), d + "/a0.out", d + "/a0.err");
+  ASSERT_TRUE(w.WaitFor([](const auto& s) { return s.q_updates() > 300; }, 60)) << learner->err();
+  // Let at least one periodic checkpoint land, then kill the learner between two of them.
+  const std::string ckpt = d + "/out/checkpoints";
+  ASSERT_TRUE(w.WaitFor([&](const auto&) { return fs::exists(ckpt) && !fs::is_empty(ckpt); }, 30));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const wire::LearnerStatus before = w.Latest();
+  learner->Signal(SIGKILL);
+  ASSERT_TRUE(learner->Wait(5));
+  const auto killed_at = Clock::now();
+
+  // The actor keeps running without a learner.
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  ASSERT_TRUE(actor.running()) << actor.err();
+
+  learner = std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out", "--resume"}, sets),
+                                   d + "/learner2.out", d + "/learner2.err");
+  // Resumed from its checkpoint: it reports the restored counts, then trains on past them with
+  // the same actor process, which reconnected on its own.
+  ASSERT_TRUE(w.WaitFor([&](const auto& s) { return s.wall_seconds() > 0 && s.q_updates() > before.q_updates() + 100; }, 60))
+      << learner->err();
+  const std::string log = learner->err();
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(log, m, std::regex("at episode ([0-9]+), ([0-9]+) Q updates"))) << log;
+  const uint64_t restored_updates = std::stoull(m[2]);
+  EXPECT_GT(restored_updates, 0u);
+  EXPECT_LE(restored_updates, before.q_updates());
+  const double lost_fraction = 1.0 - double(restored_updates) / double(before.q_updates());
+  RecordProperty("q_updates_lost", std::to_string(before.q_updates() - restored_updates));
+  RecordProperty("q_updates_lost_fraction", std::to_string(lost_fraction));
+  std::cout << "learner kill -9: " << before.q_updates() - restored_updates << " of " << before.q_updates()
+            << " Q updates lost (checkpoint every 1 s); back to the pre-kill count "
+            << std::chrono::duration<double>(Clock::now() - killed_at).count() << " s after the kill\n";
+  EXPECT_TRUE(actor.running());
+  EXPECT_NE(actor.err().find("first weights"), std::string::npos);
+
+  learner->Signal(SIGTERM);
+  actor.Signal(SIGTERM);
+  ASSERT_TRUE(learner->Wait(60));
+  ASSERT_TRUE(actor.Wait(60));
+  EXPECT_EQ(learner->exit_code(), 0) << learner->err();
+  EXPECT_EQ(actor.exit_code(), 0) << actor.err();
+  fs::remove_all(d);
+}
+
+TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
+  const int domain = 132;
+  const std::string d = TempDir("corrupt");
+  const auto sets = Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=0.5"});
+  StatusWatcher w(domain);
+  {
+    Proc learner(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets), d + "/l.out", d + "/l.err");
+    Proc actor(Cmd({DdqBinary(), "actor"}, sets), d + "/a.out", d + "/a.err");
+    ASSERT_TRUE(w.WaitFor([&](const auto& s) { return s.episodes() > 40; }, 60)) << learner.err();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    learner.Signal(SIGTERM);
+    actor.Signal(SIGTERM);
+    ASSERT_TRUE(learner.Wait(60));
+    ASSERT_TRUE(actor.Wait(60));
+    ASSERT_EQ(learner.exit_code(), 0) << learner.err();
+  }
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(d + "/out/checkpoints")) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 2u);
+  const std::string newest = files.back(), previous = files[files.size() - 2];
+  {
+    std::fstream f(newest, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(std::streamoff(fs::file_size(newest) / 2));
+    f.write("garbage!", 8);
+  }
+  Proc resumed(Cmd({DdqBinary(), "learner", "--out", d + "/out", "--resume", "--json"},
+                   Cmd(sets, {"service.idle_exit_seconds=1"})),
+               d + "/r.out", d + "/r.err");
+  ASSERT_TRUE(resumed.Wait(60 * kSlow));
+  EXPECT_EQ(resumed.exit_code(), 0) << resumed.err();
+  const std::string log = resumed.err();
+  EXPECT_NE(log.find("skipped bad checkpoint " + newest), std::string::npos) << log;
+  EXPECT_NE(log.find("resumed from " + previous), std::string::npos) << log;
+  fs::remove_all(d);
+}
+
+// Two hosts: the learner and the discovery server in one network namespace, an actor in
+// another, joined by a veth pair on 198.51.100.0/24 (TEST-NET-2, never routed off this box).
+TEST(Fault, TwoHostsThroughADiscoveryServer) {
+  const int domain = 133;
+  const std::string tag = std::to_string(getpid() % 100000);
+  const std::string a = "ddqA" + tag, b = "ddqB" + tag;
+  if (testing::Sh("ip netns add " + a + " 2>/dev/null") != 0)
+    GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  struct Cleanup {
+    std::string a, b;
+    ~Cleanup() { testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null"); }
+  } cleanup{a, b};
+  ASSERT_EQ(testing::Sh("ip netns add " + b), 0);
+  const std::string va = "dqa" + tag, vb = "dqb" + tag;
+  ASSERT_EQ(testing::Sh("ip link add " + va + " type veth peer name " + vb + " && ip link set " + va +
+                        " netns " + a + " && ip link set " + vb + " netns " + b + " && ip -n " + a +
+                        " addr add 198.51.100.1/24 dev " + va + " && ip -n " + b +
+                        " addr add 198.51.100.2/24 dev " + vb + " && ip -n " + a + " link set " + va +
+                        " up && ip -n " + b + " link set " + vb + " up && ip -n " + a +
+                        " link set lo up && ip -n " + b + " link set lo up"),
+            0);
+  const std::string d = TempDir("hosts");
+  const std::vector<std::string> cluster = {
+      "dds.profile=cluster", "dds.discovery_server=198.51.100.1:11811", "dds.shared_memory=false",
+      "train.episodes=60"};
+  auto in = [](const std::string& ns, std::vector<std::string> cmd) {
+    cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
+    return cmd;
+  };
+  Proc server(in(a, {"fastdds", "discovery", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}), d + "/s.out",
+              d + "/s.err");
+  Proc learner(in(a, Cmd({DdqBinary(), "learner", "--out", d + "/out", "--json"},
+                         Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.1"})))),
+               d + "/l.out", d + "/l.err");
+  Proc actor(in(b, Cmd({DdqBinary(), "actor", "--json"}, Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.2"})))),
+             d + "/a.out", d + "/a.err");
+  // The learner ends when the actor's 60 episodes have crossed the link.
+  ASSERT_TRUE(learner.Wait(120 * kSlow)) << "no training across the link\nlearner: " << learner.err()
+                                         << "\nactor: " << actor.err() << "\nserver: " << server.out();
+  EXPECT_EQ(learner.exit_code(), 0) << learner.err();
+  const auto j = nlohmann::json::parse(learner.out());
+  EXPECT_EQ(j["episodes"], 60);
+  EXPECT_EQ(j["actors_seen"], 1);
+  EXPECT_GT(j["transitions_inserted"].get<uint64_t>(), 0u);
+  EXPECT_GT(j["q_updates"].get<uint64_t>(), 0u);
+  ASSERT_TRUE(actor.Wait(30 * kSlow)) << actor.err();
+  EXPECT_EQ(actor.exit_code(), 0) << actor.err();
+  const auto ja = nlohmann::json::parse(actor.out());
+  EXPECT_TRUE(ja["learner_finished"].get<bool>());
+  EXPECT_GT(ja["weights_received"].get<uint64_t>(), 1u);
+  server.Signal(SIGTERM);
+  server.Wait(10);
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace ddq
