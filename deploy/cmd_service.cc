@@ -260,7 +260,10 @@ void RegisterTrain(CLI::App& app) {
       }
       if (Child* c = Reap(children)) {
         const bool clean = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
-        if (c->name == "learner" && clean) {
+        // An actor ends cleanly when it hears that the learner has finished; the learner is
+        // still writing its results then.
+        if (clean && c->name != "learner") continue;
+        if (clean) {
           learner_done = true;
         } else {
           failure = c->name + " (pid " + std::to_string(c->pid) + ") " + Describe(c->status);

@@ -10,7 +10,7 @@
 #include "core/dds.h"
 #include "core/run_config.h"
 #include "core/wire_check.h"
-#include "tests/proc_util.h"
+#include "proc_util.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq {

@@ -1,0 +1,124 @@
+// `ddq train`, the main job, as a real process: it runs one learner and N actors to the
+// budget and writes the study's layout; Ctrl-C stops every child with a final checkpoint; a
+// failing child makes it exit non-zero naming the child. Domains 136-139 are this file's.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+#include "proc_util.h"
+
+namespace ddq {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::DdqBinary;
+using testing::Proc;
+
+std::string TempDir(const std::string& name) {
+  const std::string d = (fs::temp_directory_path() / ("ddq_train_" + name + "_" + std::to_string(getpid()))).string();
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::vector<std::string> TrainCmd(const std::string& out, int domain, const std::vector<std::string>& more) {
+  std::vector<std::string> cmd = {DdqBinary(), "train", "--out", out, "--actors", "2", "--json", "--set",
+                                  "dds.domain=" + std::to_string(domain), "run.arenas=4",
+                                  "learner.learning_starts=500", "learner.planning_steps=1",
+                                  "train.eval_episodes=10", "train.progress_seconds=1"};
+  cmd.insert(cmd.end(), more.begin(), more.end());
+  return cmd;
+}
+
+// Processes whose command line mentions `needle` (children left behind).
+int ProcessesMentioning(const std::string& needle) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid()) continue;
+    std::string cmdline = testing::ReadFile(e.path().string() + "/cmdline");
+    for (char& c : cmdline)
+      if (c == '\0') c = ' ';
+    if (cmdline.find(needle) != std::string::npos) ++n;
+  }
+  return n;
+}
+
+TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
+  const std::string d = TempDir("budget");
+  const std::string out = d + "/run";
+  Proc train(TrainCmd(out, 136, {"train.episodes=120", "train.eval_interval=60"}), d + "/t.out", d + "/t.err");
+  ASSERT_TRUE(train.Wait(300));
+  ASSERT_EQ(train.exit_code(), 0) << train.err();
+  const auto j = nlohmann::json::parse(train.out());
+  EXPECT_EQ(j["episodes"], 120);
+  EXPECT_EQ(j["state"], 2);
+  EXPECT_EQ(j["actors"], 2);
+  EXPECT_EQ(j["actors_seen"], 2);
+  EXPECT_EQ(j["batches_invalid"], 0);
+  EXPECT_GT(j["q_updates"].get<uint64_t>(), 0u);
+  EXPECT_EQ(j["eval"]["episode"], 120);
+  for (const char* f : {"config.yaml", "curve.csv", "eval.csv", "final.ddq", "best.ddq", "trajectory.png"})
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  EXPECT_FALSE(fs::is_empty(out + "/checkpoints"));
+  // One progress line format, from the launcher.
+  EXPECT_NE(train.err().find("train: episode "), std::string::npos) << train.err();
+  // The curve has every counted episode; the eval CSV both evaluations.
+  const std::string curve = testing::ReadFile(out + "/curve.csv");
+  EXPECT_EQ(std::count(curve.begin(), curve.end(), '\n'), 121);
+  const std::string eval = testing::ReadFile(out + "/eval.csv");
+  EXPECT_EQ(std::count(eval.begin(), eval.end(), '\n'), 3);
+  EXPECT_EQ(ProcessesMentioning(out), 0);
+  // The final snapshot is a policy `ddq eval` can load.
+  Proc ev({DdqBinary(), "eval", "--snapshot", out + "/final.ddq", "--episodes", "5", "--json"}, d + "/e.out",
+          d + "/e.err");
+  ASSERT_TRUE(ev.Wait(120));
+  EXPECT_EQ(ev.exit_code(), 0) << ev.err();
+  EXPECT_EQ(nlohmann::json::parse(ev.out())["episodes"], 5);
+  fs::remove_all(d);
+}
+
+TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
+  const std::string d = TempDir("sigint");
+  const std::string out = d + "/run";
+  Proc train(TrainCmd(out, 137, {"train.episodes=100000000", "service.checkpoint_seconds=0"}), d + "/t.out",
+             d + "/t.err");
+  // Wait until training is under way (the launcher prints progress lines every second).
+  for (int k = 0; k < 600 && train.err().find("train: episode ") == std::string::npos; ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_NE(train.err().find("train: episode "), std::string::npos) << train.err();
+  EXPECT_FALSE(fs::exists(out + "/checkpoints"));  // none yet: only the final one is asked for
+  train.Signal(SIGINT);
+  ASSERT_TRUE(train.Wait(120)) << train.err();
+  EXPECT_EQ(train.exit_code(), 130) << train.err();
+  ASSERT_TRUE(fs::exists(out + "/checkpoints"));
+  EXPECT_FALSE(fs::is_empty(out + "/checkpoints"));
+  EXPECT_EQ(ProcessesMentioning(out), 0) << "a child outlived the launcher";
+  EXPECT_TRUE(nlohmann::json::parse(train.out())["stopped"].get<bool>());
+  fs::remove_all(d);
+}
+
+TEST(Train, AFailingChildIsNamedAndTheOthersAreStopped) {
+  const std::string d = TempDir("fail");
+  const std::string out = d + "/run";
+  {
+    Proc first(TrainCmd(out, 138, {"train.episodes=40", "train.eval_interval=0"}), d + "/1.out", d + "/1.err");
+    ASSERT_TRUE(first.Wait(300));
+    ASSERT_EQ(first.exit_code(), 0) << first.err();
+  }
+  // Same directory, another learning rate: the learner refuses the checkpoint and exits 2.
+  Proc second(TrainCmd(out, 138, {"train.episodes=80", "learner.learning_rate=0.005"}), d + "/2.out",
+              d + "/2.err");
+  ASSERT_TRUE(second.Wait(120));
+  EXPECT_EQ(second.exit_code(), 1);
+  const std::string err = second.err();
+  EXPECT_NE(err.find("train: learner (pid "), std::string::npos) << err;
+  EXPECT_NE(err.find("exited with code 2"), std::string::npos) << err;
+  EXPECT_NE(err.find("different config"), std::string::npos) << err;
+  EXPECT_EQ(ProcessesMentioning(out), 0);
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace ddq
