@@ -97,24 +97,25 @@ bool PortsFree(int domain, int id) {
 
 }  // namespace
 
-fdds::DataWriterQos WriterQos(Channel c, int depth) {
-  fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
+namespace {
+
+// The channel's shape, on a writer's or a reader's QoS alike.
+template <class Qos>
+void ApplyChannel(Qos& q, Channel c, int depth) {
+  depth = std::max(1, depth);
   q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
   q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = std::max(1, depth);
+  q.history().depth = depth;
   switch (c) {
     case Channel::kTransitions:
       q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
-      q.resource_limits().max_samples = std::max(1, depth);
+      q.resource_limits().max_samples = depth;
       q.resource_limits().max_instances = 1;
-      q.resource_limits().max_samples_per_instance = std::max(1, depth);
-      // write() waits this long for room before it gives up (the actor counts a stall).
-      q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
+      q.resource_limits().max_samples_per_instance = depth;
       break;
     case Channel::kWeights:
       q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-      q.history().depth = 1;
       break;
     case Channel::kEvents:
       break;
@@ -124,33 +125,22 @@ fdds::DataWriterQos WriterQos(Channel c, int depth) {
   }
   // Large samples are not copied into a fixed pool sized from the type's bound.
   q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+}
+
+}  // namespace
+
+fdds::DataWriterQos WriterQos(Channel c, int depth) {
+  fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
+  // Weights: one sample kept for late joiners, whatever the reader keeps.
+  ApplyChannel(q, c, c == Channel::kWeights ? 1 : depth);
+  // write() waits this long for room before it gives up (the actor then retries or counts).
+  if (c == Channel::kTransitions) q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
   return q;
 }
 
 fdds::DataReaderQos ReaderQos(Channel c, int depth) {
   fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
-  q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-  q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
-  q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = std::max(1, depth);
-  switch (c) {
-    case Channel::kTransitions:
-      q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
-      q.resource_limits().max_samples = std::max(1, depth);
-      q.resource_limits().max_instances = 1;
-      q.resource_limits().max_samples_per_instance = std::max(1, depth);
-      break;
-    case Channel::kWeights:
-      q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-      q.history().depth = std::max(1, depth);
-      break;
-    case Channel::kEvents:
-      break;
-    case Channel::kStatus:
-      q.history().depth = 1;
-      break;
-  }
-  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  ApplyChannel(q, c, depth);
   return q;
 }
 

@@ -28,6 +28,7 @@ void PrintMetrics(const nlohmann::json& j, bool json);
 // Registrations, one per file.
 void RegisterArenaCommands(CLI::App& app);  // oracle, render, config
 void RegisterBenchCommands(CLI::App& app);  // bench arena, bench learner
+void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
 void RegisterLearnCommands(CLI::App& app);  // study, eval
 void RegisterServiceCommands(CLI::App& app);  // learner, actor, train
 

@@ -267,6 +267,7 @@ void RegisterBenchCommands(CLI::App& app) {
   bench->require_subcommand(1);
   RegisterBenchArena(bench);
   RegisterBenchLearner(bench);
+  RegisterServiceBenchCommands(bench);  // deploy/cmd_bench_service.cc
 }
 
 }  // namespace ddq::cli

@@ -17,6 +17,7 @@
 #include "core/dds.h"
 #include "core/wire_check.h"
 #include "deploy/cli.h"
+#include "deploy/process.h"
 #include "deploy/signals.h"
 #include "learner/service.h"
 #include "trainingPubSubTypes.h"
@@ -138,28 +139,6 @@ struct Child {
   int status = 0;
 };
 
-// Starts this binary with `args`; its stdout (metrics) goes to `stdout_path`, its log (stderr)
-// stays on ours.
-pid_t Spawn(const std::vector<std::string>& args, const std::string& stdout_path) {
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid < 0) throw std::runtime_error(std::string("fork failed: ") + strerror(errno));
-  if (pid == 0) {
-    // A child never outlives the launcher, even one killed with -9.
-    prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (getppid() != parent) _exit(1);
-    setpgid(0, 0);  // Ctrl-C reaches the launcher only; it stops the children in order
-    const int fd = open(stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) dup2(fd, STDOUT_FILENO), close(fd);
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv("/proc/self/exe", argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
 std::string Describe(int status) {
   if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
   if (WIFSIGNALED(status)) return std::string("was killed by signal ") + strsignal(WTERMSIG(status));
@@ -227,12 +206,12 @@ void RegisterTrain(CLI::App& app) {
     fs::create_directories(*out + "/logs");
     std::vector<Child> children;
     children.push_back({"learner",
-                        Spawn({"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
+                        SpawnSelf({"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
                               *out + "/logs/learner.json"),
                         true});
     for (int i = 0; i < n; ++i)
       children.push_back({"actor " + std::to_string(i),
-                          Spawn({"ddq", "actor", "--config", launch, "--id", std::to_string(i),
+                          SpawnSelf({"ddq", "actor", "--config", launch, "--id", std::to_string(i),
                                  "--actors", std::to_string(n), "--json"},
                                 *out + "/logs/actor" + std::to_string(i) + ".json"),
                           true});
