@@ -71,6 +71,36 @@ void AccumulateWeightGrad(const MatrixX<T>& dy, const MatrixX<T>& x, MatrixX<T>*
   }
 }
 
+// dw = dy x^T, overwritten: AccumulateWeightGrad's product without the accumulation.
+template <typename T>
+void SetWeightGrad(const MatrixX<T>& dy, const MatrixX<T>& x, MatrixX<T>* scratch, MatrixX<T>* dw) {
+  if (dw->rows() < dw->cols()) {
+    scratch->resize(dw->cols(), dw->rows());
+    scratch->noalias() = x * dy.transpose();  // (in, B) (B, out)
+    *dw = scratch->transpose();
+  } else {
+    dw->noalias() = dy * x.transpose();  // (out, B) (B, in)
+  }
+}
+
+// Throws unless `rows` and `other` have `batch` entries and every row is in [0, num_rows).
+void CheckRows(const char* what, const char* noun, std::span<const int> rows, size_t other,
+               Eigen::Index batch, int num_rows) {
+  if (batch == 0) throw std::invalid_argument(std::string(what) + ": empty batch");
+  if (rows.size() != size_t(batch) || other != size_t(batch)) {
+    throw std::invalid_argument(std::string(what) + ": x has " + std::to_string(batch) +
+                                " samples, " + std::to_string(rows.size()) + " " + noun + "s and " +
+                                std::to_string(other) + " values");
+  }
+  for (size_t j = 0; j < rows.size(); ++j) {
+    if (rows[j] < 0 || rows[j] >= num_rows) {
+      throw std::out_of_range(std::string(what) + ": " + noun + " " + std::to_string(rows[j]) +
+                              " of sample " + std::to_string(j) + " is outside [0, " +
+                              std::to_string(num_rows) + ")");
+    }
+  }
+}
+
 }  // namespace
 
 // ---- Linear ----
@@ -259,6 +289,101 @@ void MlpT<T>::Infer(const MatrixX<T>& x, MatrixX<T>* y) const {
   }
   // Only the aliased one-layer case gets here, with the result in scratch[0].
   *y = Eigen::Map<const MatrixX<T>>(in, out_dim(), batch);
+}
+
+template <typename T>
+void MlpT<T>::InferAt(const MatrixX<T>& x, std::span<const int> rows, std::span<T> out) const {
+  if (layers_.empty()) throw std::logic_error("Mlp::InferAt on an empty network");
+  if (x.rows() != in_dim()) {
+    throw std::invalid_argument("Mlp::InferAt: x is " + ShapeString(x.rows(), x.cols()) +
+                                ", expected " + std::to_string(in_dim()) + " rows");
+  }
+  CheckRows("Mlp::InferAt", "row", rows, out.size(), x.cols(), out_dim());
+  // Hidden layers as in Infer (own buffers: InferAt and Infer may interleave on a thread).
+  thread_local std::vector<T> scratch[2], wt_buf;
+  const int num_layers = int(layers_.size());
+  const Eigen::Index batch = x.cols();
+  const T* in = x.data();
+  for (int l = 0; l + 1 < num_layers; ++l) {
+    const LinearT<T>& layer = layers_[l];
+    const Eigen::Map<const MatrixX<T>> in_map(in, layer.in(), batch);
+    std::vector<T>& buf = scratch[l % 2];
+    if (buf.size() < size_t(layer.out() * batch)) buf.resize(size_t(layer.out() * batch));
+    Eigen::Map<MatrixX<T>> h(buf.data(), layer.out(), batch);
+    AffineInto(layer, in_map, /*relu=*/true, h);
+    in = buf.data();
+  }
+  const LinearT<T>& last = layers_.back();
+  const Eigen::Map<const MatrixX<T>> h(in, last.in(), batch);
+  if (wt_buf.size() < size_t(last.w.size())) wt_buf.resize(size_t(last.w.size()));
+  Eigen::Map<MatrixX<T>> wt(wt_buf.data(), last.in(), last.out());
+  wt = last.w.transpose();  // row r of W as a contiguous column
+  for (Eigen::Index j = 0; j < batch; ++j) {
+    const int r = rows[j];
+    out[j] = wt.col(r).dot(h.col(j)) + last.b[r];
+  }
+}
+
+template <typename T>
+T MlpT<T>::TdHuberForwardBackward(const MatrixX<T>& x, std::span<const int> actions,
+                                  std::type_identity_t<std::span<const T>> targets,
+                                  std::type_identity_t<T> delta) {
+  if (layers_.empty()) throw std::logic_error("Mlp::TdHuberForwardBackward on an empty network");
+  if (x.rows() != in_dim()) {
+    throw std::invalid_argument("Mlp::TdHuberForwardBackward: x is " +
+                                ShapeString(x.rows(), x.cols()) + ", expected " +
+                                std::to_string(in_dim()) + " rows");
+  }
+  CheckRows("Mlp::TdHuberForwardBackward", "action", actions, targets.size(), x.cols(), out_dim());
+  batch_ = -1;  // acts_ no longer describe a Forward that Backward could use
+  const int num_layers = int(layers_.size());
+  const Eigen::Index batch = x.cols();
+  // Forward through the hidden layers; acts_[0] (a copy of x) is not needed: x itself is used.
+  for (int l = 0; l + 1 < num_layers; ++l) {
+    AffineForward(layers_[l], l == 0 ? x : acts_[l], /*relu=*/true, &acts_[l + 1]);
+  }
+  const MatrixX<T>& h = num_layers > 1 ? acts_[num_layers - 1] : x;  // output layer's input
+  LinearT<T>& out = layers_.back();
+  out_wt_ = out.w.transpose();
+  out_dwt_.setZero(out.in(), out.out());
+  out.db.setZero();
+  MatrixX<T>* gh = nullptr;  // dL/dh when h is a hidden activation
+  if (num_layers > 1) {
+    gh = &grads_[num_layers - 1];
+    gh->resize(h.rows(), batch);
+  }
+  // Output layer: q = W(a, :) h + b(a) per sample, the Huber loss on q - target, and the
+  // gradient, clamp(r, -delta, delta) / B at the taken action only.
+  const T inv_b = T(1) / T(batch);
+  double sum = 0;
+  for (Eigen::Index j = 0; j < batch; ++j) {
+    const int a = actions[j];
+    const T q = out_wt_.col(a).dot(h.col(j)) + out.b[a];
+    const T r = q - targets[j];
+    const T abs_r = std::abs(r);
+    sum += abs_r <= delta ? T(0.5) * r * r : delta * (abs_r - T(0.5) * delta);
+    const T g = std::clamp(r, -delta, delta) * inv_b;
+    out.db[a] += g;
+    out_dwt_.col(a) += g * h.col(j);
+    if (gh != nullptr) gh->col(j) = g * out_wt_.col(a);
+  }
+  out.dw = out_dwt_.transpose();
+  // Hidden layers: the usual backward pass, gradients overwritten.
+  for (int l = num_layers - 2; l >= 0; --l) {
+    LinearT<T>& layer = layers_[l];
+    MatrixX<T>& g = grads_[l + 1];
+    ReluBackwardInPlace(acts_[l + 1], &g);  // acts_[l + 1] is this layer's ReLU output
+    const MatrixX<T>& in = l == 0 ? x : acts_[l];
+    SetWeightGrad(g, in, &dw_scratch_[l], &layer.dw);
+    layer.db.setZero();
+    AccumulateColumnSum(g, &layer.db);
+    if (l > 0) {
+      MatrixX<T>& gx = grads_[l];
+      gx.resize(in.rows(), batch);
+      gx.noalias() = layer.w.transpose() * g;  // (in, out) (out, B)
+    }
+  }
+  return T(sum / double(batch));
 }
 
 template <typename T>

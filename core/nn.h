@@ -8,8 +8,9 @@
 // Everything is a template on the scalar so the finite-difference tests can run in double;
 // float (`Linear`, `Mlp`) is what the learners use. Both are instantiated in nn.cc.
 //
-// Gradients accumulate (+=) into dw/db until ZeroGrad(), as in PyTorch. Losses return the mean
-// over the batch and write a gradient already divided by the element (or sample) count.
+// Gradients accumulate (+=) into dw/db until ZeroGrad(), as in PyTorch (the fused DQN step,
+// TdHuberForwardBackward, overwrites them instead). Losses return the mean over the batch and
+// write a gradient already divided by the element (or sample) count.
 //
 // Aliasing: an output argument must not be one of the same call's inputs unless the comment
 // says otherwise. Threading: a const Mlp may be used from many threads at once (Infer); the
@@ -118,6 +119,26 @@ class MlpT {
   // thread_local buffers that only grow: no heap allocation once a thread has seen its largest
   // hidden layer x batch, and none for y when its shape already matches. y may alias x.
   void Infer(const MatrixX<T>& x, MatrixX<T>* y) const;
+  // Inference of one output per sample: out[j] = Infer(x)(rows[j], j) for x: (in, B), rows and
+  // out of B entries, rows[j] in [0, out_dim()). The output layer computes only those B values
+  // (a dot product each) instead of the whole (out, B) product. Same threading and allocation
+  // rules as Infer. Throws std::invalid_argument on a size mismatch, std::out_of_range on a row
+  // outside [0, out_dim()).
+  void InferAt(const MatrixX<T>& x, std::span<const int> rows, std::span<T> out) const;
+
+  // The DQN update's forward and backward pass in one: the same result (to rounding) as
+  //   ZeroGrad(); q = Forward(x); l = HuberLoss(q, actions, targets, delta, &g); Backward(g);
+  // i.e. every layer's dw/db is overwritten (not accumulated) with the gradient of the mean
+  // Huber TD loss, which is returned. It uses that dL/dq is non-zero only at the taken actions:
+  // the output layer computes q(actions[j], j) alone (a dot product per sample), and its
+  // backward pass is a rank-one update per sample instead of two (out, B) products.
+  // x: (in, B); actions, targets: B entries. x is read, not copied, and must not be modified
+  // during the call. Afterwards Backward() needs a new Forward() first (std::logic_error).
+  // Throws std::invalid_argument on a size mismatch and std::out_of_range on an action outside
+  // [0, out_dim()), both before anything is modified.
+  T TdHuberForwardBackward(const MatrixX<T>& x, std::span<const int> actions,
+                           std::type_identity_t<std::span<const T>> targets,
+                           std::type_identity_t<T> delta);
 
   // True if `other` has the same layer sizes.
   bool SameShape(const MlpT& other) const { return sizes_ == other.sizes_; }
@@ -147,6 +168,9 @@ class MlpT {
   std::vector<MatrixX<T>> grads_;
   // dw_scratch_[l]: (in, out), dw^T of layer l when it is computed transposed (see nn.cc).
   std::vector<MatrixX<T>> dw_scratch_;
+  // TdHuberForwardBackward: the output layer's W^T (in, out) and dW^T (in, out), so that the
+  // per-sample rows of W and dW are contiguous columns.
+  MatrixX<T> out_wt_, out_dwt_;
   int batch_ = -1;  // B of the last Forward; -1 before the first
 };
 

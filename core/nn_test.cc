@@ -479,6 +479,165 @@ TEST(MlpTest, ClipGradNormScalesToTheMaximum) {
 
 // ---- Losses ----
 
+// ---- Fused DQN paths: InferAt and TdHuberForwardBackward against the generic ones ----
+
+// Actions and targets for a TD batch: targets put the residual q(a, j) - target in both Huber
+// zones (|r| < delta and beyond), and some actions repeat (rank-one updates add up).
+template <typename T>
+void TdBatch(const MatrixX<T>& q, Rng& rng, std::vector<int>* actions, std::vector<T>* targets) {
+  const int batch = int(q.cols());
+  actions->resize(batch);
+  targets->resize(batch);
+  for (int j = 0; j < batch; ++j) {
+    (*actions)[j] = j % 3 == 0 ? 0 : int(rng.Below(uint32_t(q.rows())));
+    const double r = (j % 2 == 0 ? 0.6 : 2.5) * (rng.Uniform() < 0.5 ? -1 : 1);
+    (*targets)[j] = T(double(q((*actions)[j], j)) - r);
+  }
+}
+
+// The generic sequence TdHuberForwardBackward replaces; returns the loss, leaves the gradients.
+template <typename T>
+T GenericTdStep(MlpT<T>& net, const MatrixX<T>& x, const std::vector<int>& actions,
+                const std::vector<T>& targets, T delta) {
+  net.ZeroGrad();
+  const MatrixX<T>& q = net.Forward(x);
+  MatrixX<T> g;
+  const T loss =
+      HuberLoss(q, std::span<const int>(actions), std::span<const T>(targets), delta, &g);
+  net.Backward(g);
+  return loss;
+}
+
+TEST(MlpTest, TdHuberForwardBackwardMatchesTheGenericPath) {
+  // No hidden layer, one (the Q-network's shape) and two.
+  for (const std::vector<int>& sizes :
+       {std::vector<int>{6, 4}, std::vector<int>{6, 9, 5}, std::vector<int>{6, 8, 7, 5}}) {
+    Rng rng(31);
+    MlpT<double> net(sizes, rng);
+    for (auto& layer : net.layers()) layer.b = RandomMatrix(layer.out(), 1, rng, -0.5, 0.5);
+    const MatD x = RandomMatrix(6, 11, rng);
+    MatD q;
+    net.Infer(x, &q);
+    std::vector<int> actions;
+    std::vector<double> targets;
+    TdBatch(q, rng, &actions, &targets);
+    const double expected = GenericTdStep(net, x, actions, targets, 1.0);
+    const std::vector<double> expected_grads = net.FlattenGrads();
+    // Stale gradients are overwritten, not accumulated.
+    for (auto& layer : net.layers()) {
+      layer.dw.setConstant(7);
+      layer.db.setConstant(7);
+    }
+    const double loss = net.TdHuberForwardBackward(x, actions, targets, 1.0);
+    EXPECT_NEAR(loss, expected, 1e-12) << sizes.size();
+    const std::vector<double> grads = net.FlattenGrads();
+    ASSERT_EQ(grads.size(), expected_grads.size());
+    for (size_t i = 0; i < grads.size(); ++i) {
+      EXPECT_NEAR(grads[i], expected_grads[i], 1e-12) << sizes.size() << " grad " << i;
+    }
+    // Backward has no Forward to go back through any more.
+    EXPECT_THROW(net.Backward(MatD::Zero(sizes.back(), 11)), std::logic_error);
+  }
+}
+
+TEST(MlpTest, TdHuberForwardBackwardMatchesFiniteDifferences) {
+  Rng rng(32);
+  MlpT<double> net({5, 8, 4}, rng);
+  for (auto& layer : net.layers()) layer.b = RandomMatrix(layer.out(), 1, rng, -0.5, 0.5);
+  const MatD x = RandomMatrix(5, 9, rng);
+  ASSERT_GT(MinAbsHiddenPreactivation(net, x), 1e-4) << "pick another seed: input near a kink";
+  MatD q;
+  net.Infer(x, &q);
+  std::vector<int> actions;
+  std::vector<double> targets;
+  TdBatch(q, rng, &actions, &targets);
+  net.TdHuberForwardBackward(x, actions, targets, 1.0);
+  const std::vector<double> grads = net.FlattenGrads();
+  std::vector<double> params = net.FlattenParams();
+  auto loss_at_params = [&] {
+    net.UnflattenParams(params);
+    MatD qv;
+    net.Infer(x, &qv);
+    return HuberLoss(qv, std::span<const int>(actions), std::span<const double>(targets), 1.0,
+                     nullptr);
+  };
+  for (size_t i = 0; i < params.size(); ++i) {
+    ExpectClose(grads[i], NumericDerivative(loss_at_params, &params[i]),
+                "param " + std::to_string(i));
+  }
+}
+
+TEST(MlpTest, TdHuberForwardBackwardInFloatMatchesTheGenericPath) {
+  Rng rng(33);
+  Mlp net({30, 64, 17}, rng);
+  const Eigen::MatrixXf x = RandomMatrix(30, 64, rng).cast<float>();
+  Eigen::MatrixXf q;
+  net.Infer(x, &q);
+  std::vector<int> actions;
+  std::vector<float> targets;
+  TdBatch(q, rng, &actions, &targets);
+  const float expected = GenericTdStep(net, x, actions, targets, 1.0f);
+  const std::vector<float> expected_grads = net.FlattenGrads();
+  const float loss = net.TdHuberForwardBackward(x, actions, targets, 1.0f);
+  EXPECT_NEAR(loss, expected, 1e-5f * std::abs(expected));
+  const std::vector<float> grads = net.FlattenGrads();
+  double max_abs = 0;
+  for (float g : expected_grads) max_abs = std::max(max_abs, double(std::abs(g)));
+  for (size_t i = 0; i < grads.size(); ++i) {
+    EXPECT_NEAR(grads[i], expected_grads[i], 1e-5 * max_abs) << i;
+  }
+  // Deterministic: the same call gives the same bits.
+  EXPECT_EQ(net.TdHuberForwardBackward(x, actions, targets, 1.0f), loss);
+  EXPECT_EQ(net.FlattenGrads(), grads);
+}
+
+TEST(MlpTest, TdHuberForwardBackwardRejectsBadInputUntouched) {
+  Rng rng(34);
+  Mlp net({4, 6, 3}, rng);
+  const Eigen::MatrixXf x = RandomMatrix(4, 2, rng).cast<float>();
+  net.ZeroGrad();
+  const std::vector<float> targets = {0.0f, 1.0f};
+  EXPECT_THROW(net.TdHuberForwardBackward(x, std::vector<int>{0, 3}, targets, 1.0f),
+               std::out_of_range);
+  EXPECT_THROW(net.TdHuberForwardBackward(x, std::vector<int>{-1, 0}, targets, 1.0f),
+               std::out_of_range);
+  EXPECT_THROW(net.TdHuberForwardBackward(x, std::vector<int>{0}, targets, 1.0f),
+               std::invalid_argument);
+  EXPECT_THROW(net.TdHuberForwardBackward(Eigen::MatrixXf::Zero(5, 2), std::vector<int>{0, 1},
+                                          targets, 1.0f),
+               std::invalid_argument);
+  for (float g : net.FlattenGrads()) EXPECT_EQ(g, 0.0f);
+}
+
+TEST(MlpTest, InferAtMatchesInfer) {
+  for (const std::vector<int>& sizes :
+       {std::vector<int>{30, 17}, std::vector<int>{30, 64, 17}, std::vector<int>{30, 16, 8, 5}}) {
+    Rng rng(35);
+    Mlp net(sizes, rng);
+    for (auto& layer : net.layers()) layer.b = RandomMatrix(layer.out(), 1, rng).cast<float>();
+    for (int batch : {1, 7, 64}) {
+      const Eigen::MatrixXf x = RandomMatrix(30, batch, rng).cast<float>();
+      Eigen::MatrixXf q;
+      net.Infer(x, &q);
+      std::vector<int> rows(batch);
+      for (int& r : rows) r = int(rng.Below(uint32_t(sizes.back())));
+      std::vector<float> out(batch);
+      net.InferAt(x, rows, out);
+      for (int j = 0; j < batch; ++j) {
+        EXPECT_NEAR(out[j], q(rows[j], j), 1e-5f * (1 + std::abs(q(rows[j], j)))) << j;
+      }
+    }
+  }
+  Rng rng(36);
+  const Mlp net({3, 4, 2}, rng);
+  const Eigen::MatrixXf x = Eigen::MatrixXf::Ones(3, 2);
+  std::vector<float> out(2);
+  EXPECT_THROW(net.InferAt(x, std::vector<int>{0, 2}, out), std::out_of_range);
+  EXPECT_THROW(net.InferAt(x, std::vector<int>{0}, out), std::invalid_argument);
+  EXPECT_THROW(net.InferAt(Eigen::MatrixXf::Ones(2, 2), std::vector<int>{0, 1}, out),
+               std::invalid_argument);
+}
+
 TEST(HuberLossTest, ElementwiseValueAndGradientInBothZones) {
   const double delta = 1.0;
   MatD pred(2, 4);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -11,15 +12,29 @@ namespace {
 constexpr float kStateVersion = 1;
 constexpr int kHeaderSize = 5;  // version + four 16-bit chunks of t
 
-// Applies one Adam update to a parameter block p with gradient g and moments m, v.
+// Applies one Adam update to a parameter block p with gradient g and moments m, v, n values.
 // alpha = lr sqrt(1 - b2^t) / (1 - b1^t) and eps_hat = eps sqrt(1 - b2^t) fold both bias
 // corrections into two scalars (Kingma & Ba, end of §2): alpha m / (sqrt(v) + eps_hat) is
 // algebraically lr m_hat / (sqrt(v_hat) + eps), with two fewer operations per parameter.
-template <typename M>  // Eigen::MatrixXf or Eigen::VectorXf
-void AdamUpdate(M& p, const M& g, M& m, M& v, float b1, float b2, float alpha, float eps_hat) {
-  m.array() = b1 * m.array() + (1 - b1) * g.array();
-  v.array() = b2 * v.array() + (1 - b2) * g.array().square();
-  p.array() -= alpha * m.array() / (v.array().sqrt() + eps_hat);
+//
+// Moments that decay below the smallest normal float are set to 0: a parameter whose gradient
+// stays 0 (an input feature that is always 0, a dead ReLU unit) has m shrink by b1 and v by b2
+// every step, and once they are subnormal every step through them costs a microcode assist per
+// vector (measured: the whole Q update at two thirds of its speed). Their contribution to the
+// step, below alpha 1.2e-38 / eps_hat, is far under the rounding of any parameter.
+//
+// Eigen array expressions rather than a plain loop: without -fno-math-errno the compiler does
+// not vectorise a loop that calls std::sqrt (5x slower here).
+void AdamUpdate(float* p_data, const float* g_data, float* m_data, float* v_data, Eigen::Index n,
+                float b1, float b2, float alpha, float eps_hat) {
+  constexpr float kMinNormal = std::numeric_limits<float>::min();
+  Eigen::Map<Eigen::ArrayXf> p(p_data, n), m(m_data, n), v(v_data, n);
+  const Eigen::Map<const Eigen::ArrayXf> g(g_data, n);
+  m = b1 * m + (1 - b1) * g;
+  m = (m.abs() < kMinNormal).select(0.0f, m);
+  v = b2 * v + (1 - b2) * g.square();
+  v = (v < kMinNormal).select(0.0f, v);
+  p -= alpha * m / (v.sqrt() + eps_hat);
 }
 
 }  // namespace
@@ -75,8 +90,10 @@ void Adam::Step(nn::Mlp& net) {
   for (size_t l = 0; l < moments_.size(); ++l) {
     nn::Linear& layer = net.layers()[l];
     AdamMoments& s = moments_[l];
-    AdamUpdate(layer.w, layer.dw, s.m_w, s.v_w, b1, b2, alpha, eps_hat);
-    AdamUpdate(layer.b, layer.db, s.m_b, s.v_b, b1, b2, alpha, eps_hat);
+    AdamUpdate(layer.w.data(), layer.dw.data(), s.m_w.data(), s.v_w.data(), layer.w.size(), b1, b2,
+               alpha, eps_hat);
+    AdamUpdate(layer.b.data(), layer.db.data(), s.m_b.data(), s.v_b.data(), layer.b.size(), b1, b2,
+               alpha, eps_hat);
   }
 }
 

@@ -103,6 +103,36 @@ TEST(AdamTest, FirstStepIsLearningRateTimesSignOfGradient) {
   EXPECT_EQ(adam.steps(), 1u);
 }
 
+TEST(AdamTest, MomentsOfAZeroGradientDecayToZeroNotToSubnormals) {
+  // A parameter whose gradient turns 0 for good (an input that is always 0, a dead ReLU) has
+  // its moments decay geometrically; they must end at exactly 0 without passing through the
+  // subnormal floats, which cost a microcode assist per vector operation.
+  Rng rng(9);
+  nn::Mlp net({3, 2}, rng);
+  Adam adam(net, {.learning_rate = 0.01, .beta1 = 0.5, .beta2 = 0.5});
+  auto set_grad = [&](float g) {
+    net.layers()[0].dw.setConstant(g);
+    net.layers()[0].db.setConstant(-g);
+  };
+  set_grad(1e-3f);
+  adam.Step(net);
+  set_grad(0);
+  std::vector<float> frozen;
+  for (int step = 0; step < 400; ++step) {
+    adam.Step(net);
+    const std::vector<float> state = adam.ExportState();
+    for (size_t i = 5; i < state.size(); ++i) {
+      ASSERT_FALSE(std::fpclassify(state[i]) == FP_SUBNORMAL) << "step " << step << " at " << i;
+    }
+    if (frozen.empty() && state.back() == 0) frozen = net.FlattenParams();
+  }
+  const std::vector<float> state = adam.ExportState();
+  for (size_t i = 5; i < state.size(); ++i) EXPECT_EQ(state[i], 0.0f) << i;
+  // Once the moments are 0 the parameters stay put.
+  ASSERT_FALSE(frozen.empty());
+  EXPECT_EQ(net.FlattenParams(), frozen);
+}
+
 TEST(AdamTest, LearningRateCanChange) {
   Rng rng(4);
   nn::Mlp net({2, 2}, rng);

@@ -27,26 +27,36 @@ void ToMatrix(const float* data, int n, Eigen::MatrixXf* m) {
 float QLearner::Update(const Batch& b) {
   const int n = b.size();
   // 1. TD targets from the target network: y = r + gamma (1 - terminal) Q_target(s', a*),
-  //    a* = argmax of the online net (double DQN) or of the target net.
+  //    a* = argmax of the online net (double DQN) or of the target net. With double DQN only
+  //    Q_target(s'_j, a*_j) is needed, one output per sample (InferAt).
   ToMatrix(b.next_obs.data(), n, &s_next_);
-  target_.Infer(s_next_, &q_next_target_);
-  if (def_.double_dqn) q_.Infer(s_next_, &q_next_online_);
-  const Eigen::MatrixXf& chooser = def_.double_dqn ? q_next_online_ : q_next_target_;
+  a_next_.resize(n);
+  q_next_.resize(n);
+  auto argmax = [&](const Eigen::MatrixXf& q) {
+    for (int j = 0; j < n; ++j) {
+      Eigen::Index best;
+      q.col(j).maxCoeff(&best);
+      a_next_[j] = int(best);
+    }
+  };
+  if (def_.double_dqn) {
+    q_.Infer(s_next_, &q_next_online_);
+    argmax(q_next_online_);
+    target_.InferAt(s_next_, a_next_, q_next_);
+  } else {
+    target_.Infer(s_next_, &q_next_target_);
+    argmax(q_next_target_);
+    for (int j = 0; j < n; ++j) q_next_[j] = q_next_target_(a_next_[j], j);
+  }
   y_.resize(n);
   const float gamma = float(def_.discount);
-  for (int j = 0; j < n; ++j) {
-    Eigen::Index best;
-    chooser.col(j).maxCoeff(&best);
-    y_[j] = b.reward[j] + gamma * (1.0f - b.terminal[j]) * q_next_target_(best, j);
-  }
-  // 2. Huber loss on Q(s, a) and its gradient.
+  for (int j = 0; j < n; ++j) y_[j] = b.reward[j] + gamma * (1.0f - b.terminal[j]) * q_next_[j];
+  // 2. Huber loss on Q(s, a), its gradient and the backward pass in one (the same as Forward,
+  //    HuberLoss, ZeroGrad, Backward; see Mlp::TdHuberForwardBackward).
   ToMatrix(b.obs.data(), n, &s_);
-  const Eigen::MatrixXf& q = q_.Forward(s_);
-  const float loss = nn::HuberLoss(q, std::span<const int>(b.action), std::span<const float>(y_),
-                                   float(def_.huber_delta), &grad_);
-  // 3. Backward, clip, step.
-  q_.ZeroGrad();
-  q_.Backward(grad_);
+  const float loss = q_.TdHuberForwardBackward(s_, std::span<const int>(b.action),
+                                               std::span<const float>(y_), float(def_.huber_delta));
+  // 3. Clip, step.
   nn::ClipGradNorm(q_, float(def_.grad_clip));
   opt_.Step(q_);
   // 4. Hard target sync.

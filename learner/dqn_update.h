@@ -40,7 +40,9 @@ class QLearner {
   Adam opt_;
   uint64_t updates_ = 0;
   // Workspaces, reused across updates of the same batch size.
-  Eigen::MatrixXf s_, s_next_, q_next_target_, q_next_online_, grad_;
+  Eigen::MatrixXf s_, s_next_, q_next_target_, q_next_online_;
+  std::vector<int> a_next_;    // a* per sample
+  std::vector<float> q_next_;  // Q_target(s', a*) per sample
   std::vector<float> y_;
 };
 
