@@ -77,7 +77,7 @@ void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("max_policy_lag", d.max_policy_lag, 1, 2000000000,
           "batches acted on weights older than this many updates are dropped");
   v.Field("publish_interval", d.publish_interval, 1, 100000000,
-          "Q updates between weight publications");
+          "learner Learn calls (1 direct + K planning Q updates each) between weight publications");
   v.Field("history_depth", d.history_depth, 1, 100000,
           "transition batches buffered per writer and reader (flow control)");
   v.Field("checkpoint_seconds", d.checkpoint_seconds, 0.0, 1e7,

@@ -45,7 +45,8 @@ struct ServiceDef {
                                   // trainer's: updates_per_step * batch / (3 * run.arenas))
   int insert_slack = 1024;        // transitions inserts may run ahead of that ratio
   int max_policy_lag = 2000;      // batches acted on weights older than this (updates) are dropped
-  int publish_interval = 25;      // Q updates between weight publications
+  int publish_interval = 25;      // Learn calls (1 direct + K planning Q updates each) between
+                                  // weight publications
   int history_depth = 8;          // transition batches buffered per writer/reader (flow control)
   double checkpoint_seconds = 60;  // wall seconds between learner checkpoints (0 = only at exit)
   double status_seconds = 0.25;   // seconds between learner status samples
