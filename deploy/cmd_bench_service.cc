@@ -409,7 +409,10 @@ void RegisterBenchBroadcast(CLI::App* bench) {
           if (!counted && reader.matched() > 0) counted = true, ready.fetch_add(1);
           if (!counted && Seconds(t0, Clock::now()) > 20)
             throw std::runtime_error("no publisher after 20 s");
-          if (!reader.Wait(0.05)) continue;
+          // Poll as an actor does between decision steps (8 arenas take ~0.2 ms). Fast DDS
+          // 2.9's wait_for_unread_message sometimes sleeps its whole timeout although a
+          // sample is there, which would measure the wait, not the delivery.
+          std::this_thread::sleep_for(std::chrono::microseconds(100));
           while (reader.Take(&w)) {
             const auto taken = Clock::now();
             if (!CheckWeights(w, net.sizes()).empty()) {
