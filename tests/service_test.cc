@@ -101,7 +101,10 @@ TEST(Service, ActorEpsilonSpreadsApeXStyle) {
 
 // Garbage on every topic: the learner and the actor drop and count it, and keep working.
 TEST(Service, RoguePublisherIsDroppedAndCounted) {
-  const DdqConfig cfg = SmallConfig(121, 1000000);
+  DdqConfig cfg = SmallConfig(121, 1000000);
+  // Take every batch off the wire at once: the rogue's must not queue behind the real actor's
+  // while a slow (sanitizer) learner works through the samples-per-insert budget.
+  cfg.service.samples_per_insert = 0.5;
   const std::string dir = TempDir("service_rogue");
   ServiceLearner learner(cfg, dir);
   std::atomic<bool> stop_learner{false}, stop_actor{false};
@@ -121,6 +124,19 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
       seen = k;
     });
   });
+  // Whatever fails below, both threads are stopped and joined (actor first).
+  struct Joiner {
+    std::atomic<bool>& stop_a;
+    std::thread& a;
+    std::atomic<bool>& stop_l;
+    std::thread& l;
+    ~Joiner() {
+      stop_a = true;
+      if (a.joinable()) a.join();
+      stop_l = true;
+      if (l.joinable()) l.join();
+    }
+  } joiner{stop_actor, actor_thread, stop_learner, learner_thread};
   auto actor_counters = [&] {
     std::lock_guard<std::mutex> lock(mu);
     return seen;
@@ -139,7 +155,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
                                                                    dds::Channel::kEvents, 16);
   dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> sw(rogue, dds::kStatusTopic,
                                                                     dds::Channel::kStatus);
-  ASSERT_TRUE(WaitFor([&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0; }, 10));
+  ASSERT_TRUE(WaitFor([&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0; }, 30));
 
   // Five malformed transition batches, each wrong in another way.
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -171,7 +187,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   bogus.state(9);
   ASSERT_TRUE(sw.Write(bogus));
 
-  ASSERT_TRUE(WaitFor([&] { return learner_status().batches_invalid() >= 5; }, 10));
+  ASSERT_TRUE(WaitFor([&] { return learner_status().batches_invalid() >= 5; }, 30));
   // The learner is still training on the real actor's data.
   const uint64_t updates = learner_status().q_updates();
   EXPECT_TRUE(WaitFor([&] { return learner_status().q_updates() > updates + 50; }, 30));
