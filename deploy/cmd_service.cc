@@ -256,6 +256,10 @@ void RegisterTrain(CLI::App& app) {
                                                episodes_at_start));
       }
     }
+    // The last progress line, however short the run.
+    if (have_status)
+      spdlog::info("train: {}", ProgressLine(last, std::chrono::duration<double>(Clock::now() - t0).count(),
+                                             episodes_at_start));
     // The learner writes its final checkpoint when it gets SIGTERM; actors just stop.
     StopAll(children, 30.0);
     for (const Child& c : children)
