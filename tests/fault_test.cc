@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <regex>
 
+#include "checkpoint.pb.h"
 #include "core/dds.h"
+#include "core/snapshot_io.h"
 #include "core/run_config.h"
 #include "core/wire_check.h"
 #include "proc_util.h"
@@ -146,10 +148,16 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   const std::string ckpt = d + "/out/checkpoints";
   ASSERT_TRUE(w.WaitFor([&](const auto&) { return fs::exists(ckpt) && !fs::is_empty(ckpt); }, 30));
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const wire::LearnerStatus before = w.Latest();
   learner->Signal(SIGKILL);
   ASSERT_TRUE(learner->Wait(5));
   const auto killed_at = Clock::now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const wire::LearnerStatus before = w.Latest();  // the last status it got out
+  // What a resume must start from: the newest checkpoint on disk at the kill.
+  const auto on_disk = LoadLatestGoodCheckpoint(ckpt, "checkpoint");
+  ASSERT_TRUE(on_disk.has_value());
+  pb::Checkpoint saved;
+  ASSERT_TRUE(saved.ParseFromString(on_disk->payload));
 
   // The actor keeps running without a learner.
   std::this_thread::sleep_for(std::chrono::seconds(3));
@@ -166,11 +174,12 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   ASSERT_TRUE(std::regex_search(log, m, std::regex("at episode ([0-9]+), ([0-9]+) Q updates"))) << log;
   const uint64_t restored_updates = std::stoull(m[2]);
   EXPECT_GT(restored_updates, 0u);
-  EXPECT_LE(restored_updates, before.q_updates());
-  const double lost_fraction = 1.0 - double(restored_updates) / double(before.q_updates());
-  RecordProperty("q_updates_lost", std::to_string(before.q_updates() - restored_updates));
-  RecordProperty("q_updates_lost_fraction", std::to_string(lost_fraction));
-  std::cout << "learner kill -9: " << before.q_updates() - restored_updates << " of " << before.q_updates()
+  EXPECT_EQ(restored_updates, saved.q_updates());
+  // The last status may be up to one status period older than the checkpoint.
+  const uint64_t lost = before.q_updates() > restored_updates ? before.q_updates() - restored_updates : 0;
+  RecordProperty("q_updates_lost", std::to_string(lost));
+  RecordProperty("q_updates_lost_fraction", std::to_string(double(lost) / double(before.q_updates())));
+  std::cout << "learner kill -9: " << lost << " of " << before.q_updates()
             << " Q updates lost (checkpoint every 1 s); back to the pre-kill count "
             << std::chrono::duration<double>(Clock::now() - killed_at).count() << " s after the kill\n";
   EXPECT_TRUE(actor.running());
