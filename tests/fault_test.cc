@@ -260,7 +260,9 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
     cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
     return cmd;
   };
-  Proc server(in(a, {"fastdds", "discovery", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}), d + "/s.out",
+  // The server binary itself, not the `fastdds discovery` wrapper: the wrapper would leave its
+  // child running when it is signalled (ip netns exec execs, so the pid is the server's).
+  Proc server(in(a, {"fast-discovery-server", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}), d + "/s.out",
               d + "/s.err");
   Proc learner(in(a, Cmd({DdqBinary(), "learner", "--out", d + "/out", "--json"},
                          Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.1"})))),
@@ -282,7 +284,7 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   EXPECT_TRUE(ja["learner_finished"].get<bool>());
   EXPECT_GT(ja["weights_received"].get<uint64_t>(), 1u);
   server.Signal(SIGTERM);
-  server.Wait(10);
+  EXPECT_TRUE(server.Wait(10)) << "the discovery server did not stop";
   fs::remove_all(d);
 }
 
