@@ -23,9 +23,7 @@ double ActorEpsilon(const DdqConfig& cfg, int id, int num_actors, uint64_t globa
   const double spread = num_actors > 1 ? double(id) / double(num_actors - 1) : 0.0;
   const double exponent = 1.0 + s.epsilon_alpha * spread;
   if (s.epsilon == "apex") return std::pow(s.epsilon_base, exponent);
-  const LearnerDef& l = cfg.learner;
-  const double frac = std::min(1.0, double(global_episodes) / l.epsilon_decay_episodes);
-  return std::pow(l.epsilon_start + (l.epsilon_end - l.epsilon_start) * frac, exponent);
+  return std::pow(LinearEpsilon(cfg.learner, global_episodes), exponent);
 }
 
 struct Actor::Impl {

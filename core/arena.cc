@@ -289,6 +289,11 @@ Vec2 ActionAcceleration(const ArenaDef& def, int action) {
   return {mag * std::cos(th), mag * std::sin(th)};
 }
 
+float DistanceReward(const ArenaDef& def, float d) {
+  const float bonus = d <= float(def.reach_tolerance) ? float(def.hold_bonus) : 0.0f;
+  return -float(def.distance_weight) * d + bonus;
+}
+
 Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action) {
   const float dt = float(def.decision_dt);
   const Vec2 a = ActionAcceleration(def, action);
@@ -326,8 +331,9 @@ bool Arena::Step(const int* actions, float* rewards) {
   }
   const Assignment as = EuclideanAssignment(m.Positions(), m.layout.targets);
   for (int i = 0; i < kNumRobots; ++i) {
-    rewards[i] = -float(d.distance_weight) * as.distance[i] - m.penalty[i];
-    m.stats.total_reward += rewards[i];
+    const float paper = -float(d.distance_weight) * as.distance[i] - m.penalty[i];
+    m.stats.total_reward += paper;
+    rewards[i] = DistanceReward(d, as.distance[i]) - m.penalty[i];
   }
   ++m.step;
   m.stats.steps = m.step;

@@ -90,6 +90,10 @@ void LidarScan(const ArenaDef& def, const std::array<Obb, kNumBoxes + kNumObstac
 // The acceleration vector (m/s^2) of a discrete action: 0 is zero, k >= 1 points at
 // angle 2 pi (k-1) / action_directions.
 Vec2 ActionAcceleration(const ArenaDef& def, int action);
+// The distance part of a robot's learning signal at distance d (metres) from its assigned
+// target: -distance_weight * d, plus hold_bonus when d is within reach_tolerance. The arena and
+// the structured world model both use this, so imagined rewards match real ones.
+float DistanceReward(const ArenaDef& def, float d);
 // The velocity model: damp, add a dt, clamp to max_speed, then the first-order low-pass.
 Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action);
 

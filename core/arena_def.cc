@@ -64,6 +64,9 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
           "per new robot-obstacle contact (not in the paper)");
   v.Field("wall_collision_penalty", d.wall_collision_penalty, 0.0, 100.0,
           "per new robot-wall contact (not in the paper)");
+  v.Field("hold_bonus", d.hold_bonus, 0.0, 100.0,
+          "learning-signal bonus per step a robot ends within reach_tolerance of its assigned "
+          "target (not in the paper; episode rewards reported stay the paper's)");
 }
 
 void ValidateArenaDef(const ArenaDef& d) {

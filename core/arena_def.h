@@ -65,6 +65,10 @@ struct ArenaDef {
   double object_collision_penalty = 1.0; // per new robot-box contact
   double obstacle_collision_penalty = 1.0; // per new robot-obstacle contact (not in the paper)
   double wall_collision_penalty = 0.0;   // per new robot-wall contact (not in the paper)
+  // Learning signal only (not in the paper): added to a robot's reward for every step it ends
+  // within reach_tolerance of its assigned target. Episode totals (EpisodeStats) stay the
+  // paper's reward, so curves remain comparable with Fig. 13.
+  double hold_bonus = 0.0;
 
   int NumActions() const { return 1 + action_directions * action_magnitudes; }
   double SubstepDt() const { return decision_dt / substeps; }

@@ -245,6 +245,28 @@ TEST(Arena, RewardIsNegativeAssignedDistance) {
   EXPECT_FALSE(arena.Achieved());
 }
 
+TEST(Arena, HoldBonusRewardsOnlyRobotsWithinToleranceAndStaysOutOfEpisodeTotals) {
+  ArenaDef d = DefaultArenaDef();
+  d.hold_bonus = 0.75;
+  Arena arena(d);
+  // Robot 0 sits on its target, robot 1 just inside the tolerance, robot 2 just outside it.
+  const Layout base = OpenLayout(kApart);
+  const float tol = float(d.reach_tolerance);
+  const std::array<Vec2, kNumRobots> at = {base.targets[0], base.targets[1] + Vec2{0, tol - 0.01f},
+                                           base.targets[2] + Vec2{0, tol + 0.01f}};
+  arena.Reset(OpenLayout(at), 1);
+  float r[kNumRobots];
+  const int still[kNumRobots] = {0, 0, 0};
+  arena.Step(still, r);
+  EXPECT_NEAR(r[0], 0.75f, 1e-4f);
+  EXPECT_NEAR(r[1], 0.75f - (tol - 0.01f), 1e-4f);
+  EXPECT_NEAR(r[2], -(tol + 0.01f), 1e-4f);
+  EXPECT_NEAR(DistanceReward(d, tol + 0.01f), r[2], 1e-4f);
+  EXPECT_NEAR(DistanceReward(d, tol - 0.01f), r[1], 1e-4f);
+  // The episode total is the paper's reward: distances only.
+  EXPECT_NEAR(arena.stats().total_reward, -(tol - 0.01f) - (tol + 0.01f), 1e-4);
+}
+
 TEST(Arena, SuccessNeedsEveryTargetHeldAtTheEnd) {
   ArenaDef d = DefaultArenaDef();
   d.episode_steps = 3;

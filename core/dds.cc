@@ -123,6 +123,10 @@ void ApplyChannel(Qos& q, Channel c, int depth) {
       q.history().depth = 1;
       break;
   }
+  // No data sharing: Fast DDS would put the bounded types (episodes, status) in per-endpoint
+  // /dev/shm segments that a killed process never removes. The shared-memory transport still
+  // carries them between processes on one host.
+  q.data_sharing().off();
   // Large samples are not copied into a fixed pool sized from the type's bound.
   q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
 }

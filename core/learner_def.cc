@@ -1,5 +1,7 @@
 #include "core/learner_def.h"
 
+#include <algorithm>
+
 namespace ddq {
 
 void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
@@ -65,6 +67,11 @@ void ValidateLearnerDef(const LearnerDef& d) {
     throw ConfigError("config key 'learner.min_log_std' must be below 'learner.max_log_std'");
   if (d.learning_starts < d.batch_size)
     throw ConfigError("config key 'learner.learning_starts' must be at least 'learner.batch_size'");
+}
+
+double LinearEpsilon(const LearnerDef& l, uint64_t episodes) {
+  const double frac = std::min(1.0, double(episodes) / l.epsilon_decay_episodes);
+  return l.epsilon_start + (l.epsilon_end - l.epsilon_start) * frac;
 }
 
 }  // namespace ddq

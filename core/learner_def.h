@@ -45,6 +45,11 @@ struct LearnerDef {
 
 void VisitLearnerDef(LearnerDef& def, FieldVisitor& v);
 
+// The linear exploration schedule: epsilon_start falling to epsilon_end over
+// epsilon_decay_episodes, then flat. The synchronous trainer, the service learner and the
+// actors all read it from here.
+double LinearEpsilon(const LearnerDef& def, uint64_t episodes);
+
 // A training run's budget, evaluation and checkpoint cadence (YAML section `train`).
 struct TrainDef {
   int episodes = 20000;            // episode budget (all arenas together)

@@ -1,5 +1,7 @@
 #include "learner/dqn_update.h"
 
+#include "core/q_policy.h"
+
 #include <algorithm>
 #include <cstring>
 
@@ -65,25 +67,12 @@ float QLearner::Update(const Batch& b) {
 }
 
 void QLearner::Greedy(const float* obs, int n, int* actions) const {
-  thread_local Eigen::MatrixXf x, qv;
-  ToMatrix(obs, n, &x);
-  q_.Infer(x, &qv);
-  for (int j = 0; j < n; ++j) {
-    Eigen::Index best;
-    qv.col(j).maxCoeff(&best);
-    actions[j] = int(best);
-  }
+  GreedyActions(q_, obs, n, actions);
 }
 
 void QLearner::EpsilonGreedy(const float* obs, int n, double epsilon, Rng& rng,
                              int* actions) const {
-  Greedy(obs, n, actions);
-  // Two draws per robot whatever the outcome, so the stream does not depend on the network.
-  for (int j = 0; j < n; ++j) {
-    const bool explore = rng.Uniform() < epsilon;
-    const int random = int(rng.Below(uint32_t(num_actions_)));
-    if (explore) actions[j] = random;
-  }
+  EpsilonGreedyActions(q_, obs, n, epsilon, rng, actions);
 }
 
 }  // namespace ddq

@@ -38,10 +38,14 @@ TEST(DynaQ, PlanningStepsZeroIsExactlyDqn) {
 }
 
 TEST(DynaQ, DistanceRewardFromObsMatchesTheArena) {
-  const ArenaDef d = DefaultArenaDef();
+  ArenaDef d = DefaultArenaDef();
+  // A tolerance wide enough that random play often earns the hold bonus, so both sides of it
+  // are compared.
+  d.hold_bonus = 0.5;
+  d.reach_tolerance = 0.3;
   Arena arena(d);
   Rng rng(8);
-  int checked = 0;
+  int checked = 0, held = 0;
   for (int e = 0; e < 20; ++e) {
     arena.Reset(MixSeed(9, uint64_t(e)));
     for (int s = 0; s < 35; ++s) {
@@ -59,10 +63,12 @@ TEST(DynaQ, DistanceRewardFromObsMatchesTheArena) {
       for (int i = 0; i < kNumRobots; ++i) {
         EXPECT_NEAR(DistanceRewardFromObs(d, obs + i * kObsDim), r[i], 2e-4f);
         ++checked;
+        held += r[i] > 0.5f - 0.3f ? 1 : 0;
       }
     }
   }
   EXPECT_GT(checked, 1000);
+  EXPECT_GT(held, 20);
 }
 
 TEST(DynaQ, StructuredModelLearnsOwnMotion) {

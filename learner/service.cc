@@ -70,11 +70,7 @@ struct ServiceLearner::Impl {
     return Counted() - double(learn_calls) * unit / spi <= double(cfg.service.insert_slack);
   }
 
-  double Epsilon() const {
-    const LearnerDef& l = cfg.learner;
-    const double frac = std::min(1.0, double(episodes) / l.epsilon_decay_episodes);
-    return l.epsilon_start + (l.epsilon_end - l.epsilon_start) * frac;
-  }
+  double Epsilon() const { return LinearEpsilon(cfg.learner, uint64_t(episodes)); }
 
   void Publish() {
     version = std::max(version + 1, NowMillis() << 20);

@@ -23,11 +23,7 @@ SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
       agent_(cfg.arena, cfg.learner, cfg.run.seed),
       actions_(size_t(cfg.run.arenas) * kNumRobots) {}
 
-double SyncTrainer::Epsilon() const {
-  const LearnerDef& l = cfg_.learner;
-  const double frac = std::min(1.0, double(episodes_) / l.epsilon_decay_episodes);
-  return l.epsilon_start + (l.epsilon_end - l.epsilon_start) * frac;
-}
+double SyncTrainer::Epsilon() const { return LinearEpsilon(cfg_.learner, uint64_t(episodes_)); }
 
 void SyncTrainer::Step() {
   const int m = vec_.size();

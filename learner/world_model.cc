@@ -62,7 +62,7 @@ float DistanceRewardFromObs(const ArenaDef& arena, const float* obs) {
   // Robot 0 here is the observing robot; robots 1-2 are the others, at R relative to it. The
   // offset of target j from robot k is G_j - R_k.
   const Assignment as = AssignmentFromObs(obs);
-  return -float(arena.distance_weight) * as.distance[0] * float(arena.position_scale);
+  return DistanceReward(arena, as.distance[0] * float(arena.position_scale));
 }
 
 WorldModel::WorldModel(const ArenaDef& arena, const LearnerDef& def, Rng& init_rng)

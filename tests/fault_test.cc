@@ -89,6 +89,20 @@ double FirstWeightsMillis(const std::string& log) {
   return std::regex_search(log, m, re) ? std::stod(m[1]) : -1;
 }
 
+// A process killed with -9 leaves its shared-memory transport segments in /dev/shm; enough of
+// them (hundreds, after many local runs) made a later participant abort on a dead owner's
+// mutex. Fast DDS's own tool removes the segments no live process holds, before and after
+// these tests.
+class ShmZombieCleaner : public ::testing::Environment {
+ public:
+  void SetUp() override { Clean(); }
+  void TearDown() override { Clean(); }
+
+ private:
+  static void Clean() { testing::Sh("command -v fastdds >/dev/null 2>&1 && fastdds shm clean >/dev/null 2>&1"); }
+};
+const auto* const kShmCleaner = ::testing::AddGlobalTestEnvironment(new ShmZombieCleaner);
+
 TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
   const int domain = 130;
   const std::string d = TempDir("actor");
