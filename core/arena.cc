@@ -333,11 +333,12 @@ bool Arena::Step(const int* actions, float* rewards) {
   for (int i = 0; i < kNumRobots; ++i) {
     const float paper = -float(d.distance_weight) * as.distance[i] - m.penalty[i];
     m.stats.total_reward += paper;
-    rewards[i] = DistanceReward(d, as.distance[i]) - m.penalty[i];
+    rewards[i] = DistanceReward(d, as.distance[i]) - float(d.penalty_scale) * m.penalty[i];
   }
   ++m.step;
   m.stats.steps = m.step;
   m.stats.final_distance = as.total;
+  m.stats.worst_final_distance = *std::max_element(as.distance.begin(), as.distance.end());
   if (m.step >= d.episode_steps) m.stats.achieved = Achieved();
   return m.step >= d.episode_steps;
 }

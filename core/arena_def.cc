@@ -67,6 +67,9 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
   v.Field("hold_bonus", d.hold_bonus, 0.0, 100.0,
           "learning-signal bonus per step a robot ends within reach_tolerance of its assigned "
           "target (not in the paper; episode rewards reported stay the paper's)");
+  v.Field("penalty_scale", d.penalty_scale, 0.0, 100.0,
+          "learning-signal multiplier on the collision penalties (not in the paper; episode "
+          "rewards reported use the unscaled penalties)");
 }
 
 void ValidateArenaDef(const ArenaDef& d) {

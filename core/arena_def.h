@@ -68,7 +68,10 @@ struct ArenaDef {
   // Learning signal only (not in the paper): added to a robot's reward for every step it ends
   // within reach_tolerance of its assigned target. Episode totals (EpisodeStats) stay the
   // paper's reward, so curves remain comparable with Fig. 13.
-  double hold_bonus = 0.0;
+  double hold_bonus = 1.0;
+  // Learning signal only (not in the paper): the collision penalties are multiplied by this in
+  // the reward the learner sees; episode totals keep the paper's unscaled penalties.
+  double penalty_scale = 3.0;
 
   int NumActions() const { return 1 + action_directions * action_magnitudes; }
   double SubstepDt() const { return decision_dt / substeps; }

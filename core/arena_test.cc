@@ -82,6 +82,7 @@ TEST(Arena, AnalyticLidarAgreesWithBox2dOnRandomLayouts) {
 
 TEST(Arena, OneScriptedBumpIsOneCollision) {
   ArenaDef d = DefaultArenaDef();
+  d.penalty_scale = 1.0;  // the paper's -1 (PenaltyScale... checks the scaled signal)
   Arena arena(d);
   // Robot 0 starts 0.3 m left of the box face and drives into it, then keeps pushing.
   arena.Reset(OpenLayout({Vec2{1.41f, 1.5f}, Vec2{2.0f, 0.5f}, Vec2{3.0f, 1.0f}}), 1);
@@ -115,7 +116,9 @@ TEST(Arena, OneScriptedBumpIsOneCollision) {
 }
 
 TEST(Arena, RobotRobotBumpCountsOnceAndChargesBoth) {
-  Arena arena(DefaultArenaDef());
+  ArenaDef d = DefaultArenaDef();
+  d.penalty_scale = 1.0;  // the paper's -1 to each robot
+  Arena arena(d);
   arena.Reset(OpenLayout({Vec2{0.6f, 2.5f}, Vec2{1.0f, 2.5f}, Vec2{3.0f, 1.0f}}), 1);
   float r[kNumRobots];
   float total_penalty[2] = {0, 0};
@@ -132,6 +135,27 @@ TEST(Arena, RobotRobotBumpCountsOnceAndChargesBoth) {
   EXPECT_EQ(arena.stats().agent_collisions, 1);
   EXPECT_NEAR(total_penalty[0], 1.0f, 1e-5f);
   EXPECT_NEAR(total_penalty[1], 1.0f, 1e-5f);
+}
+
+TEST(Arena, PenaltyScaleChangesTheLearningSignalNotTheEpisodeTotal) {
+  ArenaDef d = DefaultArenaDef();
+  d.penalty_scale = 3.0;
+  Arena arena(d);
+  arena.Reset(OpenLayout({Vec2{0.6f, 2.5f}, Vec2{1.0f, 2.5f}, Vec2{3.0f, 1.0f}}), 1);
+  float r[kNumRobots];
+  double distances = 0, signal_penalty = 0;
+  for (int s = 0; s < 10; ++s) {
+    const int act[kNumRobots] = {Toward(0), 0, 0};
+    arena.Step(act, r);
+    const Assignment as = arena.CurrentAssignment();
+    for (int i = 0; i < kNumRobots; ++i) {
+      distances += as.distance[i];
+      signal_penalty += -as.distance[i] - r[i];
+    }
+  }
+  ASSERT_EQ(arena.stats().agent_collisions, 1);
+  EXPECT_NEAR(signal_penalty, 3.0 * 2.0, 1e-4);                      // both robots, scaled
+  EXPECT_NEAR(arena.stats().total_reward, -distances - 2.0, 1e-3);  // the paper's -1 each
 }
 
 TEST(Arena, NoTunnellingAtTopSpeed) {

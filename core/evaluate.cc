@@ -1,5 +1,8 @@
 #include "core/evaluate.h"
 
+#include <fstream>
+#include <stdexcept>
+
 #include "core/rng.h"
 
 namespace ddq {
@@ -46,6 +49,20 @@ std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controlle
   Arena arena(def);
   for (uint64_t seed : seeds) out.push_back(PlayEpisode(arena, controller, seed));
   return out;
+}
+
+void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& eps) {
+  std::ofstream out(path);
+  out << "index,seed,achieved,total_reward,agent_collisions,object_collisions,"
+         "obstacle_collisions,wall_collisions,final_distance,worst_final_distance\n";
+  for (size_t k = 0; k < eps.size(); ++k) {
+    const EpisodeStats& e = eps[k];
+    out << k << ',' << e.seed << ',' << (e.achieved ? 1 : 0) << ',' << e.total_reward << ','
+        << e.agent_collisions << ',' << e.object_collisions << ',' << e.obstacle_collisions << ','
+        << e.wall_collisions << ',' << e.final_distance << ',' << e.worst_final_distance << '\n';
+  }
+  out.flush();
+  if (!out) throw std::runtime_error("cannot write the episodes CSV " + path);
 }
 
 EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes) {

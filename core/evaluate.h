@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/arena.h"
@@ -43,6 +44,11 @@ EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed);
 // Runs one episode per seed, in order.
 std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
                                       const std::vector<uint64_t>& seeds);
+
+// One row per episode (index, seed, achieved, total_reward, the four collision counts,
+// final_distance, worst_final_distance); throws std::runtime_error naming the file when it
+// cannot be written.
+void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& episodes);
 
 // Episodes on EvalSeed(0..n-1).
 EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes);

@@ -6,9 +6,14 @@ namespace ddq {
 
 void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
   v.Field("algorithm", d.algorithm, {"ddq", "dqn"}, "ddq (Deep Dyna-Q) or dqn (the baseline)");
-  v.Field("q_hidden", d.q_hidden, 1, 4096, "hidden neurons of the Q-network (paper: 64)");
+  v.Field("q_hidden", d.q_hidden, 1, 4096, "hidden neurons of the Q-network (paper: 64; the default 128 reaches a better formation, docs/LEARNING.md)");
   v.Field("learning_rate", d.learning_rate, 1e-6, 1.0,
           "Adam step size of the Q-network (paper: 0.01)");
+  v.Field("learning_rate_end", d.learning_rate_end, 1e-6, 1.0,
+          "Q-network step size at the end of its decay");
+  v.Field("learning_rate_decay_episodes", d.learning_rate_decay_episodes, 0, 100000000,
+          "episodes over which the Q-network step size falls linearly to learning_rate_end "
+          "(0 = constant learning_rate)");
   v.Field("discount", d.discount, 0.0, 0.9999, "discount rate gamma (paper: 0.9)");
   v.Field("batch_size", d.batch_size, 1, 65536, "transitions per Q update");
   v.Field("replay_capacity", d.replay_capacity, 1, 100000000, "real transitions kept");
@@ -67,6 +72,12 @@ void ValidateLearnerDef(const LearnerDef& d) {
     throw ConfigError("config key 'learner.min_log_std' must be below 'learner.max_log_std'");
   if (d.learning_starts < d.batch_size)
     throw ConfigError("config key 'learner.learning_starts' must be at least 'learner.batch_size'");
+}
+
+double QLearningRate(const LearnerDef& l, uint64_t episodes) {
+  if (l.learning_rate_decay_episodes <= 0) return l.learning_rate;
+  const double frac = std::min(1.0, double(episodes) / l.learning_rate_decay_episodes);
+  return l.learning_rate + (l.learning_rate_end - l.learning_rate) * frac;
 }
 
 double LinearEpsilon(const LearnerDef& l, uint64_t episodes) {

@@ -12,8 +12,11 @@ namespace ddq {
 struct LearnerDef {
   std::string algorithm = "ddq";  // "ddq" (Deep Dyna-Q) or "dqn" (the baseline)
   // --- Q-network (paper Fig. 8: 30 -> 64 -> |A|), shared by the three robots ---
-  int q_hidden = 64;                  // neurons in the one hidden layer
+  int q_hidden = 128;                 // neurons in the one hidden layer (paper: 64; docs/LEARNING.md)
   double learning_rate = 0.001;       // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
+  // Optional linear decay of the Q-network's step size, by episodes (0 = constant).
+  double learning_rate_end = 0.0001;  // step size once the decay is over
+  int learning_rate_decay_episodes = 0;
   double discount = 0.9;              // gamma (paper's best: 0.9)
   int batch_size = 64;                // transitions per Q update
   int replay_capacity = 100000;       // real transitions kept (each robot's step is one)
@@ -49,6 +52,9 @@ void VisitLearnerDef(LearnerDef& def, FieldVisitor& v);
 // epsilon_decay_episodes, then flat. The synchronous trainer, the service learner and the
 // actors all read it from here.
 double LinearEpsilon(const LearnerDef& def, uint64_t episodes);
+// The Q-network's step size after `episodes`: learning_rate, falling linearly to
+// learning_rate_end over learning_rate_decay_episodes when that is not 0.
+double QLearningRate(const LearnerDef& def, uint64_t episodes);
 
 // A training run's budget, evaluation and checkpoint cadence (YAML section `train`).
 struct TrainDef {

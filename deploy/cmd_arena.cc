@@ -3,11 +3,14 @@
 
 #include <chrono>
 #include <iostream>
+#include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "core/oracle.h"
 #include "core/render.h"
 #include "deploy/cli.h"
+#include "learner/trainer.h"
 
 namespace ddq::cli {
 namespace {
@@ -48,6 +51,7 @@ void RegisterRender(CLI::App& app) {
     uint64_t seed = 1;
     std::string policy = "oracle";
     std::string out = "episode.png";
+    std::string snapshot;
   };
   auto args = std::make_shared<Args>();
   AddConfigOptions(cmd, opts.get());
@@ -55,10 +59,19 @@ void RegisterRender(CLI::App& app) {
   cmd->add_option("--policy", args->policy, "who drives the robots")
       ->check(CLI::IsMember({"random", "oracle"}));
   cmd->add_option("--out", args->out, "PNG file to write");
+  cmd->add_option("--snapshot", args->snapshot,
+                  "drive with this snapshot's greedy policy, in the arena it was trained in "
+                  "(instead of --policy); `ddq eval --episodes-csv` lists evaluation seeds");
   cmd->callback([opts, args] {
-    const DdqConfig cfg = Load(*opts);
+    DdqConfig cfg = Load(*opts);
     std::unique_ptr<Controller> ctl;
-    if (args->policy == "oracle") {
+    std::optional<LoadedPolicy> policy;
+    if (!args->snapshot.empty()) {
+      policy = LoadPolicy(args->snapshot);
+      cfg.arena = policy->config.arena;
+      ctl = std::make_unique<GreedyController>(*policy->q);
+      args->policy = "greedy (" + std::filesystem::path(args->snapshot).filename().string() + ")";
+    } else if (args->policy == "oracle") {
       ctl = std::make_unique<Oracle>(cfg.arena, cfg.oracle);
     } else {
       ctl = std::make_unique<RandomController>(args->seed);

@@ -22,6 +22,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <numeric>
@@ -359,6 +360,7 @@ void RegisterBenchIngest(CLI::App* bench) {
 
 struct ReceiverResult {
   std::vector<double> latency_ms, load_ms;  // write -> swapped in; take -> swapped in
+  std::vector<int> late_versions;           // versions that arrived more than 5 ms after write
   uint64_t received = 0, rejected = 0;
   std::string error;
 };
@@ -427,6 +429,7 @@ void RegisterBenchBroadcast(CLI::App* bench) {
             const int64_t at = written[size_t(newest)].load(std::memory_order_acquire);
             if (newest > uint64_t(kWarmup) && at > 0) {
               r.latency_ms.push_back(1e-6 * double(swapped.time_since_epoch().count() - at));
+              if (r.latency_ms.back() > 5.0) r.late_versions.push_back(int(newest));
               r.load_ms.push_back(1e3 * Seconds(taken, swapped));
             }
           }
@@ -437,7 +440,7 @@ void RegisterBenchBroadcast(CLI::App* bench) {
       }
     };
     static_assert(std::is_same_v<Clock::duration, std::chrono::nanoseconds>);
-    std::vector<double> prep_us;
+    std::vector<double> prep_us, write_ms;
     {
       dds::Participant p(cfg.dds, "ddq-bench-weights");
       dds::Writer<wire::Weights, wire::WeightsPubSubType> writer(p, dds::kWeightsTopic,
@@ -460,7 +463,9 @@ void RegisterBenchBroadcast(CLI::App* bench) {
         if (v > kWarmup) prep_us.push_back(1e6 * Seconds(p0, p1));
         written[size_t(v)].store(Clock::now().time_since_epoch().count(),
                                  std::memory_order_release);
+        const auto w0 = Clock::now();
         writer.Write(w);
+        if (v > kWarmup) write_ms.push_back(1e3 * Seconds(w0, Clock::now()));
         SleepUnless(*interval_ms / 1e3, signal_stop);
       }
       // Receivers have a second to take the last sample.
@@ -479,8 +484,16 @@ void RegisterBenchBroadcast(CLI::App* bench) {
       load.insert(load.end(), r.load_ms.begin(), r.load_ms.end());
       received += r.received, rejected += r.rejected;
     }
+    // A version late at every receiver points at the writer's side; late at one, at a reader.
+    std::map<int, int> late_at;
+    for (const ReceiverResult& r : results)
+      for (int v : r.late_versions) ++late_at[v];
+    int late_everywhere = 0;
+    for (const auto& [v, n] : late_at) late_everywhere += n == *actors ? 1 : 0;
     nlohmann::json j = {
         {"p50_ms", Percentile(all, 0.5)},
+        {"late_versions", late_at.size()},
+        {"late_at_every_receiver", late_everywhere},
         {"p99_ms", Percentile(all, 0.99)},
         {"max_ms", all.empty() ? 0.0 : *std::max_element(all.begin(), all.end())},
         {"mean_ms",
@@ -491,6 +504,9 @@ void RegisterBenchBroadcast(CLI::App* bench) {
         {"rejected", rejected},
         {"validate_and_load_p50_ms", Percentile(load, 0.5)},
         {"publish_prep_p50_us", Percentile(prep_us, 0.5)},
+        // How long write() itself took: a late delivery that starts here is the writer's.
+        {"write_p99_ms", Percentile(write_ms, 0.99)},
+        {"write_max_ms", write_ms.empty() ? 0.0 : *std::max_element(write_ms.begin(), write_ms.end())},
         {"actors", *actors},
         {"interval_ms", *interval_ms},
         {"layer_sizes", sizes},

@@ -83,13 +83,21 @@ void RegisterEval(CLI::App& app) {
   auto snapshot = std::make_shared<std::string>();
   auto episodes = std::make_shared<int>(100);
   auto json = std::make_shared<bool>(false);
+  auto csv = std::make_shared<std::string>();
   cmd->add_option("--snapshot", *snapshot, "snapshot file (.ddq)")->required();
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
-  cmd->callback([snapshot, episodes, json] {
+  cmd->add_option("--episodes-csv", *csv,
+                  "also write one row per evaluation episode (index, seed, achieved, reward, "
+                  "collisions, final distances) to this CSV file");
+  cmd->callback([snapshot, episodes, json, csv] {
     const LoadedPolicy p = LoadPolicy(*snapshot);
     GreedyController greedy(*p.q);
-    const EvalMetrics m = Evaluate(p.config.arena, greedy, *episodes);
+    std::vector<uint64_t> seeds;
+    for (int k = 0; k < *episodes; ++k) seeds.push_back(EvalSeed(k));
+    const std::vector<EpisodeStats> eps = RunEpisodes(p.config.arena, greedy, seeds);
+    if (!csv->empty()) WriteEpisodesCsv(*csv, eps);
+    const EvalMetrics m = Summarise(eps);
     nlohmann::json j = ToJson(m);
     j["snapshot"] = *snapshot;
     j["algorithm"] = p.snapshot.algorithm();

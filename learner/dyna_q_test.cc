@@ -72,7 +72,8 @@ TEST(DynaQ, DistanceRewardFromObsMatchesTheArena) {
 }
 
 TEST(DynaQ, StructuredModelLearnsOwnMotion) {
-  const ArenaDef d = DefaultArenaDef();
+  ArenaDef d = DefaultArenaDef();
+  d.penalty_scale = 1.0;  // the paper's -1 per contact, the scale the bounds below were set at
   LearnerDef def;
   def.model_hidden = 64;
   DynaQAgent agent(d, def, 3);

@@ -312,6 +312,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
       busy = true;
     }
     if (s.LearnAllowed()) {
+      s.agent.q().optimizer().set_learning_rate(QLearningRate(s.cfg.learner, uint64_t(s.episodes)));
       s.agent.Learn(s.Epsilon());
       ++s.learn_calls;
       if (s.learn_calls % uint64_t(sv.publish_interval) == 0) s.Publish();

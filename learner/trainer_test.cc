@@ -40,6 +40,21 @@ TEST(Trainer, EpsilonFallsLinearlyToItsFloor) {
   EXPECT_NEAR(t.Epsilon(), 0.1, 1e-12);
 }
 
+TEST(Trainer, LearningRateDecaysLinearlyWhenAsked) {
+  DdqConfig cfg = Config(8, {"learner.learning_rate=0.001", "learner.learning_rate_end=0.0002",
+                             "learner.learning_rate_decay_episodes=8"});
+  EXPECT_DOUBLE_EQ(QLearningRate(cfg.learner, 0), 0.001);
+  EXPECT_NEAR(QLearningRate(cfg.learner, 4), 0.0006, 1e-12);
+  EXPECT_NEAR(QLearningRate(cfg.learner, 100), 0.0002, 1e-12);
+  SyncTrainer t(cfg, "");
+  t.Run(nullptr, nullptr);  // the optimizer follows the schedule
+  EXPECT_LT(t.agent().q().optimizer().learning_rate(), 0.001);
+  EXPECT_GE(t.agent().q().optimizer().learning_rate(), 0.0002);
+  // 0 decay episodes: constant.
+  cfg.learner.learning_rate_decay_episodes = 0;
+  EXPECT_DOUBLE_EQ(QLearningRate(cfg.learner, 1000), 0.001);
+}
+
 TEST(Trainer, ResumeIsBitExact) {
   // Unbroken: 48 episodes.
   SyncTrainer whole(Config(48), "");
