@@ -19,3 +19,11 @@ arena:
   lowpass_time_constant: 0.2  # §5.2: nominal model 1/(0.2 s + 1)
   agent_collision_penalty: 1.0   # §3.1
   object_collision_penalty: 1.0  # §3.1
+  # Not in the paper, left at their defaults here (docs/LEARNING.md measures them): the
+  # learner's signal adds hold_bonus (1) per step a robot is within reach of its target and
+  # scales the penalties by penalty_scale (3). Reported rewards stay the paper's. Set
+  # hold_bonus: 0 and penalty_scale: 1 for the paper's signal.
+learner:
+  discount: 0.9           # §4.3: the best discount rate
+  # q_hidden: 64          # Fig. 8: the paper's 30 -> 64 -> |A|; the default 128 reaches a
+                          # better formation (docs/LEARNING.md)

@@ -225,8 +225,9 @@ void RegisterBenchLearner(CLI::App* bench) {
     FillReplay(cfg.arena, agent, 20000, cfg.run.seed);
     Rng rng(3);
     Batch b64, b256, mb;
-    // Q updates: sample excluded, so the figure is the update itself (30 -> 64 -> 9, target
-    // network, double DQN, Huber, clip, Adam).
+    // Q updates: sample excluded, so the figure is the update itself (30 -> q_hidden -> |A|,
+    // target network, double DQN, Huber, clip, Adam). The reference update is
+    // 30 -> 64 -> 9: --set learner.q_hidden=64 arena.action_magnitudes=1.
     agent.replay().Sample(64, rng, &b64);
     agent.replay().Sample(256, rng, &b256);
     agent.replay().Sample(cfg.learner.model_batch_size, rng, &mb);
@@ -254,6 +255,7 @@ void RegisterBenchLearner(CLI::App* bench) {
                         {"gemm_gflops", gflops},
                         {"q_update_gflops_b64", q_gflops},
                         {"q_update_fraction_of_gemm", q_gflops / gflops},
+                        {"q_layer_sizes", agent.q().q().sizes()},
                         {"model_batch_size", cfg.learner.model_batch_size},
                         {"model", cfg.learner.model}};
     PrintMetrics(j, opts->json);

@@ -361,6 +361,7 @@ void RegisterBenchIngest(CLI::App* bench) {
 struct ReceiverResult {
   std::vector<double> latency_ms, load_ms;  // write -> swapped in; take -> swapped in
   std::vector<int> late_versions;           // versions that arrived more than 5 ms after write
+  std::vector<std::pair<int64_t, int64_t>> spans;  // every delivery's (write, swapped-in) times, ns
   uint64_t received = 0, rejected = 0;
   std::string error;
 };
@@ -429,6 +430,7 @@ void RegisterBenchBroadcast(CLI::App* bench) {
             const int64_t at = written[size_t(newest)].load(std::memory_order_acquire);
             if (newest > uint64_t(kWarmup) && at > 0) {
               r.latency_ms.push_back(1e-6 * double(swapped.time_since_epoch().count() - at));
+              r.spans.emplace_back(at, swapped.time_since_epoch().count());
               if (r.latency_ms.back() > 5.0) r.late_versions.push_back(int(newest));
               r.load_ms.push_back(1e3 * Seconds(taken, swapped));
             }
@@ -440,13 +442,27 @@ void RegisterBenchBroadcast(CLI::App* bench) {
       }
     };
     static_assert(std::is_same_v<Clock::duration, std::chrono::nanoseconds>);
-    std::vector<double> prep_us, write_ms;
+    std::vector<double> prep_us, write_ms, probe_over_ms;
+    std::vector<std::pair<int64_t, int64_t>> stalls;  // (start, end) ns of the probe's late sleeps
     {
       dds::Participant p(cfg.dds, "ddq-bench-weights");
       dds::Writer<wire::Weights, wire::WeightsPubSubType> writer(p, dds::kWeightsTopic,
                                                                  dds::Channel::kWeights);
       std::vector<std::thread> threads;
       for (int i = 0; i < *actors; ++i) threads.emplace_back(receiver, i);
+      // The machine's own scheduling noise, measured in the same run: a thread that only
+      // sleeps 1 ms at a time and notes every wake-up more than 2 ms late. A delivery late
+      // across such a stall was held up by the host, not by DDS.
+      threads.emplace_back([&] {
+        while (!stop.load()) {
+          const auto a = Clock::now();
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
+          const auto b = Clock::now();
+          const double over_ms = 1e3 * Seconds(a, b) - 1.0;
+          probe_over_ms.push_back(over_ms);
+          if (over_ms > 2.0) stalls.emplace_back(a.time_since_epoch().count(), b.time_since_epoch().count());
+        }
+      });
       const auto t0 = Clock::now();
       while ((ready.load() < *actors || writer.matched() < *actors) && !signal_stop->load() &&
              Seconds(t0, Clock::now()) < 20)
@@ -490,10 +506,30 @@ void RegisterBenchBroadcast(CLI::App* bench) {
       for (int v : r.late_versions) ++late_at[v];
     int late_everywhere = 0;
     for (const auto& [v, n] : late_at) late_everywhere += n == *actors ? 1 : 0;
+    size_t late = 0, late_in_stall = 0;
+    std::vector<double> clear;  // latencies of deliveries no host stall overlapped
+    for (const ReceiverResult& r : results)
+      for (const auto& [w0, w1] : r.spans) {
+        const bool in_stall = std::any_of(stalls.begin(), stalls.end(),
+                                          [&](const auto& st) { return st.first < w1 && w0 < st.second; });
+        const double ms = 1e-6 * double(w1 - w0);
+        if (!in_stall) clear.push_back(ms);
+        if (ms > 5.0) ++late, late_in_stall += in_stall ? 1 : 0;
+      }
+    size_t stalls_over_5ms = 0;
+    for (double o : probe_over_ms) stalls_over_5ms += o > 5.0 ? 1 : 0;
     nlohmann::json j = {
         {"p50_ms", Percentile(all, 0.5)},
         {"late_versions", late_at.size()},
         {"late_at_every_receiver", late_everywhere},
+        {"late_deliveries", late},
+        {"late_during_host_stall", late_in_stall},
+        {"p99_ms_outside_host_stalls", Percentile(clear, 0.99)},
+        {"deliveries_outside_host_stalls", clear.size()},
+        {"host_sleep_overshoot_p99_ms", Percentile(probe_over_ms, 0.99)},
+        {"host_sleep_overshoot_max_ms",
+         probe_over_ms.empty() ? 0.0 : *std::max_element(probe_over_ms.begin(), probe_over_ms.end())},
+        {"host_stalls_over_5ms", stalls_over_5ms},
         {"p99_ms", Percentile(all, 0.99)},
         {"max_ms", all.empty() ? 0.0 : *std::max_element(all.begin(), all.end())},
         {"mean_ms",
