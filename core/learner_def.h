@@ -18,7 +18,7 @@ struct LearnerDef {
   double learning_rate_end = 0.0001;  // step size once the decay is over
   int learning_rate_decay_episodes = 0;
   double discount = 0.9;              // gamma (paper's best: 0.9)
-  int batch_size = 64;                // transitions per Q update
+  int batch_size = 128;               // transitions per Q update (steadier than 64: docs/LEARNING.md)
   int replay_capacity = 100000;       // real transitions kept (each robot's step is one)
   int learning_starts = 2000;         // real transitions before the first update
   int updates_per_step = 1;           // direct Q updates per environment step (of all arenas)

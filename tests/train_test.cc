@@ -71,11 +71,39 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   EXPECT_EQ(std::count(eval.begin(), eval.end(), '\n'), 3);
   EXPECT_EQ(ProcessesMentioning(out), 0);
   // The final snapshot is a policy `ddq eval` can load.
-  Proc ev({DdqBinary(), "eval", "--snapshot", out + "/final.ddq", "--episodes", "5", "--json"}, d + "/e.out",
-          d + "/e.err");
+  Proc ev({DdqBinary(), "eval", "--snapshot", out + "/final.ddq", "--episodes", "5", "--json", "--episodes-csv",
+           d + "/eps.csv"},
+          d + "/e.out", d + "/e.err");
   ASSERT_TRUE(ev.Wait(120));
   EXPECT_EQ(ev.exit_code(), 0) << ev.err();
-  EXPECT_EQ(nlohmann::json::parse(ev.out())["episodes"], 5);
+  const auto summary = nlohmann::json::parse(ev.out());
+  EXPECT_EQ(summary["episodes"], 5);
+  // One CSV row per episode; the rows add up to the summary.
+  std::ifstream csv(d + "/eps.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("index,seed,achieved,total_reward,", 0), 0u) << line;
+  int rows = 0, achieved = 0;
+  std::string first_seed;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 10u) << line;
+    if (rows == 0) first_seed = f[1];
+    achieved += std::stoi(f[2]);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 5);
+  EXPECT_NEAR(summary["achievement_rate"].get<double>(), achieved / 5.0, 1e-9);
+  // ddq render drives a listed episode with the snapshot.
+  Proc render({DdqBinary(), "render", "--snapshot", out + "/final.ddq", "--seed", first_seed, "--out",
+               d + "/ep.png", "--json"},
+              d + "/r.out", d + "/r.err");
+  ASSERT_TRUE(render.Wait(60));
+  EXPECT_EQ(render.exit_code(), 0) << render.err();
+  EXPECT_EQ(nlohmann::json::parse(render.out())["seed"].get<uint64_t>(), std::stoull(first_seed));
+  EXPECT_TRUE(fs::exists(d + "/ep.png"));
   fs::remove_all(d);
 }
 
