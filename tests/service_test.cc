@@ -71,9 +71,9 @@ TEST(Service, LearnerAndActorTrainOverDds) {
   EXPECT_EQ(s.batches_lost(), 0u);
   EXPECT_GT(s.q_updates(), 100u);
   EXPECT_GT(s.planning_updates(), 0u);
-  // The samples-per-insert gate: never above the synchronous trainer's ratio (64 / 12 here),
+  // The samples-per-insert gate: never above the synchronous trainer's ratio (batch / 12 here),
   // and close to it once the run is going.
-  const double target = 64.0 / (3 * 4);
+  const double target = double(cfg.learner.batch_size) / (3 * 4);
   EXPECT_LE(s.samples_per_insert(), target * 1.001);
   EXPECT_GT(s.samples_per_insert(), target * 0.5);
   // The actor swapped in new weights as the learner published them.

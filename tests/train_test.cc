@@ -117,11 +117,18 @@ TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ASSERT_NE(train.err().find("train: episode "), std::string::npos) << train.err();
   EXPECT_FALSE(fs::exists(out + "/checkpoints"));  // none yet: only the final one is asked for
+  // Twice within a second, as `timeout` delivers it (to the command, then to its process
+  // group): one stop, not an abort that would leave the children without their final
+  // checkpoint. (50 ms apart, so the two are never merged into one pending signal.)
+  train.Signal(SIGINT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
   train.Signal(SIGINT);
   ASSERT_TRUE(train.Wait(120)) << train.err();
   EXPECT_EQ(train.exit_code(), 130) << train.err();
   ASSERT_TRUE(fs::exists(out + "/checkpoints"));
   EXPECT_FALSE(fs::is_empty(out + "/checkpoints"));
+  EXPECT_TRUE(fs::exists(out + "/final.ddq")) << train.err();
+  EXPECT_TRUE(fs::exists(out + "/curve.csv"));
   EXPECT_EQ(ProcessesMentioning(out), 0) << "a child outlived the launcher";
   EXPECT_TRUE(nlohmann::json::parse(train.out())["stopped"].get<bool>());
   fs::remove_all(d);
