@@ -59,7 +59,7 @@ learner:
   learning_rate_end: 0.0001  # Q-network step size at the end of its decay
   learning_rate_decay_episodes: 0  # episodes over which the Q-network step size falls linearly to learning_rate_end (0 = constant learning_rate)
   discount: 0.9  # discount rate gamma (paper: 0.9)
-  batch_size: 64  # transitions per Q update
+  batch_size: 128  # transitions per Q update
   replay_capacity: 100000  # real transitions kept
   learning_starts: 2000  # real transitions before the first update
   updates_per_step: 1  # direct Q updates per environment step
