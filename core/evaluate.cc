@@ -65,10 +65,14 @@ void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& 
   if (!out) throw std::runtime_error("cannot write the episodes CSV " + path);
 }
 
-EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes) {
+std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller, int episodes) {
   std::vector<uint64_t> seeds;
   for (int k = 0; k < episodes; ++k) seeds.push_back(EvalSeed(k));
-  return Summarise(RunEpisodes(def, controller, seeds));
+  return RunEpisodes(def, controller, seeds);
+}
+
+EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes) {
+  return Summarise(EvaluationEpisodes(def, controller, episodes));
 }
 
 RandomController::RandomController(uint64_t seed) {

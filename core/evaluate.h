@@ -50,7 +50,10 @@ std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controlle
 // cannot be written.
 void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& episodes);
 
-// Episodes on EvalSeed(0..n-1).
+// One episode on each of EvalSeed(0..n-1), in order.
+std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller, int episodes);
+
+// Episodes on EvalSeed(0..n-1), summarised.
 EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes);
 
 // Uniformly random actions from its own seeded stream.

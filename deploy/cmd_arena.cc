@@ -66,11 +66,12 @@ void RegisterRender(CLI::App& app) {
     DdqConfig cfg = Load(*opts);
     std::unique_ptr<Controller> ctl;
     std::optional<LoadedPolicy> policy;
+    std::string label = args->policy;
     if (!args->snapshot.empty()) {
       policy = LoadPolicy(args->snapshot);
       cfg.arena = policy->config.arena;
       ctl = std::make_unique<GreedyController>(*policy->q);
-      args->policy = "greedy (" + std::filesystem::path(args->snapshot).filename().string() + ")";
+      label = "greedy (" + std::filesystem::path(args->snapshot).filename().string() + ")";
     } else if (args->policy == "oracle") {
       ctl = std::make_unique<Oracle>(cfg.arena, cfg.oracle);
     } else {
@@ -80,12 +81,12 @@ void RegisterRender(CLI::App& app) {
     arena.set_record(true);
     PlayEpisode(arena, *ctl, args->seed);
     RenderDef rd;
-    rd.title = args->policy + " policy, seed " + std::to_string(args->seed) +
+    rd.title = label + " policy, seed " + std::to_string(args->seed) +
                (arena.stats().achieved ? ", formation achieved" : ", formation not achieved");
     RenderEpisodePng(cfg.arena, arena.layout(), arena.trajectory(), args->out, rd);
     spdlog::info("wrote {}", args->out);
     nlohmann::json j = EpisodeJson(arena.stats());
-    j["policy"] = args->policy;
+    j["policy"] = label;
     j["out"] = args->out;
     PrintMetrics(j, opts->json);
   });

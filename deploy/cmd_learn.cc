@@ -93,9 +93,7 @@ void RegisterEval(CLI::App& app) {
   cmd->callback([snapshot, episodes, json, csv] {
     const LoadedPolicy p = LoadPolicy(*snapshot);
     GreedyController greedy(*p.q);
-    std::vector<uint64_t> seeds;
-    for (int k = 0; k < *episodes; ++k) seeds.push_back(EvalSeed(k));
-    const std::vector<EpisodeStats> eps = RunEpisodes(p.config.arena, greedy, seeds);
+    const std::vector<EpisodeStats> eps = EvaluationEpisodes(p.config.arena, greedy, *episodes);
     if (!csv->empty()) WriteEpisodesCsv(*csv, eps);
     const EvalMetrics m = Summarise(eps);
     nlohmann::json j = ToJson(m);

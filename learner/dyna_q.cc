@@ -33,6 +33,11 @@ void DynaQAgent::Remember(const float* obs, int action, float reward, const floa
   replay_.Add(obs, action, reward, next_obs, terminal, rects);
 }
 
+void DynaQAgent::LearnAfter(uint64_t episodes) {
+  q_.optimizer().set_learning_rate(QLearningRate(def_, episodes));
+  Learn(LinearEpsilon(def_, episodes));
+}
+
 void DynaQAgent::Learn(double epsilon) {
   if (replay_.size() < def_.learning_starts) return;
   // 1. Direct RL on real experience.

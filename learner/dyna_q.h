@@ -37,6 +37,9 @@ class DynaQAgent {
                 const StaticRectSet& rects);
   // The three stages above, after one environment step. `epsilon` is the policy's current one.
   void Learn(double epsilon);
+  // Learn at the schedules' point after `episodes`: the Q step size from QLearningRate and the
+  // policy's epsilon from LinearEpsilon (what both trainers do after every environment step).
+  void LearnAfter(uint64_t episodes);
 
   bool uses_model() const { return model_ != nullptr; }
   QLearner& q() { return q_; }

@@ -70,8 +70,6 @@ struct ServiceLearner::Impl {
     return Counted() - double(learn_calls) * unit / spi <= double(cfg.service.insert_slack);
   }
 
-  double Epsilon() const { return LinearEpsilon(cfg.learner, uint64_t(episodes)); }
-
   void Publish() {
     version = std::max(version + 1, NowMillis() << 20);
     wire::Weights w;
@@ -312,8 +310,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
       busy = true;
     }
     if (s.LearnAllowed()) {
-      s.agent.q().optimizer().set_learning_rate(QLearningRate(s.cfg.learner, uint64_t(s.episodes)));
-      s.agent.Learn(s.Epsilon());
+      s.agent.LearnAfter(uint64_t(s.episodes));
       ++s.learn_calls;
       if (s.learn_calls % uint64_t(sv.publish_interval) == 0) s.Publish();
       busy = true;

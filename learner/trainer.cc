@@ -42,8 +42,7 @@ void SyncTrainer::Step() {
       agent_.Remember(&obs[k * kObsDim], actions_[k], out_.reward[k], &out_.next_obs[k * kObsDim],
                       false, rects[i]);
     }
-  agent_.q().optimizer().set_learning_rate(QLearningRate(cfg_.learner, uint64_t(episodes_)));
-  agent_.Learn(eps);
+  agent_.LearnAfter(uint64_t(episodes_));  // the same episode count eps came from
   for (const EpisodeStats& e : out_.finished)
     history_.push_back(
         {++episodes_, e.total_reward, e.achieved, e.agent_collisions, e.object_collisions});
