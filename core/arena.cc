@@ -294,6 +294,19 @@ float DistanceReward(const ArenaDef& def, float d) {
   return -float(def.distance_weight) * d + bonus;
 }
 
+float ProximityReward(const ArenaDef& def, float centre_distance) {
+  const float gap = centre_distance - float(def.robot_diameter);
+  const float margin = float(def.proximity_margin);
+  if (def.proximity_penalty <= 0 || gap >= margin) return 0.0f;
+  return -float(def.proximity_penalty) * std::min(1.0f, 1.0f - gap / margin);
+}
+
+float StateReward(const ArenaDef& def, float d, const std::array<float, kNumRobots - 1>& others) {
+  float r = DistanceReward(def, d);
+  for (float c : others) r += ProximityReward(def, c);
+  return r;
+}
+
 Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action) {
   const float dt = float(def.decision_dt);
   const Vec2 a = ActionAcceleration(def, action);
@@ -329,11 +342,15 @@ bool Arena::Step(const int* actions, float* rewards) {
     m.world->Step(sub_dt, d.velocity_iterations, d.position_iterations);
     if (m.record) m.Record();
   }
-  const Assignment as = EuclideanAssignment(m.Positions(), m.layout.targets);
+  const auto pos = m.Positions();
+  const Assignment as = EuclideanAssignment(pos, m.layout.targets);
   for (int i = 0; i < kNumRobots; ++i) {
     const float paper = -float(d.distance_weight) * as.distance[i] - m.penalty[i];
     m.stats.total_reward += paper;
-    rewards[i] = DistanceReward(d, as.distance[i]) - float(d.penalty_scale) * m.penalty[i];
+    std::array<float, kNumRobots - 1> others;
+    for (int j = 0, k = 0; j < kNumRobots; ++j)
+      if (j != i) others[k++] = Length(pos[j] - pos[i]);
+    rewards[i] = StateReward(d, as.distance[i], others) - float(d.penalty_scale) * m.penalty[i];
   }
   ++m.step;
   m.stats.steps = m.step;

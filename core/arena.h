@@ -95,6 +95,14 @@ Vec2 ActionAcceleration(const ArenaDef& def, int action);
 // target: -distance_weight * d, plus hold_bonus when d is within reach_tolerance. The arena and
 // the structured world model both use this, so imagined rewards match real ones.
 float DistanceReward(const ArenaDef& def, float d);
+// The proximity part of a robot's learning signal for one other robot whose centre is
+// centre_distance metres away: -proximity_penalty * (1 - gap / proximity_margin) while the
+// edge-to-edge gap is under proximity_margin, else 0.
+float ProximityReward(const ArenaDef& def, float centre_distance);
+// The part of a robot's learning signal that the state alone fixes: DistanceReward at d plus
+// ProximityReward for each other robot (centre distances in `others`). The arena and the
+// structured world model both use this, so imagined rewards match real ones.
+float StateReward(const ArenaDef& def, float d, const std::array<float, kNumRobots - 1>& others);
 // The velocity model: damp, add a dt, clamp to max_speed, then the first-order low-pass.
 Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action);
 

@@ -70,6 +70,11 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
   v.Field("penalty_scale", d.penalty_scale, 0.0, 100.0,
           "learning-signal multiplier on the collision penalties (not in the paper; episode "
           "rewards reported use the unscaled penalties)");
+  v.Field("proximity_penalty", d.proximity_penalty, 0.0, 100.0,
+          "learning-signal penalty per step and other robot, times (1 - gap / proximity_margin) "
+          "while the edge-to-edge gap is under proximity_margin (not in the paper)");
+  v.Field("proximity_margin", d.proximity_margin, 0.001, 1.0,
+          "metres of edge-to-edge gap between robots below which proximity_penalty applies");
 }
 
 void ValidateArenaDef(const ArenaDef& d) {

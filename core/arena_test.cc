@@ -291,6 +291,38 @@ TEST(Arena, HoldBonusRewardsOnlyRobotsWithinToleranceAndStaysOutOfEpisodeTotals)
   EXPECT_NEAR(arena.stats().total_reward, -(tol - 0.01f) - (tol + 0.01f), 1e-4);
 }
 
+TEST(Arena, ProximityPenaltyRampsWithTheGapAndStaysOutOfEpisodeTotals) {
+  ArenaDef off = DefaultArenaDef();
+  ArenaDef on = off;
+  on.proximity_penalty = 2.0;
+  on.proximity_margin = 0.10;
+  // Robots 0 and 1 have a 4 cm gap between their edges (60% into the 10 cm margin); robot 2 is
+  // far from both.
+  const float gap = 0.04f;
+  const float centre = float(on.robot_diameter) + gap;
+  const std::array<Vec2, kNumRobots> at = {Vec2{1.0f, 1.0f}, Vec2{1.0f + centre, 1.0f},
+                                           Vec2{2.0f, 1.0f}};
+  float r_off[kNumRobots], r_on[kNumRobots];
+  const int still[kNumRobots] = {0, 0, 0};
+  Arena a_off(off), a_on(on);
+  a_off.Reset(OpenLayout(at), 1);
+  a_on.Reset(OpenLayout(at), 1);
+  a_off.Step(still, r_off);
+  a_on.Step(still, r_on);
+  const float expected = -2.0f * (1.0f - gap / 0.10f);
+  EXPECT_NEAR(r_on[0] - r_off[0], expected, 1e-4f);
+  EXPECT_NEAR(r_on[1] - r_off[1], expected, 1e-4f);
+  EXPECT_NEAR(r_on[2] - r_off[2], 0.0f, 1e-6f);
+  EXPECT_EQ(a_on.stats().agent_collisions, 0);
+  EXPECT_DOUBLE_EQ(a_on.stats().total_reward, a_off.stats().total_reward);
+  // The ramp: zero at the margin and beyond, the full penalty at contact, never more.
+  EXPECT_EQ(ProximityReward(on, float(on.robot_diameter) + 0.10f), 0.0f);
+  EXPECT_EQ(ProximityReward(on, 1.0f), 0.0f);
+  EXPECT_NEAR(ProximityReward(on, float(on.robot_diameter)), -2.0f, 1e-6f);
+  EXPECT_NEAR(ProximityReward(on, 0.0f), -2.0f, 1e-6f);
+  EXPECT_EQ(ProximityReward(off, float(off.robot_diameter)), 0.0f);  // off by default
+}
+
 TEST(Arena, SuccessNeedsEveryTargetHeldAtTheEnd) {
   ArenaDef d = DefaultArenaDef();
   d.episode_steps = 3;

@@ -1,6 +1,7 @@
 #include "core/evaluate.h"
 
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 #include "core/rng.h"
@@ -29,7 +30,8 @@ EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
   return m;
 }
 
-EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed) {
+EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed,
+                         const StepObserver& observer, int episode) {
   float obs[kNumRobots * kObsDim];
   int actions[kNumRobots];
   float rewards[kNumRobots];
@@ -39,16 +41,53 @@ EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed) {
     arena.Observe(obs);
     controller.Act(arena, obs, actions);
     done = arena.Step(actions, rewards);
+    if (observer) observer(episode, arena);
   }
   return arena.stats();
 }
 
 std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
-                                      const std::vector<uint64_t>& seeds) {
+                                      const std::vector<uint64_t>& seeds,
+                                      const StepObserver& observer) {
   std::vector<EpisodeStats> out;
   Arena arena(def);
-  for (uint64_t seed : seeds) out.push_back(PlayEpisode(arena, controller, seed));
+  for (uint64_t seed : seeds)
+    out.push_back(PlayEpisode(arena, controller, seed, observer, int(out.size())));
   return out;
+}
+
+StepObserver AgentContactLog::Observer() {
+  return [this](int episode, const Arena& arena) {
+    if (arena.step() == 1) seen_ = 0;
+    const int now = arena.stats().agent_collisions;
+    if (now <= seen_) return;
+    AgentContact c;
+    c.episode = episode;
+    c.seed = arena.stats().seed;
+    c.step = arena.step();
+    c.centre_distance = std::numeric_limits<float>::max();
+    for (int i = 0; i < kNumRobots; ++i)
+      for (int j = i + 1; j < kNumRobots; ++j) {
+        const float d = Distance(arena.position(i), arena.position(j));
+        if (d < c.centre_distance) c.centre_distance = d, c.robot_a = i, c.robot_b = j;
+      }
+    const Assignment as = arena.CurrentAssignment();
+    c.target_distance_a = as.distance[c.robot_a], c.target_distance_b = as.distance[c.robot_b];
+    c.speed_a = Length(arena.velocity(c.robot_a)), c.speed_b = Length(arena.velocity(c.robot_b));
+    for (; seen_ < now; ++seen_) contacts_.push_back(c);
+  };
+}
+
+void AgentContactLog::WriteCsv(const std::string& path) const {
+  std::ofstream out(path);
+  out << "episode,seed,step,robot_a,robot_b,centre_distance,target_distance_a,"
+         "target_distance_b,speed_a,speed_b\n";
+  for (const AgentContact& c : contacts_)
+    out << c.episode << ',' << c.seed << ',' << c.step << ',' << c.robot_a << ',' << c.robot_b
+        << ',' << c.centre_distance << ',' << c.target_distance_a << ',' << c.target_distance_b
+        << ',' << c.speed_a << ',' << c.speed_b << '\n';
+  out.flush();
+  if (!out) throw std::runtime_error("cannot write the contacts CSV " + path);
 }
 
 void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& eps) {
@@ -65,10 +104,11 @@ void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& 
   if (!out) throw std::runtime_error("cannot write the episodes CSV " + path);
 }
 
-std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller, int episodes) {
+std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller, int episodes,
+                                             const StepObserver& observer) {
   std::vector<uint64_t> seeds;
   for (int k = 0; k < episodes; ++k) seeds.push_back(EvalSeed(k));
-  return RunEpisodes(def, controller, seeds);
+  return RunEpisodes(def, controller, seeds, observer);
 }
 
 EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes) {

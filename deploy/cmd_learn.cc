@@ -84,17 +84,24 @@ void RegisterEval(CLI::App& app) {
   auto episodes = std::make_shared<int>(100);
   auto json = std::make_shared<bool>(false);
   auto csv = std::make_shared<std::string>();
+  auto contacts_csv = std::make_shared<std::string>();
   cmd->add_option("--snapshot", *snapshot, "snapshot file (.ddq)")->required();
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->add_option("--episodes-csv", *csv,
                   "also write one row per evaluation episode (index, seed, achieved, reward, "
                   "collisions, final distances) to this CSV file");
-  cmd->callback([snapshot, episodes, json, csv] {
+  cmd->add_option("--contacts-csv", *contacts_csv,
+                  "also write one row per robot-robot contact (episode, seed, step, the pair, their "
+                  "distances to their targets and speeds) to this CSV file");
+  cmd->callback([snapshot, episodes, json, csv, contacts_csv] {
     const LoadedPolicy p = LoadPolicy(*snapshot);
     GreedyController greedy(*p.q);
-    const std::vector<EpisodeStats> eps = EvaluationEpisodes(p.config.arena, greedy, *episodes);
+    AgentContactLog contacts;
+    const std::vector<EpisodeStats> eps = EvaluationEpisodes(
+        p.config.arena, greedy, *episodes, contacts_csv->empty() ? StepObserver{} : contacts.Observer());
     if (!csv->empty()) WriteEpisodesCsv(*csv, eps);
+    if (!contacts_csv->empty()) contacts.WriteCsv(*contacts_csv);
     const EvalMetrics m = Summarise(eps);
     nlohmann::json j = ToJson(m);
     j["snapshot"] = *snapshot;

@@ -37,15 +37,19 @@ TEST(DynaQ, PlanningStepsZeroIsExactlyDqn) {
   EXPECT_NE(ddq4.agent().q().q().FlattenParams(), dqn.agent().q().q().FlattenParams());
 }
 
-TEST(DynaQ, DistanceRewardFromObsMatchesTheArena) {
+TEST(DynaQ, StateRewardFromObsMatchesTheArena) {
   ArenaDef d = DefaultArenaDef();
-  // A tolerance wide enough that random play often earns the hold bonus, so both sides of it
-  // are compared.
+  // A tolerance wide enough that random play often earns the hold bonus, and a proximity margin
+  // wide enough that robots starting round one box are inside it, so both terms are compared.
   d.hold_bonus = 0.5;
   d.reach_tolerance = 0.3;
+  d.proximity_penalty = 0.25;
+  d.proximity_margin = 0.8;
+  ArenaDef apart = d;
+  apart.proximity_penalty = 0;
   Arena arena(d);
   Rng rng(8);
-  int checked = 0, held = 0;
+  int checked = 0, held = 0, near = 0;
   for (int e = 0; e < 20; ++e) {
     arena.Reset(MixSeed(9, uint64_t(e)));
     for (int s = 0; s < 35; ++s) {
@@ -61,14 +65,17 @@ TEST(DynaQ, DistanceRewardFromObsMatchesTheArena) {
           before.agent_collisions + before.object_collisions + before.obstacle_collisions;
       if (contact) continue;
       for (int i = 0; i < kNumRobots; ++i) {
-        EXPECT_NEAR(DistanceRewardFromObs(d, obs + i * kObsDim), r[i], 2e-4f);
+        EXPECT_NEAR(StateRewardFromObs(d, obs + i * kObsDim), r[i], 2e-4f);
         ++checked;
         held += r[i] > 0.5f - 0.3f ? 1 : 0;
+        const float* o = obs + i * kObsDim;
+        near += StateRewardFromObs(d, o) < StateRewardFromObs(apart, o) - 1e-3f ? 1 : 0;
       }
     }
   }
   EXPECT_GT(checked, 1000);
   EXPECT_GT(held, 20);
+  EXPECT_GT(near, 200);
 }
 
 TEST(DynaQ, StructuredModelLearnsOwnMotion) {

@@ -58,11 +58,16 @@ std::vector<int> RewardNetworkSizes(const LearnerDef& d, int num_actions) {
   return Hidden(d, kObsDim + num_actions, 1);
 }
 
-float DistanceRewardFromObs(const ArenaDef& arena, const float* obs) {
+float StateRewardFromObs(const ArenaDef& arena, const float* obs) {
   // Robot 0 here is the observing robot; robots 1-2 are the others, at R relative to it. The
   // offset of target j from robot k is G_j - R_k.
+  const float scale = float(arena.position_scale);
   const Assignment as = AssignmentFromObs(obs);
-  return DistanceReward(arena, as.distance[0] * float(arena.position_scale));
+  std::array<float, kNumRobots - 1> others;
+  for (int k = 0; k < kNumRobots - 1; ++k)
+    others[k] = scale * std::sqrt(obs[kR + 2 * k] * obs[kR + 2 * k] +
+                                  obs[kR + 2 * k + 1] * obs[kR + 2 * k + 1]);
+  return StateReward(arena, as.distance[0] * scale, others);
 }
 
 WorldModel::WorldModel(const ArenaDef& arena, const LearnerDef& def, Rng& init_rng)
@@ -98,7 +103,7 @@ void WorldModel::Targets(const Batch& b, Eigen::MatrixXf* delta, Eigen::MatrixXf
       for (int k = 0; k < 4; ++k) (*delta)(k, j) = s2[kP + k] - s[kP + k];  // dP, dV
       for (int k = 0; k < 4; ++k) (*delta)(4 + k, j) = s2[kR + k] - s[kR + k];
       // Only the part of the reward the next observation does not determine: collisions.
-      (*reward)(0, j) = b.reward[j] - DistanceRewardFromObs(arena_, s2);
+      (*reward)(0, j) = b.reward[j] - StateRewardFromObs(arena_, s2);
     } else {
       for (int k = 0; k < kObsDim; ++k) (*delta)(k, j) = s2[k] - s[k];
       (*reward)(0, j) = b.reward[j];
@@ -171,8 +176,8 @@ void WorldModel::Predict(const float* obs, const int* actions, const StaticRectS
       // Lidar from the known static layout at the new absolute position.
       LidarScan(arena_, rects[j], {px * scale + half_w, py * scale + half_h}, s2 + kL);
       if (arena_.target_order == "assigned") PutAssignedTargetFirst(s2);
-      // Distance part computed, collision part learned (never a bonus).
-      reward[j] = DistanceRewardFromObs(arena_, s2) + std::min(rout(0, j), 0.0f);
+      // State part computed, collision part learned (never a bonus).
+      reward[j] = StateRewardFromObs(arena_, s2) + std::min(rout(0, j), 0.0f);
     } else {
       for (int k = 0; k < kObsDim; ++k) s2[k] = s[k] + delta[k];
       for (int k = kL; k < kObsDim; ++k) s2[k] = std::clamp(s2[k], 0.0f, 1.0f);

@@ -65,10 +65,10 @@ class WorldModel {
   Eigen::MatrixXf x_, delta_, rtarget_, mean_, log_std_, dmean_, dlog_std_, grad_, rgrad_, out_;
 };
 
-// The distance part of robot's reward, -distance_weight * d, where d is its distance to its
-// target under the least-cost assignment, computed from its own observation alone (targets G
-// relative to it, the other robots R relative to it).
-float DistanceRewardFromObs(const ArenaDef& arena, const float* obs);
+// The state part of a robot's learning reward (StateReward: distance to its target under the
+// least-cost assignment, hold bonus, proximity to the other robots), computed from its own
+// observation alone (targets G relative to it, the other robots R relative to it).
+float StateRewardFromObs(const ArenaDef& arena, const float* obs);
 
 // Layer sizes of the transition and reward networks for a config.
 std::vector<int> TransitionNetworkSizes(const LearnerDef& def, int num_actions);
