@@ -83,6 +83,9 @@ void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("checkpoint_seconds", d.checkpoint_seconds, 0.0, 1e7,
           "wall seconds between learner checkpoints (0 = only at exit)");
   v.Field("status_seconds", d.status_seconds, 0.01, 3600.0, "seconds between learner status samples");
+  v.Field("learner_probe_seconds", d.learner_probe_seconds, 0.0, 60.0,
+          "a starting learner listens this long for another learner on its DDS domain and refuses "
+          "to start if it hears one (0 = do not check)");
   v.Field("idle_exit_seconds", d.idle_exit_seconds, 0.0, 1e7,
           "a learner that receives nothing for this long exits (0 = never)");
 }

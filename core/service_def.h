@@ -50,6 +50,9 @@ struct ServiceDef {
   int history_depth = 8;          // transition batches buffered per writer/reader (flow control)
   double checkpoint_seconds = 60;  // wall seconds between learner checkpoints (0 = only at exit)
   double status_seconds = 0.25;   // seconds between learner status samples
+  double learner_probe_seconds = 1.0;  // a starting learner listens this long for another
+                                       // learner's status on its domain, and refuses to start
+                                       // if it hears one (0 = do not check)
   double idle_exit_seconds = 0;   // a learner with no data for this long exits (0 = never)
 };
 void VisitServiceDef(ServiceDef& def, FieldVisitor& v);

@@ -70,6 +70,35 @@ struct ServiceLearner::Impl {
     return Counted() - double(learn_calls) * unit / spi <= double(cfg.service.insert_slack);
   }
 
+  // Two learners on one domain take each other's actors: each drops the other's batches as
+  // stale, and an actor holding the newer learner's weights ignores the older one's, so a job
+  // can sit at 0 updates/s. A live learner publishes its status every status_seconds; hearing
+  // one before this learner has written anything means another job owns the domain.
+  void RefuseIfAnotherLearner() {
+    const double probe = cfg.service.learner_probe_seconds;
+    if (probe <= 0) return;
+    dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> others(
+        participant, dds::kStatusTopic, dds::Channel::kStatus);
+    const auto t0 = Clock::now();
+    wire::LearnerStatus s;
+    while (Seconds(t0, Clock::now()) < probe) {
+      // The reader matches this learner's own status writer too. Discovery on shared memory
+      // and loopback takes well under 0.5 s (0.01-0.22 s measured with both cores busy); with
+      // no other writer by then, nobody else is there. A missed one is the old behaviour, never
+      // a false refusal.
+      if (Seconds(t0, Clock::now()) > 0.5 && others.matched() <= 1) return;
+      if (!others.Wait(0.05)) continue;
+      while (others.Take(&s)) {
+        if (!CheckLearnerStatus(s).empty()) continue;
+        throw std::runtime_error(
+            "another ddq learner is already running on DDS domain " +
+            std::to_string(cfg.dds.domain) + " (at episode " + std::to_string(s.episodes()) +
+            ", policy version " + std::to_string(s.policy_version()) +
+            "); stop it, or give this job its own domain with --set dds.domain=N");
+      }
+    }
+  }
+
   void Publish() {
     version = std::max(version + 1, NowMillis() << 20);
     wire::Weights w;
@@ -289,6 +318,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   s.last_status_time = s.segment_start;
   s.last_status_inserted = s.inserted;
   s.last_status_updates = s.agent.q().updates();
+  s.RefuseIfAnotherLearner();
   fs::create_directories(s.out_dir);
   std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
   s.Publish();  // the current weights, at once, for actors already waiting

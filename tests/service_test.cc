@@ -86,6 +86,38 @@ TEST(Service, LearnerAndActorTrainOverDds) {
   fs::remove_all(dir);
 }
 
+TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
+  // Two jobs on one domain would take each other's actors and can deadlock at 0 updates/s;
+  // the second learner hears the first's status and refuses with the fix in its message.
+  const DdqConfig cfg = SmallConfig(121, 1000000);
+  const std::string dir_a = TempDir("service_first"), dir_b = TempDir("service_second");
+  auto first = std::make_unique<ServiceLearner>(cfg, dir_a);
+  std::atomic<bool> stop_first{false};
+  std::atomic<int> statuses{0};
+  std::thread first_thread([&] { first->Run(&stop_first, [&](const wire::LearnerStatus&) { ++statuses; }); });
+  ASSERT_TRUE(WaitFor([&] { return statuses.load() > 2; }, 10.0));
+  ServiceLearner second(cfg, dir_b);
+  std::string error;
+  try {
+    second.Run(nullptr);
+  } catch (const std::runtime_error& e) {
+    error = e.what();
+  }
+  stop_first = true;
+  first_thread.join();
+  first.reset();
+  EXPECT_NE(error.find("another ddq learner is already running on DDS domain 121"), std::string::npos)
+      << error;
+  EXPECT_NE(error.find("dds.domain"), std::string::npos) << error;
+  EXPECT_FALSE(fs::exists(dir_b + "/config.yaml"));  // it wrote nothing
+  // With the first one gone, a learner starts (and stops at once on its stop flag).
+  ServiceLearner third(cfg, dir_b);
+  std::atomic<bool> stop_now{true};
+  EXPECT_NO_THROW(third.Run(&stop_now));
+  fs::remove_all(dir_a);
+  fs::remove_all(dir_b);
+}
+
 TEST(Service, ActorEpsilonSpreadsApeXStyle) {
   DdqConfig cfg = LoadConfig("", {"service.epsilon=apex", "service.epsilon_base=0.4",
                                   "service.epsilon_alpha=7"});
