@@ -90,9 +90,10 @@ RayDirs MakeRayDirs() {
 RayRect MakeRayRect(const Obb& r) { return {r.center, r.half, std::cos(r.angle), std::sin(r.angle)}; }
 
 // Distance along unit ray d from p to the nearest wall or rectangle (slab tests).
-float RayDistance(const ArenaDef& def, const RayRects& rects, Vec2 p, Vec2 d) {
+float RayDistance(const ArenaDef& def, const RayRect* rects, int n, Vec2 p, Vec2 d) {
   float best = RayFieldWalls(p, d, float(def.field_width), float(def.field_height));
-  for (const RayRect& r : rects) {
+  for (int k = 0; k < n; ++k) {
+    const RayRect& r = rects[k];
     // Into the rectangle frame (rotation by -angle).
     const Vec2 q = p - r.center;
     const float ox = r.c * q.x + r.s * q.y, oy = -r.s * q.x + r.c * q.y;
@@ -120,7 +121,16 @@ float RayDistance(const ArenaDef& def, const RayRects& rects, Vec2 p, Vec2 d) {
 
 void ScanRects(const ArenaDef& def, const RayRects& rects, const RayDirs& dirs, Vec2 p, float* out) {
   const float range = float(def.lidar_range);
-  for (int k = 0; k < kNumLidarRays; ++k) out[k] = std::min(RayDistance(def, rects, p, dirs[k]), range) / range;
+  // A rectangle whose nearest possible point is beyond the range cannot change any reading
+  // (each is clamped to the range), so it is left out of every ray: the same readings, bit for
+  // bit, for about half the work when the robot is not near all four rectangles. The 1 mm
+  // keeps float rounding in this bound from ever dropping a rectangle a ray could hit.
+  RayRects near;
+  int n = 0;
+  for (const RayRect& r : rects)
+    if (Length(p - r.center) - Length(r.half) < range + 1e-3f) near[n++] = r;
+  for (int k = 0; k < kNumLidarRays; ++k)
+    out[k] = std::min(RayDistance(def, near.data(), n, p, dirs[k]), range) / range;
 }
 
 void HashBytes(uint64_t& h, const void* data, size_t n) {
@@ -303,6 +313,9 @@ float ProximityReward(const ArenaDef& def, float centre_distance) {
 
 float StateReward(const ArenaDef& def, float d, const std::array<float, kNumRobots - 1>& others) {
   float r = DistanceReward(def, d);
+  // A robot holding its target cannot give way without breaking the formation; the one
+  // passing it is the one told to keep clear.
+  if (d <= float(def.reach_tolerance)) return r;
   for (float c : others) r += ProximityReward(def, c);
   return r;
 }
