@@ -20,10 +20,13 @@ arena:
   agent_collision_penalty: 1.0   # §3.1
   object_collision_penalty: 1.0  # §3.1
   # Not in the paper, left at their defaults here (docs/LEARNING.md measures them): the
-  # learner's signal adds hold_bonus (1) per step a robot is within reach of its target and
-  # scales the penalties by penalty_scale (3). Reported rewards stay the paper's. Set
-  # hold_bonus: 0 and penalty_scale: 1 for the paper's signal.
+  # learner's signal adds hold_bonus (1) per step a robot is within reach of its target,
+  # scales the penalties by penalty_scale (3), and charges proximity_penalty (3, ramped over a
+  # proximity_margin of 0.2 m) to a robot closing on another. Reported rewards stay the paper's.
+  # Set hold_bonus: 0, penalty_scale: 1 and proximity_penalty: 0 for the paper's signal.
 learner:
   discount: 0.9           # §4.3: the best discount rate
   # q_hidden: 64          # Fig. 8: the paper's 30 -> 64 -> |A|; the default 128 reaches a
                           # better formation (docs/LEARNING.md)
+  # learning_rate_decay_episodes: 0  # the default 60000 decays the Q step size 0.001 -> 0.0001
+                                     # (not in the paper; it steadies late evaluations)

@@ -72,12 +72,12 @@ struct ArenaDef {
   // Learning signal only (not in the paper): the collision penalties are multiplied by this in
   // the reward the learner sees; episode totals keep the paper's unscaled penalties.
   double penalty_scale = 3.0;
-  // Learning signal only (not in the paper): a robot loses
+  // Learning signal only (not in the paper): a robot not holding its target loses
   // proximity_penalty * (1 - gap / proximity_margin) per step for each other robot whose
   // edge-to-edge gap is under proximity_margin metres. Unlike a contact, which is a single event,
   // this ramp tells the learner it is getting close before it touches.
-  double proximity_penalty = 0.0;
-  double proximity_margin = 0.10;
+  double proximity_penalty = 3.0;
+  double proximity_margin = 0.20;
 
   int NumActions() const { return 1 + action_directions * action_magnitudes; }
   double SubstepDt() const { return decision_dt / substeps; }

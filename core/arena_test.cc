@@ -118,6 +118,7 @@ TEST(Arena, OneScriptedBumpIsOneCollision) {
 TEST(Arena, RobotRobotBumpCountsOnceAndChargesBoth) {
   ArenaDef d = DefaultArenaDef();
   d.penalty_scale = 1.0;  // the paper's -1 to each robot
+  d.proximity_penalty = 0;  // its own test below; here only the term under test
   Arena arena(d);
   arena.Reset(OpenLayout({Vec2{0.6f, 2.5f}, Vec2{1.0f, 2.5f}, Vec2{3.0f, 1.0f}}), 1);
   float r[kNumRobots];
@@ -140,6 +141,7 @@ TEST(Arena, RobotRobotBumpCountsOnceAndChargesBoth) {
 TEST(Arena, PenaltyScaleChangesTheLearningSignalNotTheEpisodeTotal) {
   ArenaDef d = DefaultArenaDef();
   d.penalty_scale = 3.0;
+  d.proximity_penalty = 0;  // its own test below; here only the term under test
   Arena arena(d);
   arena.Reset(OpenLayout({Vec2{0.6f, 2.5f}, Vec2{1.0f, 2.5f}, Vec2{3.0f, 1.0f}}), 1);
   float r[kNumRobots];
@@ -248,6 +250,7 @@ TEST(Arena, AssignedTargetOrderPutsTheOwnTargetFirst) {
 TEST(Arena, RewardIsNegativeAssignedDistance) {
   ArenaDef d = DefaultArenaDef();
   d.distance_weight = 2.0;
+  d.proximity_penalty = 0;  // its own test below; here only the term under test
   Arena arena(d);
   // Robots next to targets 2, 0, 1 (in that order): the assignment must find that.
   const Layout base = OpenLayout(kApart);
@@ -272,6 +275,7 @@ TEST(Arena, RewardIsNegativeAssignedDistance) {
 TEST(Arena, HoldBonusRewardsOnlyRobotsWithinToleranceAndStaysOutOfEpisodeTotals) {
   ArenaDef d = DefaultArenaDef();
   d.hold_bonus = 0.75;
+  d.proximity_penalty = 0;  // its own test below; here only the term under test
   Arena arena(d);
   // Robot 0 sits on its target, robot 1 just inside the tolerance, robot 2 just outside it.
   const Layout base = OpenLayout(kApart);
@@ -293,6 +297,7 @@ TEST(Arena, HoldBonusRewardsOnlyRobotsWithinToleranceAndStaysOutOfEpisodeTotals)
 
 TEST(Arena, ProximityPenaltyRampsWithTheGapAndStaysOutOfEpisodeTotals) {
   ArenaDef off = DefaultArenaDef();
+  off.proximity_penalty = 0;
   ArenaDef on = off;
   on.proximity_penalty = 2.0;
   on.proximity_margin = 0.10;
@@ -320,7 +325,7 @@ TEST(Arena, ProximityPenaltyRampsWithTheGapAndStaysOutOfEpisodeTotals) {
   EXPECT_EQ(ProximityReward(on, 1.0f), 0.0f);
   EXPECT_NEAR(ProximityReward(on, float(on.robot_diameter)), -2.0f, 1e-6f);
   EXPECT_NEAR(ProximityReward(on, 0.0f), -2.0f, 1e-6f);
-  EXPECT_EQ(ProximityReward(off, float(off.robot_diameter)), 0.0f);  // off by default
+  EXPECT_EQ(ProximityReward(off, float(off.robot_diameter)), 0.0f);  // 0 turns it off
 }
 
 TEST(Arena, SuccessNeedsEveryTargetHeldAtTheEnd) {

@@ -14,9 +14,10 @@ struct LearnerDef {
   // --- Q-network (paper Fig. 8: 30 -> 64 -> |A|), shared by the three robots ---
   int q_hidden = 128;                 // neurons in the one hidden layer (paper: 64; docs/LEARNING.md)
   double learning_rate = 0.001;       // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
-  // Optional linear decay of the Q-network's step size, by episodes (0 = constant).
+  // Linear decay of the Q-network's step size, by episodes (0 = constant). The default steadies
+  // the late evaluations (docs/LEARNING.md).
   double learning_rate_end = 0.0001;  // step size once the decay is over
-  int learning_rate_decay_episodes = 0;
+  int learning_rate_decay_episodes = 60000;
   double discount = 0.9;              // gamma (paper's best: 0.9)
   int batch_size = 128;               // transitions per Q update (steadier than 64: docs/LEARNING.md)
   int replay_capacity = 100000;       // real transitions kept (each robot's step is one)

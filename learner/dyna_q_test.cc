@@ -81,6 +81,9 @@ TEST(DynaQ, StateRewardFromObsMatchesTheArena) {
 TEST(DynaQ, StructuredModelLearnsOwnMotion) {
   ArenaDef d = DefaultArenaDef();
   d.penalty_scale = 1.0;  // the paper's -1 per contact, the scale the bounds below were set at
+  // Also set without the proximity term, which adds the error of the imagined R offsets to the
+  // reward (StateRewardFromObsMatchesTheArena checks that term from true observations).
+  d.proximity_penalty = 0;
   LearnerDef def;
   def.model_hidden = 64;
   DynaQAgent agent(d, def, 3);
