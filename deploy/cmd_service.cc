@@ -262,6 +262,13 @@ void RegisterTrain(CLI::App& app) {
                                              episodes_at_start));
     // The learner writes its final checkpoint when it gets SIGTERM; actors just stop.
     StopAll(children, 30.0);
+    // The learner's last words (finished or stopping, with its final counts) arrive while it
+    // shuts down; the summary reports them rather than the last status before the stop.
+    {
+      wire::LearnerStatus s;
+      while (status.Take(&s))
+        if (CheckLearnerStatus(s).empty()) last = s, have_status = true;
+    }
     for (const Child& c : children)
       if (failure.empty() && c.name == "learner" && !learner_done && !stop->load() &&
           !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))

@@ -130,7 +130,9 @@ TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
   EXPECT_TRUE(fs::exists(out + "/final.ddq")) << train.err();
   EXPECT_TRUE(fs::exists(out + "/curve.csv"));
   EXPECT_EQ(ProcessesMentioning(out), 0) << "a child outlived the launcher";
-  EXPECT_TRUE(nlohmann::json::parse(train.out())["stopped"].get<bool>());
+  const auto summary = nlohmann::json::parse(train.out());
+  EXPECT_TRUE(summary["stopped"].get<bool>());
+  EXPECT_EQ(summary["state"], 3) << "the summary should carry the learner's final (stopping) status";
   fs::remove_all(d);
 }
 
