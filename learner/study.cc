@@ -67,6 +67,17 @@ uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& h, int window, double
   return 0;
 }
 
+std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int window,
+                                const std::vector<double>& fractions) {
+  const auto ma = MovingAverage(dqn, window);
+  if (window < 1 || ma.size() < size_t(window)) return {};
+  const double first = ma[size_t(window) - 1];
+  const double best = *std::max_element(ma.begin() + (window - 1), ma.end());
+  std::vector<double> levels;
+  for (double f : fractions) levels.push_back(first + f * (best - first));
+  return levels;
+}
+
 namespace {
 
 std::string Fixed(double v, int digits) {
@@ -298,6 +309,31 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
       << (reach && dqn_reach ? Fixed(double(reach) / double(dqn_reach), 2) : "–") << " | "
       << (best > -1e300 ? Fixed(best, 1) : "–") << " | " << Percent(r.final_eval.achievement_rate)
       << " | " << Fixed(r.wall_seconds, 0) << " |\n";
+  }
+  if (!dqn) return;
+  // The top of the climb: the lower part is the exploration schedule, the same for every run.
+  const std::vector<double> fractions = {0.9, 0.95, 0.975, 0.99, 1.0};
+  const std::vector<double> levels = ClimbLevels(dqn->history, window, fractions);
+  if (levels.empty()) return;
+  s << "\nEpisodes to first reach a fraction of DQN's climb (its moving average from the first "
+       "full window to its best), and the ratio to DQN's own:\n\n| run |";
+  for (size_t k = 0; k < levels.size(); ++k)
+    s << " " << Fixed(100 * fractions[k], std::floor(100 * fractions[k]) == 100 * fractions[k] ? 0 : 1)
+      << "% (" << Fixed(levels[k], 1) << ") |";
+  s << "\n|---|";
+  for (size_t k = 0; k < levels.size(); ++k) s << "---|";
+  s << "\n";
+  std::vector<uint64_t> dqn_at;
+  for (double l : levels) dqn_at.push_back(EpisodesToReach(dqn->history, window, l));
+  for (const auto& r : results) {
+    s << "| " << r.run.name << " |";
+    for (size_t k = 0; k < levels.size(); ++k) {
+      const uint64_t at = EpisodesToReach(r.history, window, levels[k]);
+      s << " " << (at ? std::to_string(at) : "never");
+      if (at && dqn_at[k]) s << " (" << Fixed(double(at) / double(dqn_at[k]), 2) << ")";
+      s << " |";
+    }
+    s << "\n";
   }
 }
 

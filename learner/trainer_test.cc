@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "core/snapshot_io.h"
+#include "learner/study.h"
 
 namespace ddq {
 namespace {
@@ -53,6 +54,28 @@ TEST(Trainer, LearningRateDecaysLinearlyWhenAsked) {
   // 0 decay episodes: constant.
   cfg.learner.learning_rate_decay_episodes = 0;
   EXPECT_DOUBLE_EQ(QLearningRate(cfg.learner, 1000), 0.001);
+}
+
+TEST(Study, ClimbLevelsSpanDqnsCurveAndRunsAreTimedAgainstThem) {
+  // DQN climbs -100 -> -50 over 101 episodes, then falls back; a faster run climbs twice as fast.
+  std::vector<EpisodeRecord> dqn, fast;
+  for (int e = 1; e <= 150; ++e) {
+    dqn.push_back({uint64_t(e), e <= 101 ? -100.0 + 0.5 * (e - 1) : -60.0});
+    fast.push_back({uint64_t(e), std::min(-50.0, -100.0 + 1.0 * (e - 1))});
+  }
+  const std::vector<double> levels = ClimbLevels(dqn, 1, {0.0, 0.5, 1.0});
+  ASSERT_EQ(levels.size(), 3u);
+  EXPECT_DOUBLE_EQ(levels[0], -100.0);
+  EXPECT_DOUBLE_EQ(levels[1], -75.0);
+  EXPECT_DOUBLE_EQ(levels[2], -50.0);  // the best, not the last
+  EXPECT_EQ(EpisodesToReach(dqn, 1, levels[1]), 51u);
+  EXPECT_EQ(EpisodesToReach(fast, 1, levels[1]), 26u);
+  EXPECT_EQ(EpisodesToReach(fast, 1, levels[2]), 51u);
+  // With a window, the first full window is the start; a history shorter than it has no levels.
+  const std::vector<double> w = ClimbLevels(dqn, 10, {0.0});
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NEAR(w[0], -100.0 + 0.5 * 4.5, 1e-9);
+  EXPECT_TRUE(ClimbLevels(std::vector<EpisodeRecord>(dqn.begin(), dqn.begin() + 5), 10, {0.5}).empty());
 }
 
 TEST(Trainer, ResumeIsBitExact) {

@@ -45,6 +45,8 @@ arena:
   wall_collision_penalty: 0  # per new robot-wall contact (not in the paper)
   hold_bonus: 1  # learning-signal bonus per step a robot ends within reach_tolerance of its assigned target (not in the paper; episode rewards reported stay the paper's)
   penalty_scale: 3  # learning-signal multiplier on the collision penalties (not in the paper; episode rewards reported use the unscaled penalties)
+  proximity_penalty: 3  # learning-signal penalty per step and other robot, times (1 - gap / proximity_margin) while the edge-to-edge gap is under proximity_margin (not in the paper)
+  proximity_margin: 0.2  # metres of edge-to-edge gap between robots below which proximity_penalty applies
 oracle:
   grid_cell: 0.03  # metres per cell of the oracle's planning grid
   clearance: 0.04  # metres between a robot's edge and static bodies
@@ -57,7 +59,7 @@ learner:
   q_hidden: 128  # hidden neurons of the Q-network (paper: 64; the default 128 reaches a better formation, docs/LEARNING.md)
   learning_rate: 0.001  # Adam step size of the Q-network (paper: 0.01)
   learning_rate_end: 0.0001  # Q-network step size at the end of its decay
-  learning_rate_decay_episodes: 0  # episodes over which the Q-network step size falls linearly to learning_rate_end (0 = constant learning_rate)
+  learning_rate_decay_episodes: 60000  # episodes over which the Q-network step size falls linearly to learning_rate_end (0 = constant learning_rate)
   discount: 0.9  # discount rate gamma (paper: 0.9)
   batch_size: 128  # transitions per Q update
   replay_capacity: 100000  # real transitions kept
@@ -113,4 +115,5 @@ service:
   history_depth: 8  # transition batches buffered per writer and reader (flow control)
   checkpoint_seconds: 6e+01  # wall seconds between learner checkpoints (0 = only at exit)
   status_seconds: 0.25  # seconds between learner status samples
+  learner_probe_seconds: 1  # a starting learner listens this long for another learner on its DDS domain and refuses to start if it hears one (0 = do not check)
   idle_exit_seconds: 0  # a learner that receives nothing for this long exits (0 = never)
