@@ -73,7 +73,8 @@ class ClosestStaticHit : public b2RayCastCallback {
 // A static rectangle in a form that makes ray casts cheap.
 struct RayRect {
   Vec2 center, half;
-  float c, s;  // cos and sin of the rectangle's angle
+  float c, s;    // cos and sin of the rectangle's angle
+  float radius;  // of its circumscribed circle: Length(half)
 };
 using RayRects = std::array<RayRect, kNumBoxes + kNumObstacles>;
 using RayDirs = std::array<Vec2, kNumLidarRays>;
@@ -87,7 +88,9 @@ RayDirs MakeRayDirs() {
   return dirs;
 }
 
-RayRect MakeRayRect(const Obb& r) { return {r.center, r.half, std::cos(r.angle), std::sin(r.angle)}; }
+RayRect MakeRayRect(const Obb& r) {
+  return {r.center, r.half, std::cos(r.angle), std::sin(r.angle), Length(r.half)};
+}
 
 // Distance along unit ray d from p to the nearest wall or rectangle (slab tests).
 float RayDistance(const ArenaDef& def, const RayRect* rects, int n, Vec2 p, Vec2 d) {
@@ -128,7 +131,7 @@ void ScanRects(const ArenaDef& def, const RayRects& rects, const RayDirs& dirs, 
   RayRects near;
   int n = 0;
   for (const RayRect& r : rects)
-    if (Length(p - r.center) - Length(r.half) < range + 1e-3f) near[n++] = r;
+    if (Length(p - r.center) - r.radius < range + 1e-3f) near[n++] = r;
   for (int k = 0; k < kNumLidarRays; ++k)
     out[k] = std::min(RayDistance(def, near.data(), n, p, dirs[k]), range) / range;
 }

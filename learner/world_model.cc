@@ -65,8 +65,7 @@ float StateRewardFromObs(const ArenaDef& arena, const float* obs) {
   const Assignment as = AssignmentFromObs(obs);
   std::array<float, kNumRobots - 1> others;
   for (int k = 0; k < kNumRobots - 1; ++k)
-    others[k] = scale * std::sqrt(obs[kR + 2 * k] * obs[kR + 2 * k] +
-                                  obs[kR + 2 * k + 1] * obs[kR + 2 * k + 1]);
+    others[k] = scale * Length({obs[kR + 2 * k], obs[kR + 2 * k + 1]});
   return StateReward(arena, as.distance[0] * scale, others);
 }
 
