@@ -89,6 +89,27 @@ std::string Percent(double v) { return Fixed(100.0 * v, 0) + "%"; }
 
 }  // namespace
 
+EvalMetrics MeanEvaluation(const std::vector<EvalPoint>& evals, uint64_t from_episode) {
+  EvalMetrics m;
+  for (const EvalPoint& p : evals) {
+    if (p.episode < from_episode) continue;
+    ++m.episodes;
+    m.achievement_rate += p.metrics.achievement_rate;
+    m.agent_collisions += p.metrics.agent_collisions;
+    m.object_collisions += p.metrics.object_collisions;
+    m.obstacle_collisions += p.metrics.obstacle_collisions;
+    m.wall_collisions += p.metrics.wall_collisions;
+    m.mean_reward += p.metrics.mean_reward;
+    m.mean_final_distance += p.metrics.mean_final_distance;
+  }
+  if (m.episodes == 0) return m;
+  const double n = m.episodes;
+  for (double* v : {&m.achievement_rate, &m.agent_collisions, &m.object_collisions, &m.obstacle_collisions,
+                    &m.wall_collisions, &m.mean_reward, &m.mean_final_distance})
+    *v /= n;
+  return m;
+}
+
 void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,
                             const std::string& path) {
   GreedyController greedy(q);
@@ -309,6 +330,21 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
       << (reach && dqn_reach ? Fixed(double(reach) / double(dqn_reach), 2) : "–") << " | "
       << (best > -1e300 ? Fixed(best, 1) : "–") << " | " << Percent(r.final_eval.achievement_rate)
       << " | " << Fixed(r.wall_seconds, 0) << " |\n";
+  }
+  // One evaluation is 100 episodes, about +-3 points of achievement; the second half's evaluations
+  // together say more about where a run settled.
+  s << "\nGreedy evaluations in the second half of the budget, averaged (each is "
+    << base.train.eval_episodes << " episodes on the fixed evaluation layouts):\n\n"
+    << "| run | evaluations from episode | evaluations | achievement | agent-agent | agent-box | "
+       "mean reward |\n|---|---|---|---|---|---|---|\n";
+  for (const auto& r : results) {
+    const uint64_t from = uint64_t(r.config.train.episodes) / 2;
+    const EvalMetrics m = MeanEvaluation(r.evals, from);
+    s << "| " << r.run.name << " | " << from << " | " << m.episodes << " | "
+      << (m.episodes ? Percent(m.achievement_rate) : "–") << " | "
+      << (m.episodes ? Fixed(m.agent_collisions, 2) : "–") << " | "
+      << (m.episodes ? Fixed(m.object_collisions, 2) : "–") << " | "
+      << (m.episodes ? Fixed(m.mean_reward, 1) : "–") << " |\n";
   }
   if (!dqn) return;
   // The top of the climb: the lower part is the exploration schedule, the same for every run.

@@ -63,6 +63,12 @@ uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, 
 std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int window,
                                 const std::vector<double>& fractions);
 
+// The mean of the evaluation points at episode >= from_episode (each point is 100 evaluation
+// episodes), so that the study can set a run's late policies against one another with less
+// noise than its one final evaluation carries. `episodes` of the result is the number of
+// points averaged (0 when none qualifies).
+EvalMetrics MeanEvaluation(const std::vector<EvalPoint>& evals, uint64_t from_episode);
+
 // The greedy policy `q` on the fixed layout of evaluation seed 0, as a PNG (paper Fig. 14-20).
 void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,
                             const std::string& path);

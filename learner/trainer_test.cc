@@ -78,6 +78,28 @@ TEST(Study, ClimbLevelsSpanDqnsCurveAndRunsAreTimedAgainstThem) {
   EXPECT_TRUE(ClimbLevels(std::vector<EpisodeRecord>(dqn.begin(), dqn.begin() + 5), 10, {0.5}).empty());
 }
 
+TEST(Study, MeanEvaluationAveragesOnlyThePointsFromTheGivenEpisode) {
+  std::vector<EvalPoint> evals;
+  for (int k = 1; k <= 4; ++k) {
+    EvalPoint p;
+    p.episode = uint64_t(1000 * k);
+    p.metrics.episodes = 100;
+    p.metrics.achievement_rate = 0.1 * k;  // 0.1, 0.2, 0.3, 0.4
+    p.metrics.agent_collisions = k;
+    p.metrics.object_collisions = 2.0 * k;
+    p.metrics.mean_reward = -10.0 * k;
+    evals.push_back(p);
+  }
+  const EvalMetrics late = MeanEvaluation(evals, 2000);  // 2000 itself counts
+  EXPECT_EQ(late.episodes, 3);
+  EXPECT_NEAR(late.achievement_rate, 0.3, 1e-12);
+  EXPECT_NEAR(late.agent_collisions, 3.0, 1e-12);
+  EXPECT_NEAR(late.object_collisions, 6.0, 1e-12);
+  EXPECT_NEAR(late.mean_reward, -30.0, 1e-12);
+  EXPECT_EQ(MeanEvaluation(evals, 4001).episodes, 0);
+  EXPECT_EQ(MeanEvaluation({}, 0).episodes, 0);
+}
+
 TEST(Trainer, ResumeIsBitExact) {
   // Unbroken: 48 episodes.
   SyncTrainer whole(Config(48), "");
