@@ -28,5 +28,5 @@ learner:
   discount: 0.9           # §4.3: the best discount rate
   # q_hidden: 64          # Fig. 8: the paper's 30 -> 64 -> |A|; the default 128 reaches a
                           # better formation (docs/LEARNING.md)
-  # learning_rate_decay_episodes: 0  # the default 60000 decays the Q step size 0.001 -> 0.0001
+  # learning_rate_decay_episodes: 0  # the default 30000 decays the Q step size 0.001 -> 0.0001
                                      # (not in the paper; it steadies late evaluations)

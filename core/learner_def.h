@@ -15,9 +15,10 @@ struct LearnerDef {
   int q_hidden = 128;                 // neurons in the one hidden layer (paper: 64; docs/LEARNING.md)
   double learning_rate = 0.001;       // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
   // Linear decay of the Q-network's step size, by episodes (0 = constant). The default steadies
-  // the late evaluations (docs/LEARNING.md).
+  // the late evaluations; over 30,000 rather than 60,000 episodes it lets Deep Dyna-Q settle
+  // while DQN is still climbing (docs/LEARNING.md).
   double learning_rate_end = 0.0001;  // step size once the decay is over
-  int learning_rate_decay_episodes = 60000;
+  int learning_rate_decay_episodes = 30000;
   double discount = 0.9;              // gamma (paper's best: 0.9)
   int batch_size = 128;               // transitions per Q update (steadier than 64: docs/LEARNING.md)
   int replay_capacity = 100000;       // real transitions kept (each robot's step is one)
