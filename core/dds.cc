@@ -138,7 +138,16 @@ fdds::DataWriterQos WriterQos(Channel c, int depth) {
   // Weights: one sample kept for late joiners, whatever the reader keeps.
   ApplyChannel(q, c, c == Channel::kWeights ? 1 : depth);
   // write() waits this long for room before it gives up (the actor then retries or counts).
-  if (c == Channel::kTransitions) q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
+  if (c == Channel::kTransitions) {
+    q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
+    // The learner's back-pressure is its full reader: it refuses new batches until it has taken
+    // some, and the writer resends what was refused when the reader's ACKNACK asks for it. At
+    // Fast DDS's default 5 ms before answering an ACKNACK, an actor's resend thread woke about
+    // 3,000 times a second and took a third of the actor's CPU (docs/SCALING.md, pass 8). 20 ms
+    // is still under the ~40 ms of batches the learner's reader holds, so the learner is not
+    // starved.
+    q.reliable_writer_qos().times.nackResponseDelay = eprosima::fastrtps::Duration_t(0, 20000000);
+  }
   return q;
 }
 
