@@ -29,6 +29,9 @@ void EvalToProto(const EvalMetrics& e, pb::EvalMetrics* out) {
   out->set_agent_collisions(e.agent_collisions);
   out->set_object_collisions(e.object_collisions);
   out->set_mean_reward(e.mean_reward);
+  out->set_obstacle_collisions(e.obstacle_collisions);
+  out->set_wall_collisions(e.wall_collisions);
+  out->set_mean_final_distance(e.mean_final_distance);
 }
 
 EvalMetrics EvalFromProto(const pb::EvalMetrics& p) {
@@ -38,6 +41,9 @@ EvalMetrics EvalFromProto(const pb::EvalMetrics& p) {
   e.agent_collisions = p.agent_collisions();
   e.object_collisions = p.object_collisions();
   e.mean_reward = p.mean_reward();
+  e.obstacle_collisions = p.obstacle_collisions();
+  e.wall_collisions = p.wall_collisions();
+  e.mean_final_distance = p.mean_final_distance();
   return e;
 }
 

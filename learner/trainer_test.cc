@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "core/snapshot_io.h"
+#include "learner/agent_state.h"
 #include "learner/study.h"
 
 namespace ddq {
@@ -98,6 +99,33 @@ TEST(Study, MeanEvaluationAveragesOnlyThePointsFromTheGivenEpisode) {
   EXPECT_NEAR(late.mean_reward, -30.0, 1e-12);
   EXPECT_EQ(MeanEvaluation(evals, 4001).episodes, 0);
   EXPECT_EQ(MeanEvaluation({}, 0).episodes, 0);
+}
+
+TEST(Trainer, EvaluationPointsKeepEveryMetricThroughACheckpoint) {
+  // A resumed run's evaluation points come back from the checkpoint; none of their metrics may
+  // come back as 0.
+  EvalMetrics e;
+  e.episodes = 100;
+  e.achievement_rate = 0.91;
+  e.agent_collisions = 0.11;
+  e.object_collisions = 0.8;
+  e.obstacle_collisions = 0.17;
+  e.wall_collisions = 0.02;
+  e.mean_reward = -53.5;
+  e.mean_final_distance = 0.126;
+  pb::EvalMetrics p;
+  EvalToProto(e, &p);
+  pb::EvalMetrics parsed;
+  ASSERT_TRUE(parsed.ParseFromString(p.SerializeAsString()));
+  const EvalMetrics back = EvalFromProto(parsed);
+  EXPECT_EQ(back.episodes, 100);
+  EXPECT_DOUBLE_EQ(back.achievement_rate, 0.91);
+  EXPECT_DOUBLE_EQ(back.agent_collisions, 0.11);
+  EXPECT_DOUBLE_EQ(back.object_collisions, 0.8);
+  EXPECT_DOUBLE_EQ(back.obstacle_collisions, 0.17);
+  EXPECT_DOUBLE_EQ(back.wall_collisions, 0.02);
+  EXPECT_DOUBLE_EQ(back.mean_reward, -53.5);
+  EXPECT_DOUBLE_EQ(back.mean_final_distance, 0.126);
 }
 
 TEST(Trainer, ResumeIsBitExact) {
