@@ -74,7 +74,9 @@ std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int windo
   const double first = ma[size_t(window) - 1];
   const double best = *std::max_element(ma.begin() + (window - 1), ma.end());
   std::vector<double> levels;
-  for (double f : fractions) levels.push_back(first + f * (best - first));
+  // Measured down from the best, so that the 100% level is the best exactly: first + (best -
+  // first) can round above it, and then not even DQN would reach its own best.
+  for (double f : fractions) levels.push_back(best - (1.0 - f) * (best - first));
   return levels;
 }
 

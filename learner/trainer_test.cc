@@ -77,6 +77,15 @@ TEST(Study, ClimbLevelsSpanDqnsCurveAndRunsAreTimedAgainstThem) {
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NEAR(w[0], -100.0 + 0.5 * 4.5, 1e-9);
   EXPECT_TRUE(ClimbLevels(std::vector<EpisodeRecord>(dqn.begin(), dqn.begin() + 5), 10, {0.5}).empty());
+  // Rewards for which first + (best - first) rounds above best: the 100% level is still one that
+  // the curve reaches, at its best.
+  const std::vector<EpisodeRecord> odd = {{1, -199.88940061975697}, {2, -80.0299167076943},
+                                         {3, -96.91023893015888}, {4, -62.86132610550224},
+                                         {5, -64.57461789714847}};
+  const std::vector<double> top = ClimbLevels(odd, 1, {1.0});
+  ASSERT_EQ(top.size(), 1u);
+  EXPECT_EQ(top[0], MovingAverage(odd, 1)[3]);
+  EXPECT_EQ(EpisodesToReach(odd, 1, top[0]), 4u);
 }
 
 TEST(Study, MeanEvaluationAveragesOnlyThePointsFromTheGivenEpisode) {
