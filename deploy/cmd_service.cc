@@ -225,18 +225,20 @@ void RegisterTrain(CLI::App& app) {
     const auto t0 = Clock::now();
     auto last_line = t0;
     uint64_t episodes_at_start = 0;
+    // Keeps the newest valid status sample; the first one sets the progress line's baseline.
+    const auto take_statuses = [&] {
+      wire::LearnerStatus s;
+      while (status.Take(&s))
+        if (CheckLearnerStatus(s).empty()) {
+          if (!have_status) episodes_at_start = s.episodes();
+          last = s, have_status = true;
+        }
+    };
     std::string failure;
     bool learner_done = false;
     while (true) {
       if (stop->load()) break;
-      if (status.Wait(0.1)) {
-        wire::LearnerStatus s;
-        while (status.Take(&s))
-          if (CheckLearnerStatus(s).empty()) {
-            if (!have_status) episodes_at_start = s.episodes();
-            last = s, have_status = true;
-          }
-      }
+      if (status.Wait(0.1)) take_statuses();
       if (Child* c = Reap(children)) {
         const bool clean = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
         // An actor ends cleanly when it hears that the learner has finished; the learner is
@@ -264,11 +266,7 @@ void RegisterTrain(CLI::App& app) {
     StopAll(children, 30.0);
     // The learner's last words (finished or stopping, with its final counts) arrive while it
     // shuts down; the summary reports them rather than the last status before the stop.
-    {
-      wire::LearnerStatus s;
-      while (status.Take(&s))
-        if (CheckLearnerStatus(s).empty()) last = s, have_status = true;
-    }
+    take_statuses();
     for (const Child& c : children)
       if (failure.empty() && c.name == "learner" && !learner_done && !stop->load() &&
           !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))

@@ -55,9 +55,9 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
 std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& history, int window);
 // First episode at which the moving average reaches `threshold`, or 0 if never.
 uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, double threshold);
-// Reward levels a fraction f of the way up DQN's curve: first + f * (best - first), where
-// `first` is its moving average at the first full window and `best` its best full-window
-// moving average. The study's summary gives the episodes every run needs for each level, a
+// Reward levels a fraction f of the way up DQN's curve, best - (1 - f) * (best - first) (so
+// f = 1 is `best` exactly), where `first` is its moving average at the first full window and
+// `best` its best full-window moving average. The study's summary gives the episodes every run needs for each level, a
 // check on "first reaches DQN's best" that one stretch of easy layouts near the end cannot
 // decide on its own. Empty when the history is shorter than the window.
 std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int window,
