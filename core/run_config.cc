@@ -1,5 +1,7 @@
 #include "core/run_config.h"
 
+#include <sstream>
+
 namespace ddq {
 
 void VisitRunDef(RunDef& d, FieldVisitor& v) {
@@ -42,14 +44,35 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
   return cfg;
 }
 
-bool SameRun(const DdqConfig& a, const DdqConfig& b) {
+std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) {
   DdqConfig x = a;
   x.train = b.train;
   x.run.threads = b.run.threads;
   x.dds = b.dds;
   x.service = b.service;
-  return ConfigToYaml(x) == ConfigToYaml(b);
+  // Both texts come from the same schema, so line k of one is the same key as line k of the
+  // other: "section:" lines, then "  key: value" lines.
+  std::istringstream ya(ConfigToYaml(x)), yb(ConfigToYaml(b));
+  std::vector<std::string> out;
+  std::string la, lb, section;
+  while (std::getline(ya, la) && std::getline(yb, lb)) {
+    if (!la.empty() && la[0] != ' ') {
+      section = la.substr(0, la.find(':'));
+      continue;
+    }
+    if (la == lb) continue;
+    const size_t colon = la.find(':');
+    const std::string key = la.substr(la.find_first_not_of(' '), colon - la.find_first_not_of(' '));
+    auto value = [](const std::string& line) {
+      const size_t c = line.find(':');
+      return c == std::string::npos ? line : line.substr(c + 2);
+    };
+    out.push_back(section + "." + key + ": " + value(la) + " -> " + value(lb));
+  }
+  return out;
 }
+
+bool SameRun(const DdqConfig& a, const DdqConfig& b) { return RunDifferences(a, b).empty(); }
 
 std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs) {
   DdqConfig copy = cfg;

@@ -39,6 +39,9 @@ struct DdqConfig {
 // (`train`) and the deployment (`run.threads`, `dds`, `service`) is equal. A checkpoint only
 // resumes under a config that is the same run.
 bool SameRun(const DdqConfig& a, const DdqConfig& b);
+// The fields that make `a` and `b` different runs, each as "section.key: a's -> b's"
+// (empty exactly when SameRun).
+std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b);
 
 // A schema whose sections refer to `cfg`; keep `cfg` alive while using it.
 ConfigSchema MakeSchema(DdqConfig& cfg);

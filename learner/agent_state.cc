@@ -137,10 +137,13 @@ void CheckCheckpointFits(const pb::Checkpoint& c, uint32_t format, const DdqConf
     throw SnapshotError("checkpoint", "format " + std::to_string(c.format_version()) + " is not " +
                                           std::to_string(format));
   const DdqConfig saved = LoadConfigText(c.snapshot().config_yaml(), "checkpoint config");
-  if (!SameRun(saved, cfg))
-    throw ConfigError(
-        "checkpoint was written with a different config (other than the train, dds and "
-        "service sections); resume with the config it was trained with");
+  const std::vector<std::string> diff = RunDifferences(saved, cfg);
+  if (!diff.empty()) {
+    std::string list;
+    for (const std::string& d : diff) list += (list.empty() ? "" : ", ") + d;
+    throw ConfigError("checkpoint was written with a different config (checkpoint -> now: " +
+                      list + "); resume with the config it was trained with");
+  }
 }
 
 void RecentAverages(const std::vector<EpisodeRecord>& h, int window, double* mean_reward,

@@ -142,20 +142,26 @@ void WriteRunCurves(const std::vector<EpisodeRecord>& history, const std::vector
        << "\n";
 }
 
+DdqConfig StudyRunConfig(const DdqConfig& base, const StudyRun& run) {
+  DdqConfig cfg = base;
+  ConfigSchema schema = MakeSchema(cfg);
+  for (const auto& s : run.sets) schema.ApplySet(s);
+  schema.Validate();
+  return cfg;
+}
+
 StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& opt,
                      const std::atomic<bool>* stop) {
   StudyResult r;
   r.run = run;
-  r.config = base;
-  ConfigSchema schema = MakeSchema(r.config);
-  for (const auto& s : run.sets) schema.ApplySet(s);
-  schema.Validate();
+  r.config = StudyRunConfig(base, run);
   const std::string dir = opt.out_dir + "/" + run.name;
-  fs::create_directories(dir);
-  std::ofstream(dir + "/config.yaml") << ConfigToYaml(r.config, true);
   SyncTrainer trainer(r.config, dir + "/checkpoints");
   if (opt.resume)
     trainer.Resume([&](const std::string& m) { spdlog::info("{}: {}", run.name, m); });
+  // Written once the run is known to be this config's (a refused resume leaves the old file).
+  fs::create_directories(dir);
+  std::ofstream(dir + "/config.yaml") << ConfigToYaml(r.config, true);
   trainer.Run(stop, [&](const Progress& p) {
     spdlog::info(
         "{}: episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  eps {:.3f}  "
@@ -191,6 +197,20 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
     std::string names;
     for (const StudyRun& r : all) known = known || r.name == name, names += " " + r.name;
     if (!known) throw ConfigError("study run '" + name + "' is not one of this config's runs:" + names);
+  }
+  // A run that cannot resume is refused now, before any run trains, not minutes later.
+  if (opt.resume) {
+    std::string refused;
+    for (const StudyRun& r : runs) {
+      try {
+        CheckResumable(StudyRunConfig(base, r), opt.out_dir + "/" + r.name + "/checkpoints");
+      } catch (const std::exception& e) {
+        refused += "\n  " + r.name + ": " + e.what();
+      }
+    }
+    if (!refused.empty())
+      throw ConfigError("cannot resume the study in " + opt.out_dir + " (start it with --fresh, "
+                        "another --out, or the config the runs were trained with):" + refused);
   }
   fs::create_directories(opt.out_dir);
   std::ofstream(opt.out_dir + "/config.yaml") << ConfigToYaml(base, true);

@@ -42,6 +42,9 @@ struct StudyOptions {
   bool resume = true;             // continue runs from their checkpoints
 };
 
+// base with run.sets applied and validated: the config run `run` trains with.
+DdqConfig StudyRunConfig(const DdqConfig& base, const StudyRun& run);
+
 // Trains one run (base + run.sets) into out_dir/run.name: config.yaml, checkpoints/, final.ddq
 // and out_dir/trajectory_<name>.png. Resumes from its checkpoints when options.resume is set.
 StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& options,

@@ -94,6 +94,16 @@ void SyncTrainer::SaveCheckpoint() {
   PruneCheckpoints(checkpoint_dir_, cfg_.train.checkpoint_keep);
 }
 
+void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
+  if (checkpoint_dir.empty() || !std::filesystem::exists(checkpoint_dir)) return;
+  auto loaded = LoadLatestGoodCheckpoint(checkpoint_dir, "checkpoint");
+  if (!loaded) return;
+  pb::Checkpoint c;
+  if (!c.ParseFromString(loaded->payload))
+    throw SnapshotError(loaded->path, "checkpoint payload does not parse");
+  CheckCheckpointFits(c, kCheckpointFormat, cfg);
+}
+
 bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
   if (checkpoint_dir_.empty() || !std::filesystem::exists(checkpoint_dir_)) return false;
   auto loaded = LoadLatestGoodCheckpoint(checkpoint_dir_, "checkpoint");

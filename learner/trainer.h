@@ -43,6 +43,11 @@ class GreedyController : public Controller {
   const nn::Mlp& q_;
 };
 
+// Throws (ConfigError or SnapshotError, naming the difference) unless the newest good
+// checkpoint in `checkpoint_dir`, if there is one, would resume under `cfg`. It reads the files
+// and builds nothing, so a study can check every run before it trains any.
+void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir);
+
 class SyncTrainer {
  public:
   // `checkpoint_dir` empty = no checkpoints.

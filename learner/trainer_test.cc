@@ -19,6 +19,11 @@ std::string FreshDir(const std::string& name) {
   return dir;
 }
 
+std::string ReadAll(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
 DdqConfig Config(int episodes, std::vector<std::string> extra = {}) {
   std::vector<std::string> sets = {"run.arenas=4",
                                    "learner.learning_starts=500",
@@ -207,7 +212,48 @@ TEST(Trainer, ResumeRefusesADifferentConfig) {
     t.Run(nullptr, nullptr);
   }
   SyncTrainer other(Config(32, {"learner.discount=0.95"}), dir);
-  EXPECT_THROW(other.Resume([](const std::string&) {}), ConfigError);
+  try {
+    other.Resume([](const std::string&) {});
+    FAIL() << "resumed under another discount";
+  } catch (const ConfigError& e) {
+    // The message names the key and both values, so the user knows what to put back.
+    EXPECT_NE(std::string(e.what()).find("learner.discount: 0.9 -> 0.95"), std::string::npos)
+        << e.what();
+  }
+  // Only the run-defining fields count: a longer budget resumes.
+  SyncTrainer longer(Config(32), dir);
+  EXPECT_TRUE(longer.Resume([](const std::string&) {}));
+}
+
+TEST(Study, ResumeChecksEveryRunBeforeTrainingAny) {
+  const std::string out = FreshDir("study_resume");
+  StudyOptions opt;
+  opt.out_dir = out;
+  opt.parallel = 1;
+  opt.only = {"dqn_lr0.001_g0.9"};
+  RunStudy(Config(8, {"learner.model_hidden=16"}), opt, nullptr);
+  ASSERT_TRUE(fs::exists(out + "/dqn_lr0.001_g0.9/checkpoints"));
+  const std::string dqn_config = ReadAll(out + "/dqn_lr0.001_g0.9/config.yaml");
+
+  // The second invocation adds a run and changes the base: the DQN run, which cannot resume
+  // under it, must be refused before the new DDQ run trains.
+  opt.only = {"ddq_lr0.001_g0.9", "dqn_lr0.001_g0.9"};
+  try {
+    RunStudy(Config(16, {"learner.model_hidden=32"}), opt, nullptr);
+    FAIL() << "the study resumed a run under another config";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("dqn_lr0.001_g0.9"), std::string::npos) << what;
+    EXPECT_NE(what.find("learner.model_hidden: 16 -> 32"), std::string::npos) << what;
+    EXPECT_EQ(what.find("ddq_lr0.001_g0.9:"), std::string::npos) << what;  // it has nothing to resume
+  }
+  EXPECT_FALSE(fs::exists(out + "/ddq_lr0.001_g0.9"));
+  EXPECT_EQ(ReadAll(out + "/dqn_lr0.001_g0.9/config.yaml"), dqn_config);
+
+  // Under the config it was trained with, the same invocation resumes the one and trains the other.
+  const auto done = RunStudy(Config(16, {"learner.model_hidden=16"}), opt, nullptr);
+  ASSERT_EQ(done.size(), 2u);
+  for (const auto& r : done) EXPECT_TRUE(r.completed) << r.run.name;
 }
 
 TEST(Trainer, SnapshotLoadsAsAPolicyAndBadOnesAreRefused) {
