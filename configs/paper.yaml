@@ -30,3 +30,5 @@ learner:
                           # better formation (docs/LEARNING.md)
   # learning_rate_decay_episodes: 0  # the default 30000 decays the Q step size 0.001 -> 0.0001
                                      # (not in the paper; it steadies late evaluations)
+  # imagined_fraction: 1  # the paper plans on imagined batches only; the default 0.5 (half
+                          # real) reaches the same formation for a third less compute

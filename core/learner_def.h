@@ -34,7 +34,9 @@ struct LearnerDef {
   // --- Deep Dyna-Q (Peng et al. 2018; paper Fig. 7) ---
   int planning_steps = 4;              // K planning updates per environment step; 0 = DQN exactly
   int rollout_horizon = 1;             // imagined steps per rollout from a real start state
-  double imagined_fraction = 1.0;      // share of a planning batch that is imagined (rest: real)
+  // Share of a planning batch that is imagined (the rest is real). Half-real batches reach the
+  // same formation at a third less compute than all-imagined ones (docs/LEARNING.md).
+  double imagined_fraction = 0.5;
   std::string model = "structured";    // "structured" (own motion learned, lidar/targets
                                        // recomputed) or "full" (whole next observation learned)
   int model_hidden = 64;               // neurons per hidden layer of transition and reward nets
