@@ -133,7 +133,7 @@ TEST(Service, ActorEpsilonSpreadsApeXStyle) {
 
 // Garbage on every topic: the learner and the actor drop and count it, and keep working.
 TEST(Service, RoguePublisherIsDroppedAndCounted) {
-  DdqConfig cfg = SmallConfig(121, 1000000);
+  DdqConfig cfg = SmallConfig(122, 1000000);
   // Take every batch off the wire at once: the rogue's must not queue behind the real actor's
   // while a slow (sanitizer) learner works through the samples-per-insert budget.
   cfg.service.samples_per_insert = 0.5;
