@@ -61,13 +61,13 @@ std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) 
       continue;
     }
     if (la == lb) continue;
-    const size_t colon = la.find(':');
-    const std::string key = la.substr(la.find_first_not_of(' '), colon - la.find_first_not_of(' '));
+    const size_t indent = la.find_first_not_of(' '), colon = la.find(':');
     auto value = [](const std::string& line) {
       const size_t c = line.find(':');
       return c == std::string::npos ? line : line.substr(c + 2);
     };
-    out.push_back(section + "." + key + ": " + value(la) + " -> " + value(lb));
+    out.push_back(section + "." + la.substr(indent, colon - indent) + ": " + value(la) + " -> " +
+                  value(lb));
   }
   return out;
 }

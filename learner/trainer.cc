@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <optional>
 
 #include "core/nn_snapshot.h"
 #include "core/snapshot_io.h"
@@ -94,26 +95,36 @@ void SyncTrainer::SaveCheckpoint() {
   PruneCheckpoints(checkpoint_dir_, cfg_.train.checkpoint_keep);
 }
 
-void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
-  if (checkpoint_dir.empty() || !std::filesystem::exists(checkpoint_dir)) return;
-  auto loaded = LoadLatestGoodCheckpoint(checkpoint_dir, "checkpoint");
-  if (!loaded) return;
-  pb::Checkpoint c;
-  if (!c.ParseFromString(loaded->payload))
+namespace {
+
+// The newest good checkpoint of `dir`, parsed into *c (nullopt when there is none); `log` hears
+// of every newer file that was refused.
+std::optional<std::string> LoadNewestCheckpoint(const std::string& dir,
+                                                const std::function<void(const std::string&)>& log,
+                                                pb::Checkpoint* c) {
+  if (dir.empty() || !std::filesystem::exists(dir)) return std::nullopt;
+  auto loaded = LoadLatestGoodCheckpoint(dir, "checkpoint");
+  if (!loaded) return std::nullopt;
+  for (const std::string& s : loaded->skipped) log("skipped bad checkpoint " + s);
+  if (!c->ParseFromString(loaded->payload))
     throw SnapshotError(loaded->path, "checkpoint payload does not parse");
-  CheckCheckpointFits(c, kCheckpointFormat, cfg);
+  return loaded->path;
+}
+
+}  // namespace
+
+void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
+  pb::Checkpoint c;
+  if (LoadNewestCheckpoint(checkpoint_dir, [](const std::string&) {}, &c))
+    CheckCheckpointFits(c, kCheckpointFormat, cfg);
 }
 
 bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
-  if (checkpoint_dir_.empty() || !std::filesystem::exists(checkpoint_dir_)) return false;
-  auto loaded = LoadLatestGoodCheckpoint(checkpoint_dir_, "checkpoint");
-  if (!loaded) return false;
-  for (const std::string& s : loaded->skipped) log("skipped bad checkpoint " + s);
   pb::Checkpoint c;
-  if (!c.ParseFromString(loaded->payload))
-    throw SnapshotError(loaded->path, "checkpoint payload does not parse");
+  const auto path = LoadNewestCheckpoint(checkpoint_dir_, log, &c);
+  if (!path) return false;
   RestoreCheckpoint(c);
-  log("resumed from " + loaded->path + " at episode " + std::to_string(episodes_));
+  log("resumed from " + *path + " at episode " + std::to_string(episodes_));
   return true;
 }
 
