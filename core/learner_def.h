@@ -12,7 +12,8 @@ namespace ddq {
 struct LearnerDef {
   std::string algorithm = "ddq";  // "ddq" (Deep Dyna-Q) or "dqn" (the baseline)
   // --- Q-network (paper Fig. 8: 30 -> 64 -> |A|), shared by the three robots ---
-  int q_hidden = 128;                 // neurons in the one hidden layer (paper: 64; docs/LEARNING.md)
+  int q_hidden = 128;                 // neurons per hidden layer (paper: 64; docs/LEARNING.md)
+  int q_layers = 1;                   // hidden layers (paper: 1)
   double learning_rate = 0.001;       // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
   // Linear decay of the Q-network's step size, by episodes (0 = constant). The default steadies
   // the late evaluations; over 30,000 rather than 60,000 episodes it lets Deep Dyna-Q settle

@@ -21,8 +21,11 @@ void EpsilonGreedyActions(const nn::Mlp& q, const float* obs, int n, double epsi
 #include "core/arena_def.h"
 
 namespace ddq {
-// The Q-network's layer sizes: {30, hidden, |A|} (paper Fig. 8).
-inline std::vector<int> QLayerSizes(int hidden, int num_actions) {
-  return {kObsDim, hidden, num_actions};
+// The Q-network's layer sizes: {30, hidden x layers, |A|} (paper Fig. 8: one layer of 64).
+inline std::vector<int> QLayerSizes(int hidden, int layers, int num_actions) {
+  std::vector<int> sizes(size_t(layers) + 2, hidden);
+  sizes.front() = kObsDim;
+  sizes.back() = num_actions;
+  return sizes;
 }
 }  // namespace ddq

@@ -8,7 +8,7 @@
 namespace ddq {
 
 std::vector<int> QNetworkSizes(const LearnerDef& def, int num_actions) {
-  return {kObsDim, def.q_hidden, num_actions};
+  return QLayerSizes(def.q_hidden, def.q_layers, num_actions);
 }
 
 QLearner::QLearner(const LearnerDef& def, int num_actions, Rng& init_rng)

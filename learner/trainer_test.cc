@@ -278,6 +278,28 @@ TEST(Trainer, SnapshotLoadsAsAPolicyAndBadOnesAreRefused) {
   }
 }
 
+// learner.q_layers stacks hidden layers of q_hidden units; the snapshot carries every layer and
+// loads back as the same network, and a policy of another depth is refused.
+TEST(Trainer, QLayersStackHiddenLayersThroughTheSnapshot) {
+  const std::string dir = FreshDir("q_layers");
+  fs::create_directories(dir);
+  SyncTrainer t(Config(8, {"learner.q_layers=2", "learner.q_hidden=24"}), "");
+  EXPECT_EQ(t.agent().q().q().sizes(), (std::vector<int>{kObsDim, 24, 24, 17}));
+  t.Run(nullptr, nullptr);
+  const std::string path = dir + "/final.ddq";
+  WriteSnapshot(path, t.MakeSnapshot());
+  const LoadedPolicy p = LoadPolicy(path);
+  EXPECT_EQ(p.config.learner.q_layers, 2);
+  EXPECT_EQ(p.q->q().sizes(), t.agent().q().q().sizes());
+  EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
+  // The snapshot's config says two hidden layers; its network with one is refused.
+  pb::Snapshot bad = t.MakeSnapshot();
+  bad.mutable_q_network()->RemoveLast();
+  bad.mutable_q_network()->RemoveLast();
+  WriteSnapshot(path, bad);
+  EXPECT_THROW(LoadPolicy(path), SnapshotError);
+}
+
 // The CI study: a short DDQ run must learn: its greedy policy beats random play by a clear
 // margin on the same evaluation seeds.
 TEST(Trainer, ShortTrainingBeatsRandomPlay) {
