@@ -6,8 +6,8 @@ namespace ddq {
 
 void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
   v.Field("algorithm", d.algorithm, {"ddq", "dqn"}, "ddq (Deep Dyna-Q) or dqn (the baseline)");
-  v.Field("q_hidden", d.q_hidden, 1, 4096, "hidden neurons of the Q-network (paper: 64; the default 128 reaches a better formation, docs/LEARNING.md)");
-  v.Field("q_layers", d.q_layers, 1, 8, "hidden layers of the Q-network, q_hidden neurons each (paper: 1)");
+  v.Field("q_hidden", d.q_hidden, 1, 4096, "neurons per hidden layer of the Q-network (paper: 64)");
+  v.Field("q_layers", d.q_layers, 1, 8, "hidden layers of the Q-network, q_hidden neurons each (paper: 1; the default 2 reaches a better formation, docs/LEARNING.md)");
   v.Field("learning_rate", d.learning_rate, 1e-6, 1.0,
           "Adam step size of the Q-network (paper: 0.01)");
   v.Field("learning_rate_end", d.learning_rate_end, 1e-6, 1.0,

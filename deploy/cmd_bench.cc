@@ -225,9 +225,9 @@ void RegisterBenchLearner(CLI::App* bench) {
     FillReplay(cfg.arena, agent, 20000, cfg.run.seed);
     Rng rng(3);
     Batch b64, b256, mb;
-    // Q updates: sample excluded, so the figure is the update itself (30 -> q_hidden -> |A|,
+    // Q updates: sample excluded, so the figure is the update itself (the configured Q-network,
     // target network, double DQN, Huber, clip, Adam). The reference update is
-    // 30 -> 64 -> 9: --set learner.q_hidden=64 arena.action_magnitudes=1.
+    // 30 -> 64 -> 9: --set learner.q_layers=1 arena.action_magnitudes=1.
     agent.replay().Sample(64, rng, &b64);
     agent.replay().Sample(256, rng, &b256);
     agent.replay().Sample(cfg.learner.model_batch_size, rng, &mb);
