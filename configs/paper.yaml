@@ -26,9 +26,9 @@ arena:
   # Set hold_bonus: 0, penalty_scale: 1 and proximity_penalty: 0 for the paper's signal.
 learner:
   discount: 0.9           # §4.3: the best discount rate
-  # q_hidden: 64          # Fig. 8: the paper's 30 -> 64 -> |A|; the default 128 reaches a
-                          # better formation (docs/LEARNING.md)
-  # learning_rate_decay_episodes: 0  # the default 30000 decays the Q step size 0.001 -> 0.0001
+  # q_layers: 1           # Fig. 8: the paper's 30 -> 64 -> |A|; the default adds a second
+                          # hidden layer of 64, which reaches a better formation (docs/LEARNING.md)
+  # learning_rate_decay_episodes: 0  # the default 15000 decays the Q step size 0.001 -> 0.0001
                                      # (not in the paper; it steadies late evaluations)
   # imagined_fraction: 1  # the paper plans on imagined batches only; the default 0.5 (half
                           # real) reaches the same formation for a third less compute
