@@ -44,6 +44,15 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
   return cfg;
 }
 
+DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin) {
+  DdqConfig cfg;
+  cfg.learner.q_layers = 1;
+  ConfigSchema schema = MakeSchema(cfg);
+  schema.ApplyYamlText(yaml, origin);
+  schema.Validate();
+  return cfg;
+}
+
 std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) {
   DdqConfig x = a;
   x.train = b.train;

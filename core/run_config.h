@@ -53,6 +53,12 @@ DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& se
 DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
                          const std::vector<std::string>& sets = {});
 
+// A config this program stored with its results (a snapshot's or a checkpoint's). Such files
+// are fully resolved, so a key missing from one was added after it was written; it takes the
+// value that reproduces how that file's run behaved, not today's default (learner.q_layers: 1,
+// the only Q-network shape before the key existed).
+DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin);
+
 // The fully resolved config as YAML (what every run writes next to its results).
 std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs = false);
 

@@ -136,7 +136,7 @@ void CheckCheckpointFits(const pb::Checkpoint& c, uint32_t format, const DdqConf
   if (c.format_version() != format)
     throw SnapshotError("checkpoint", "format " + std::to_string(c.format_version()) + " is not " +
                                           std::to_string(format));
-  const DdqConfig saved = LoadConfigText(c.snapshot().config_yaml(), "checkpoint config");
+  const DdqConfig saved = LoadStoredConfig(c.snapshot().config_yaml(), "checkpoint config");
   const std::vector<std::string> diff = RunDifferences(saved, cfg);
   if (!diff.empty()) {
     std::string list;

@@ -188,7 +188,7 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
 LoadedPolicy LoadPolicy(const std::string& path) {
   LoadedPolicy p;
   p.snapshot = ReadSnapshot(path);
-  p.config = LoadConfigText(p.snapshot.config_yaml(), path + " (embedded config)");
+  p.config = LoadStoredConfig(p.snapshot.config_yaml(), path + " (embedded config)");
   Rng unused(0);
   p.q = std::make_unique<QLearner>(p.config.learner, p.config.arena.NumActions(), unused);
   p.q->q() = MlpFromTensors(p.snapshot.q_network(),

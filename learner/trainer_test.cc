@@ -300,6 +300,28 @@ TEST(Trainer, QLayersStackHiddenLayersThroughTheSnapshot) {
   EXPECT_THROW(LoadPolicy(path), SnapshotError);
 }
 
+// Snapshots written before learner.q_layers existed have no such key; their one-layer network
+// still loads as one layer, although the default is now two.
+TEST(Trainer, SnapshotWithoutQLayersKeyLoadsAsOneHiddenLayer) {
+  const std::string dir = FreshDir("no_q_layers");
+  fs::create_directories(dir);
+  SyncTrainer t(Config(8, {"learner.q_layers=1", "learner.q_hidden=24"}), "");
+  t.Run(nullptr, nullptr);
+  pb::Snapshot old = t.MakeSnapshot();
+  std::string yaml = old.config_yaml();
+  const size_t at = yaml.find("  q_layers: 1\n");
+  ASSERT_NE(at, std::string::npos) << yaml;
+  yaml.erase(at, std::string("  q_layers: 1\n").size());
+  old.set_config_yaml(yaml);
+  const std::string path = dir + "/old.ddq";
+  WriteSnapshot(path, old);
+  ASSERT_EQ(LoadConfig("", {}).learner.q_layers, 2);  // the test means something only then
+  const LoadedPolicy p = LoadPolicy(path);
+  EXPECT_EQ(p.config.learner.q_layers, 1);
+  EXPECT_EQ(p.q->q().sizes(), (std::vector<int>{kObsDim, 24, 17}));
+  EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
+}
+
 // The CI study: a short DDQ run must learn: its greedy policy beats random play by a clear
 // margin on the same evaluation seeds.
 TEST(Trainer, ShortTrainingBeatsRandomPlay) {
