@@ -43,7 +43,7 @@ struct Actor::Impl {
         weights(participant, dds::kWeightsTopic, dds::Channel::kWeights, 8),
         status(participant, dds::kStatusTopic, dds::Channel::kStatus) {
     Rng init(0);
-    q = std::make_unique<nn::Mlp>(QLayerSizes(c.learner.q_hidden, c.learner.q_layers, c.arena.NumActions()), init);
+    q = std::make_unique<nn::Mlp>(QLayerSizes(c.learner, c.arena.NumActions()), init);
   }
 
   // Newest valid weights, if any newer than what we act with.

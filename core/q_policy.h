@@ -19,11 +19,13 @@ void EpsilonGreedyActions(const nn::Mlp& q, const float* obs, int n, double epsi
 #include <vector>
 
 #include "core/arena_def.h"
+#include "core/learner_def.h"
 
 namespace ddq {
-// The Q-network's layer sizes: {30, hidden x layers, |A|} (paper Fig. 8: one layer of 64).
-inline std::vector<int> QLayerSizes(int hidden, int layers, int num_actions) {
-  std::vector<int> sizes(size_t(layers) + 2, hidden);
+// The Q-network's layer sizes, {30, q_hidden x q_layers, |A|} (paper Fig. 8: one layer of 64),
+// as every role builds it and as snapshots store it ("q.0.weight" (q_hidden, 30), ...).
+inline std::vector<int> QLayerSizes(const LearnerDef& def, int num_actions) {
+  std::vector<int> sizes(size_t(def.q_layers) + 2, def.q_hidden);
   sizes.front() = kObsDim;
   sizes.back() = num_actions;
   return sizes;

@@ -34,23 +34,27 @@ DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& se
   return cfg;
 }
 
-DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
-                         const std::vector<std::string>& sets) {
-  DdqConfig cfg;
+namespace {
+// `base`, then the YAML text, then each "section.key=value", then validation.
+DdqConfig ApplyConfigText(DdqConfig cfg, const std::string& yaml, const std::string& origin,
+                          const std::vector<std::string>& sets) {
   ConfigSchema schema = MakeSchema(cfg);
   schema.ApplyYamlText(yaml, origin);
   for (const auto& s : sets) schema.ApplySet(s);
   schema.Validate();
   return cfg;
 }
+}  // namespace
+
+DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
+                         const std::vector<std::string>& sets) {
+  return ApplyConfigText(DdqConfig{}, yaml, origin, sets);
+}
 
 DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin) {
-  DdqConfig cfg;
-  cfg.learner.q_layers = 1;
-  ConfigSchema schema = MakeSchema(cfg);
-  schema.ApplyYamlText(yaml, origin);
-  schema.Validate();
-  return cfg;
+  DdqConfig before_new_keys;
+  before_new_keys.learner.q_layers = 1;
+  return ApplyConfigText(before_new_keys, yaml, origin, {});
 }
 
 std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) {

@@ -387,7 +387,7 @@ void RegisterBenchBroadcast(CLI::App* bench) {
     DdqConfig cfg = Load(*opts);
     UseLocalDomain(&cfg, *domain);
     const auto* signal_stop = InstallStopSignals();
-    const std::vector<int> sizes = QLayerSizes(cfg.learner.q_hidden, cfg.learner.q_layers, cfg.arena.NumActions());
+    const std::vector<int> sizes = QLayerSizes(cfg.learner, cfg.arena.NumActions());
     constexpr int kWarmup = 5;
     const int total = kWarmup + *samples;
     // Write times (steady_clock ns) by version 1..total.

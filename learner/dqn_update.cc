@@ -7,14 +7,10 @@
 
 namespace ddq {
 
-std::vector<int> QNetworkSizes(const LearnerDef& def, int num_actions) {
-  return QLayerSizes(def.q_hidden, def.q_layers, num_actions);
-}
-
 QLearner::QLearner(const LearnerDef& def, int num_actions, Rng& init_rng)
     : def_(def),
       num_actions_(num_actions),
-      q_(QNetworkSizes(def, num_actions), init_rng),
+      q_(QLayerSizes(def, num_actions), init_rng),
       opt_(q_, AdamDef{def.learning_rate}) {
   target_.CopyFrom(q_);
 }

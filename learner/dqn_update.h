@@ -46,7 +46,4 @@ class QLearner {
   std::vector<float> y_;
 };
 
-// The Q-network's layer names and shapes as stored in snapshots ("q.0.weight" (h, 30), ...).
-std::vector<int> QNetworkSizes(const LearnerDef& def, int num_actions);
-
 }  // namespace ddq

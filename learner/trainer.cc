@@ -192,7 +192,7 @@ LoadedPolicy LoadPolicy(const std::string& path) {
   Rng unused(0);
   p.q = std::make_unique<QLearner>(p.config.learner, p.config.arena.NumActions(), unused);
   p.q->q() = MlpFromTensors(p.snapshot.q_network(),
-                            QNetworkSizes(p.config.learner, p.config.arena.NumActions()), "q",
+                            QLayerSizes(p.config.learner, p.config.arena.NumActions()), "q",
                             path + " q_network");
   return p;
 }

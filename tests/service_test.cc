@@ -229,7 +229,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   const uint64_t version_before = actor_counters().policy_version;
   // Weights with a bad checksum, with the wrong shape, and with a NaN (checksum made to match).
   Rng rng(1);
-  nn::Mlp net(QLayerSizes(cfg.learner.q_hidden, cfg.learner.q_layers, cfg.arena.NumActions()), rng);
+  nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
   const uint64_t future = std::numeric_limits<uint64_t>::max() - 10;
   for (int k = 0; k < 3; ++k) {
     const uint64_t rejected_before = actor_counters().weights_rejected;
