@@ -1,8 +1,16 @@
 #include "core/parallel.h"
 
+#include <ctime>
+
 #include <algorithm>
 
 namespace ddq {
+
+double ThisThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
 
 ThreadPool::ThreadPool(int threads) {
   for (int w = 1; w < std::max(1, threads); ++w) workers_.emplace_back([this, w] { WorkerLoop(w); });

@@ -11,6 +11,9 @@
 
 namespace ddq {
 
+// CPU seconds the calling thread has used (CLOCK_THREAD_CPUTIME_ID).
+double ThisThreadCpuSeconds();
+
 class ThreadPool {
  public:
   // `threads` includes the calling thread; 1 runs everything inline.

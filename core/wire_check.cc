@@ -83,8 +83,10 @@ std::string CheckEpisodeStats(const wire::EpisodeStats& e) {
 std::string CheckLearnerStatus(const wire::LearnerStatus& s) {
   if (s.state() > 3) return "state " + std::to_string(s.state()) + " is unknown";
   for (double v : {s.inserts_per_second(), s.updates_per_second(), s.samples_per_insert(),
-                   s.policy_lag_mean(), s.mean_reward(), s.achievement_rate(), s.wall_seconds()})
+                   s.policy_lag_mean(), s.mean_reward(), s.achievement_rate(), s.wall_seconds(),
+                   s.learn_cpu_seconds(), s.thread_cpu_seconds()})
     if (!std::isfinite(v)) return "a rate or average is non-finite";
+  if (s.learn_cpu_seconds() < 0 || s.thread_cpu_seconds() < 0) return "a CPU time is negative";
   return "";
 }
 

@@ -126,6 +126,14 @@ TEST(WireCheck, EpisodeAndStatusChecks) {
   s.state(1);
   s.mean_reward(std::numeric_limits<double>::infinity());
   EXPECT_NE(CheckLearnerStatus(s), "");
+  s.mean_reward(0);
+  s.learn_cpu_seconds(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_NE(CheckLearnerStatus(s), "");
+  s.learn_cpu_seconds(-1);
+  EXPECT_NE(CheckLearnerStatus(s).find("CPU time is negative"), std::string::npos);
+  s.learn_cpu_seconds(2);
+  s.thread_cpu_seconds(3);
+  EXPECT_EQ(CheckLearnerStatus(s), "");
 }
 
 TEST(WireCheck, RectsRoundTrip) {

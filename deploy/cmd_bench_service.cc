@@ -623,6 +623,10 @@ struct ServiceRun {
   double q_updates_per_second = 0, direct_updates_per_second = 0, model_updates_per_second = 0;
   double samples_per_insert = 0, policy_lag_mean = 0, seconds = 0;
   uint64_t batches_stale = 0, batches_lost = 0, actors_seen = 0;
+  // Where the CPU goes, in microseconds per environment (arena) step: the learner thread inside
+  // Learn and outside it, the learner's other (DDS) threads, and the actors.
+  double learn_ms_per_call = 0, learn_us_per_step = 0, learner_thread_other_us_per_step = 0;
+  double learner_other_threads_us_per_step = 0, actor_us_per_step = 0;
 };
 
 // `ddq train` with `actors` actors: environment steps accepted into the learner's replay per
@@ -694,6 +698,20 @@ ServiceRun MeasureService(const DdqConfig& base, int actors, int domain, double 
       r.cores = (cpu_b.total() - cpu_a.total()) / wall;
       r.learner_cores = (cpu_b.learner - cpu_a.learner) / wall;
       r.actor_cores = (cpu_b.actors - cpu_a.actors) / wall;
+      const double steps = inserted / kNumRobots;
+      const double learn = b.learn_cpu_seconds() - a.learn_cpu_seconds();
+      const double thread = b.thread_cpu_seconds() - a.thread_cpu_seconds();
+      if (b.learn_calls() > a.learn_calls())
+        r.learn_ms_per_call = 1e3 * learn / double(b.learn_calls() - a.learn_calls());
+      if (steps > 0) {
+        r.learn_us_per_step = 1e6 * learn / steps;
+        r.learner_thread_other_us_per_step = 1e6 * (thread - learn) / steps;
+        // The process's CPU over the wall window, less its learner thread's over the status
+        // window (the two windows differ by under a status period).
+        r.learner_other_threads_us_per_step =
+            1e6 * std::max(0.0, (cpu_b.learner - cpu_a.learner) - thread) / steps;
+        r.actor_us_per_step = 1e6 * (cpu_b.actors - cpu_a.actors) / steps;
+      }
     }
   } catch (const std::exception& e) {
     failure = e.what();
@@ -709,34 +727,96 @@ ServiceRun MeasureService(const DdqConfig& base, int actors, int domain, double 
 
 struct SyncRun {
   double steps_per_second = 0, cores = 0, q_updates_per_second = 0;
+  // CPU per environment (arena) step inside Learn and outside it (the arenas, acting, replay).
+  double learn_ms_per_call = 0, learn_us_per_step = 0, other_us_per_step = 0;
 };
 
-SyncRun MeasureSync(const DdqConfig& cfg, double warmup, double seconds,
-                    const std::atomic<bool>* stop) {
-  SyncTrainer trainer(cfg, "");
-  // Stops the trainer (at its next episode boundary) after `s` seconds, or on a signal.
-  auto run_for = [&](double s) {
+// The synchronous trainer, measured in windows of `seconds` on one trainer that keeps learning
+// between them. The windows go between the service runs: this VM's speed drifts by up to 10%
+// over a minute (docs/SCALING.md, pass 11), so a service run is set against the mean of the
+// windows either side of it.
+class SyncMeter {
+ public:
+  SyncMeter(const DdqConfig& cfg, const std::atomic<bool>* stop) : cfg_(cfg), trainer_(cfg, ""), stop_(stop) {
+    pthread_getcpuclockid(pthread_self(), &me_);
+  }
+  void Warm(double seconds) { RunFor(seconds); }
+  SyncRun Measure(double seconds) {
+    const SyncAgentCounts a = Counts();
+    const auto t0 = Clock::now();
+    RunFor(seconds);
+    const double dt = Seconds(t0, Clock::now());
+    const SyncAgentCounts b = Counts();
+    SyncRun r;
+    const double steps = double(b.steps - a.steps) * cfg_.run.arenas;
+    const double learn = b.learn_cpu - a.learn_cpu;
+    r.steps_per_second = steps / dt;
+    r.q_updates_per_second = double(b.updates - a.updates) / dt;
+    r.cores = (b.cpu - a.cpu) / dt;
+    if (b.learn_calls > a.learn_calls) r.learn_ms_per_call = 1e3 * learn / double(b.learn_calls - a.learn_calls);
+    if (steps > 0) {
+      r.learn_us_per_step = 1e6 * learn / steps;
+      r.other_us_per_step = 1e6 * (b.cpu - a.cpu - learn) / steps;
+    }
+    return r;
+  }
+
+ private:
+  struct SyncAgentCounts {
+    uint64_t steps, updates, learn_calls;
+    double learn_cpu, cpu;
+  };
+  SyncAgentCounts Counts() {
+    return {trainer_.env_steps(), trainer_.agent().q().updates(), trainer_.agent().learn_calls(),
+            trainer_.agent().learn_cpu_seconds(), ThreadCpuSeconds(me_)};
+  }
+  // Runs the trainer (stopping at its next episode boundary) for `s` seconds, or until a signal.
+  void RunFor(double s) {
     std::atomic<bool> flag{false};
     std::thread timer([&] {
-      SleepUnless(s, stop);
+      SleepUnless(s, stop_);
       flag = true;
     });
-    trainer.Run(&flag, {});
+    trainer_.Run(&flag, {});
     timer.join();
-  };
-  run_for(warmup);
-  clockid_t me{};
-  pthread_getcpuclockid(pthread_self(), &me);
-  const uint64_t s0 = trainer.env_steps(), u0 = trainer.agent().q().updates();
-  const double c0 = ThreadCpuSeconds(me);
-  const auto t0 = Clock::now();
-  run_for(seconds);
-  const double dt = Seconds(t0, Clock::now());
-  SyncRun r;
-  r.steps_per_second = double(trainer.env_steps() - s0) * cfg.run.arenas / dt;
-  r.q_updates_per_second = double(trainer.agent().q().updates() - u0) / dt;
-  r.cores = (ThreadCpuSeconds(me) - c0) / dt;
-  return r;
+  }
+
+  DdqConfig cfg_;
+  SyncTrainer trainer_;
+  const std::atomic<bool>* stop_;
+  clockid_t me_{};
+};
+
+// The mean of equally long windows.
+SyncRun MeanOf(const std::vector<SyncRun>& w) {
+  SyncRun m;
+  for (const SyncRun& r : w) {
+    m.steps_per_second += r.steps_per_second / double(w.size());
+    m.cores += r.cores / double(w.size());
+    m.q_updates_per_second += r.q_updates_per_second / double(w.size());
+    m.learn_ms_per_call += r.learn_ms_per_call / double(w.size());
+    m.learn_us_per_step += r.learn_us_per_step / double(w.size());
+    m.other_us_per_step += r.other_us_per_step / double(w.size());
+  }
+  return m;
+}
+
+// Per core, the service against the synchronous trainer: as measured, and as it would be if a
+// Learn call cost the same in both (it is the same code; what differs is the machine's speed
+// between the windows). The second is the service's own overhead: what it spends per step
+// outside Learn (the actors, ingest, DDS threads, the launcher) against the synchronous
+// trainer's stepping and acting.
+struct PerCore {
+  double measured = 0, same_learn_cost = 0, overhead_us_per_step = 0;
+};
+PerCore ComparePerCore(const ServiceRun& r, const SyncRun& s) {
+  PerCore p;
+  if (r.cores <= 0 || r.steps_per_second <= 0 || s.cores <= 0 || s.steps_per_second <= 0) return p;
+  const double service_us = 1e6 * r.cores / r.steps_per_second, sync_us = 1e6 * s.cores / s.steps_per_second;
+  p.measured = sync_us / service_us;
+  p.overhead_us_per_step = service_us - r.learn_us_per_step;
+  p.same_learn_cost = sync_us / (s.learn_us_per_step + p.overhead_us_per_step);
+  return p;
 }
 
 void RegisterBenchService(CLI::App* bench) {
@@ -759,14 +839,32 @@ void RegisterBenchService(CLI::App* bench) {
     UseLocalDomain(&cfg, *domain);
     cfg.train.episodes = 2000000000;  // never finishes inside the bench
     const auto* stop = InstallStopSignals();
-    spdlog::info("bench service: synchronous trainer, {} arenas, {:.0f} s", cfg.run.arenas,
+    spdlog::info("bench service: synchronous trainer, {} arenas, 3 windows of {:.0f} s", cfg.run.arenas,
                  *seconds);
-    const SyncRun sync = MeasureSync(cfg, *warmup, *seconds, stop);
-    if (stop->load()) throw StoppedBySignal();
+    SyncMeter meter(cfg, stop);
+    meter.Warm(*warmup);
+    std::vector<SyncRun> windows;
+    auto sync_window = [&] {
+      windows.push_back(meter.Measure(*seconds));
+      if (stop->load()) throw StoppedBySignal();
+      const SyncRun& w = windows.back();
+      spdlog::info("bench service: synchronous trainer: {:.0f} steps/s on {:.2f} cores; Learn {:.3f} ms a call; "
+                   "per step {:.1f} us learning, {:.1f} us the rest",
+                   w.steps_per_second, w.cores, w.learn_ms_per_call, w.learn_us_per_step, w.other_us_per_step);
+    };
+    sync_window();
     const ServiceRun one = MeasureService(cfg, 1, *domain, *warmup, *seconds, stop);
     if (stop->load()) throw StoppedBySignal();
+    sync_window();
     const ServiceRun two = MeasureService(cfg, 2, *domain + 1, *warmup, *seconds, stop);
     if (stop->load()) throw StoppedBySignal();
+    sync_window();
+    const SyncRun sync = MeanOf(windows);
+    const SyncRun sync_one = MeanOf({windows[0], windows[1]}), sync_two = MeanOf({windows[1], windows[2]});
+    const PerCore pc_one = ComparePerCore(one, sync_one), pc_two = ComparePerCore(two, sync_two);
+    nlohmann::json window_json = nlohmann::json::array();
+    for (const SyncRun& w : windows)
+      window_json.push_back({{"steps_per_second", w.steps_per_second}, {"learn_ms_per_call", w.learn_ms_per_call}});
     auto run_json = [](const ServiceRun& r) {
       return nlohmann::json{
           {"steps_per_second", r.steps_per_second},
@@ -782,6 +880,11 @@ void RegisterBenchService(CLI::App* bench) {
           {"batches_stale", r.batches_stale},
           {"batches_lost", r.batches_lost},
           {"actors_seen", r.actors_seen},
+          {"learn_ms_per_call", r.learn_ms_per_call},
+          {"learn_us_per_step", r.learn_us_per_step},
+          {"learner_thread_other_us_per_step", r.learner_thread_other_us_per_step},
+          {"learner_other_threads_us_per_step", r.learner_other_threads_us_per_step},
+          {"actor_us_per_step", r.actor_us_per_step},
           {"seconds", r.seconds}};
     };
     const LearnerDef& l = cfg.learner;
@@ -789,13 +892,23 @@ void RegisterBenchService(CLI::App* bench) {
         {"sync_steps_per_second", sync.steps_per_second},
         {"service_steps_per_second_1_actor", one.steps_per_second},
         {"service_steps_per_second_2_actors", two.steps_per_second},
-        {"ratio_1_actor", one.steps_per_second / sync.steps_per_second},
-        {"ratio_2_actors", two.steps_per_second / sync.steps_per_second},
+        {"ratio_1_actor", one.steps_per_second / sync_one.steps_per_second},
+        {"ratio_2_actors", two.steps_per_second / sync_two.steps_per_second},
+        {"per_core_ratio_1_actor", pc_one.measured},
+        {"per_core_ratio_2_actors", pc_two.measured},
+        {"per_core_ratio_1_actor_same_learn_cost", pc_one.same_learn_cost},
+        {"per_core_ratio_2_actors_same_learn_cost", pc_two.same_learn_cost},
+        {"service_overhead_us_per_step_1_actor", pc_one.overhead_us_per_step},
+        {"service_overhead_us_per_step_2_actors", pc_two.overhead_us_per_step},
+        {"sync_windows", window_json},
         {"sync_cores", sync.cores},
         {"cores_1_actor", one.cores},
         {"cores_2_actors", two.cores},
         {"sync_steps_per_core_second", sync.cores > 0 ? sync.steps_per_second / sync.cores : 0.0},
         {"sync_q_updates_per_second", sync.q_updates_per_second},
+        {"sync_learn_ms_per_call", sync.learn_ms_per_call},
+        {"sync_learn_us_per_step", sync.learn_us_per_step},
+        {"sync_other_us_per_step", sync.other_us_per_step},
         {"configured_samples_per_insert",
          cfg.service.samples_per_insert > 0
              ? cfg.service.samples_per_insert

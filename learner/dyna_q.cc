@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/parallel.h"
+
 namespace ddq {
 
 DynaQAgent::DynaQAgent(const ArenaDef& arena, const LearnerDef& def, uint64_t seed)
@@ -34,8 +36,12 @@ void DynaQAgent::Remember(const float* obs, int action, float reward, const floa
 }
 
 void DynaQAgent::LearnAfter(uint64_t episodes) {
+  // Two clock reads a call (well under a microsecond) against a Learn of about a millisecond.
+  const double start = ThisThreadCpuSeconds();
   q_.optimizer().set_learning_rate(QLearningRate(def_, episodes));
   Learn(LinearEpsilon(def_, episodes));
+  learn_cpu_seconds_ += ThisThreadCpuSeconds() - start;
+  ++learn_calls_;
 }
 
 void DynaQAgent::Learn(double epsilon) {

@@ -41,6 +41,12 @@ class DynaQAgent {
   // policy's epsilon from LinearEpsilon (what both trainers do after every environment step).
   void LearnAfter(uint64_t episodes);
 
+  // CPU time of the calling thread spent inside Learn, and the number of calls, since this agent
+  // was made (not checkpointed: it describes this process, not the training state). Both
+  // trainers report it, so a Learn call's cost can be compared between them.
+  double learn_cpu_seconds() const { return learn_cpu_seconds_; }
+  uint64_t learn_calls() const { return learn_calls_; }
+
   bool uses_model() const { return model_ != nullptr; }
   QLearner& q() { return q_; }
   const QLearner& q() const { return q_; }
@@ -66,6 +72,8 @@ class DynaQAgent {
   ReplayBuffer replay_;
   LearnStats stats_;
   uint64_t planning_updates_ = 0;
+  double learn_cpu_seconds_ = 0;
+  uint64_t learn_calls_ = 0;
   Batch batch_, plan_batch_, real_part_;
   std::vector<float> starts_, next_;
   std::vector<StaticRectSet> rects_;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/arena.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 #include "learner/trainer.h"
 
@@ -35,6 +36,16 @@ TEST(DynaQ, PlanningStepsZeroIsExactlyDqn) {
   ddq4.Run(nullptr, nullptr);
   EXPECT_GT(ddq4.agent().planning_updates(), 0u);
   EXPECT_NE(ddq4.agent().q().q().FlattenParams(), dqn.agent().q().q().FlattenParams());
+}
+
+TEST(DynaQ, CountsLearnCallsAndTheirCpuTime) {
+  SyncTrainer t(SmallConfig("ddq", 4), "");
+  t.Run(nullptr, nullptr);
+  // One Learn call per environment step, whether or not replay is past learning_starts.
+  EXPECT_EQ(t.agent().learn_calls(), t.env_steps());
+  EXPECT_GT(t.agent().learn_cpu_seconds(), 0.0);
+  // It is this thread's CPU time inside the calls, so it cannot exceed the thread's total.
+  EXPECT_LT(t.agent().learn_cpu_seconds(), ThisThreadCpuSeconds());
 }
 
 TEST(DynaQ, StateRewardFromObsMatchesTheArena) {

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "core/dds.h"
+#include "core/parallel.h"
 #include "core/snapshot_io.h"
 #include "core/wire_check.h"
 #include "learner/study.h"
@@ -256,6 +257,9 @@ struct ServiceLearner::Impl {
     }
     s.wall_seconds(WallSeconds());
     s.actors_seen(uint32_t(actors.size()));
+    s.learn_cpu_seconds(agent.learn_cpu_seconds());
+    s.learn_calls(agent.learn_calls());
+    s.thread_cpu_seconds(ThisThreadCpuSeconds());
     last_status_time = now;
     last_status_inserted = inserted;
     last_status_updates = agent.q().updates();
