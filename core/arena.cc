@@ -314,6 +314,12 @@ float ProximityReward(const ArenaDef& def, float centre_distance) {
   return -float(def.proximity_penalty) * std::min(1.0f, 1.0f - gap / margin);
 }
 
+float BoxProximityReward(const ArenaDef& def, float gap) {
+  const float margin = float(def.box_proximity_margin);
+  if (def.box_proximity_penalty <= 0 || gap >= margin) return 0.0f;
+  return -float(def.box_proximity_penalty) * std::min(1.0f, 1.0f - gap / margin);
+}
+
 float StateReward(const ArenaDef& def, float d, const std::array<float, kNumRobots - 1>& others) {
   float r = DistanceReward(def, d);
   // A robot holding its target cannot give way without breaking the formation; the one
@@ -367,6 +373,11 @@ bool Arena::Step(const int* actions, float* rewards) {
     for (int j = 0, k = 0; j < kNumRobots; ++j)
       if (j != i) others[k++] = Length(pos[j] - pos[i]);
     rewards[i] = StateReward(d, as.distance[i], others) - float(d.penalty_scale) * m.penalty[i];
+    // Not part of StateReward: the observation does not give the gap to a box exactly, so the
+    // structured world model learns this term with the collision part.
+    if (d.box_proximity_penalty > 0)
+      for (const Obb& box : m.layout.boxes)
+        rewards[i] += BoxProximityReward(d, PointObbDistance(pos[i], box) - 0.5f * float(d.robot_diameter));
   }
   ++m.step;
   m.stats.steps = m.step;

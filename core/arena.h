@@ -103,6 +103,8 @@ float ProximityReward(const ArenaDef& def, float centre_distance);
 // ProximityReward for each other robot (centre distances in `others`). The arena and the
 // structured world model both use this, so imagined rewards match real ones.
 float StateReward(const ArenaDef& def, float d, const std::array<float, kNumRobots - 1>& others);
+// The learning-signal ramp for one box at edge-to-edge `gap` metres (ArenaDef::box_proximity_*).
+float BoxProximityReward(const ArenaDef& def, float gap);
 // The velocity model: damp, add a dt, clamp to max_speed, then the first-order low-pass.
 Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action);
 

@@ -75,6 +75,12 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
           "while the edge-to-edge gap is under proximity_margin (not in the paper)");
   v.Field("proximity_margin", d.proximity_margin, 0.001, 1.0,
           "metres of edge-to-edge gap between robots below which proximity_penalty applies");
+  v.Field("box_proximity_penalty", d.box_proximity_penalty, 0.0, 100.0,
+          "learning-signal penalty per step and box, times (1 - gap / box_proximity_margin) while "
+          "a robot's edge-to-edge gap to the box is under box_proximity_margin (not in the paper; 0 = off)");
+  v.Field("box_proximity_margin", d.box_proximity_margin, 0.001, 1.0,
+          "metres of edge-to-edge gap between a robot and a box below which box_proximity_penalty "
+          "applies (keep it under grasp_standoff)");
 }
 
 void ValidateArenaDef(const ArenaDef& d) {

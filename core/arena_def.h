@@ -78,6 +78,12 @@ struct ArenaDef {
   // this ramp tells the learner it is getting close before it touches.
   double proximity_penalty = 3.0;
   double proximity_margin = 0.20;
+  // Learning signal only (not in the paper): the same ramp against the two boxes. A robot loses
+  // box_proximity_penalty * (1 - gap / box_proximity_margin) per step for each box whose
+  // edge-to-edge gap to it is under box_proximity_margin metres (0 = off). Keep the margin under
+  // grasp_standoff, so that a robot standing on its target costs nothing.
+  double box_proximity_penalty = 0.0;
+  double box_proximity_margin = 0.02;
 
   int NumActions() const { return 1 + action_directions * action_magnitudes; }
   double SubstepDt() const { return decision_dt / substeps; }

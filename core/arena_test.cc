@@ -328,6 +328,36 @@ TEST(Arena, ProximityPenaltyRampsWithTheGapAndStaysOutOfEpisodeTotals) {
   EXPECT_EQ(ProximityReward(off, float(off.robot_diameter)), 0.0f);  // 0 turns it off
 }
 
+TEST(Arena, BoxProximityPenaltyRampsWithTheGapToABoxAndIsOffByDefault) {
+  ArenaDef off = DefaultArenaDef();
+  EXPECT_EQ(off.box_proximity_penalty, 0.0);  // the default changes nothing
+  off.proximity_penalty = 0;                   // its own test above; here only the term under test
+  ArenaDef on = off;
+  on.box_proximity_penalty = 2.0;
+  on.box_proximity_margin = 0.02;
+  // Robot 0 stands 1.2 cm (60% into the 2 cm margin) left of box 0, whose left edge is at
+  // x = 2.0 - 0.29; robots 1 and 2 are far from both boxes.
+  const float gap = 0.012f;
+  const float x = 2.0f - 0.29f - 0.5f * float(on.robot_diameter) - gap;
+  const std::array<Vec2, kNumRobots> at = {Vec2{x, 1.5f}, Vec2{2.0f, 0.5f}, Vec2{3.0f, 1.0f}};
+  float r_off[kNumRobots], r_on[kNumRobots];
+  const int still[kNumRobots] = {0, 0, 0};
+  Arena a_off(off), a_on(on);
+  a_off.Reset(OpenLayout(at), 1);
+  a_on.Reset(OpenLayout(at), 1);
+  a_off.Step(still, r_off);
+  a_on.Step(still, r_on);
+  EXPECT_NEAR(r_on[0] - r_off[0], -2.0f * (1.0f - gap / 0.02f), 1e-3f);
+  EXPECT_EQ(r_on[1], r_off[1]);
+  EXPECT_EQ(r_on[2], r_off[2]);
+  EXPECT_EQ(a_on.stats().object_collisions, 0);
+  EXPECT_DOUBLE_EQ(a_on.stats().total_reward, a_off.stats().total_reward);  // the paper's reward
+  EXPECT_EQ(BoxProximityReward(on, 0.02f), 0.0f);
+  EXPECT_NEAR(BoxProximityReward(on, 0.0f), -2.0f, 1e-6f);
+  EXPECT_NEAR(BoxProximityReward(on, -0.01f), -2.0f, 1e-6f);  // never more than the penalty
+  EXPECT_EQ(BoxProximityReward(off, 0.0f), 0.0f);
+}
+
 TEST(Arena, SuccessNeedsEveryTargetHeldAtTheEnd) {
   ArenaDef d = DefaultArenaDef();
   d.episode_steps = 3;
