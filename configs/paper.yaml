@@ -22,8 +22,10 @@ arena:
   # Not in the paper, left at their defaults here (docs/LEARNING.md measures them): the
   # learner's signal adds hold_bonus (1) per step a robot is within reach of its target,
   # scales the penalties by penalty_scale (3), and charges proximity_penalty (3, ramped over a
-  # proximity_margin of 0.2 m) to a robot closing on another. Reported rewards stay the paper's.
-  # Set hold_bonus: 0, penalty_scale: 1 and proximity_penalty: 0 for the paper's signal.
+  # proximity_margin of 0.2 m) to a robot closing on another, and box_proximity_penalty (1,
+  # ramped over a box_proximity_margin of 0.02 m) to a robot closing on a box. Reported rewards
+  # stay the paper's. Set hold_bonus: 0, penalty_scale: 1, proximity_penalty: 0 and
+  # box_proximity_penalty: 0 for the paper's signal.
 learner:
   discount: 0.9           # §4.3: the best discount rate
   # q_layers: 1           # Fig. 8: the paper's 30 -> 64 -> |A|; the default adds a second

@@ -81,8 +81,9 @@ struct ArenaDef {
   // Learning signal only (not in the paper): the same ramp against the two boxes. A robot loses
   // box_proximity_penalty * (1 - gap / box_proximity_margin) per step for each box whose
   // edge-to-edge gap to it is under box_proximity_margin metres (0 = off). Keep the margin under
-  // grasp_standoff, so that a robot standing on its target costs nothing.
-  double box_proximity_penalty = 0.0;
+  // grasp_standoff, so that a robot standing on its target costs nothing. The default 1 cuts the
+  // learned policy's robot-box contacts by a third (docs/LEARNING.md, "A proximity ramp").
+  double box_proximity_penalty = 1.0;
   double box_proximity_margin = 0.02;
 
   int NumActions() const { return 1 + action_directions * action_magnitudes; }

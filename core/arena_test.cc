@@ -83,6 +83,7 @@ TEST(Arena, AnalyticLidarAgreesWithBox2dOnRandomLayouts) {
 TEST(Arena, OneScriptedBumpIsOneCollision) {
   ArenaDef d = DefaultArenaDef();
   d.penalty_scale = 1.0;  // the paper's -1 (PenaltyScale... checks the scaled signal)
+  d.box_proximity_penalty = 0;  // its own test below; here only the contact
   Arena arena(d);
   // Robot 0 starts 0.3 m left of the box face and drives into it, then keeps pushing.
   arena.Reset(OpenLayout({Vec2{1.41f, 1.5f}, Vec2{2.0f, 0.5f}, Vec2{3.0f, 1.0f}}), 1);
@@ -328,10 +329,10 @@ TEST(Arena, ProximityPenaltyRampsWithTheGapAndStaysOutOfEpisodeTotals) {
   EXPECT_EQ(ProximityReward(off, float(off.robot_diameter)), 0.0f);  // 0 turns it off
 }
 
-TEST(Arena, BoxProximityPenaltyRampsWithTheGapToABoxAndIsOffByDefault) {
+TEST(Arena, BoxProximityPenaltyRampsWithTheGapToABoxAndStaysOutOfEpisodeTotals) {
   ArenaDef off = DefaultArenaDef();
-  EXPECT_EQ(off.box_proximity_penalty, 0.0);  // the default changes nothing
-  off.proximity_penalty = 0;                   // its own test above; here only the term under test
+  off.box_proximity_penalty = 0;
+  off.proximity_penalty = 0;  // its own test above; here only the term under test
   ArenaDef on = off;
   on.box_proximity_penalty = 2.0;
   on.box_proximity_margin = 0.02;

@@ -54,6 +54,7 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
 DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin) {
   DdqConfig before_new_keys;
   before_new_keys.learner.q_layers = 1;
+  before_new_keys.arena.box_proximity_penalty = 0;
   return ApplyConfigText(before_new_keys, yaml, origin, {});
 }
 

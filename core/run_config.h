@@ -55,8 +55,8 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
 
 // A config this program stored with its results (a snapshot's or a checkpoint's). Such files
 // are fully resolved, so a key missing from one was added after it was written; it takes the
-// value that reproduces how that file's run behaved, not today's default (learner.q_layers: 1,
-// the only Q-network shape before the key existed).
+// value that reproduces how that file's run behaved, not today's default: learner.q_layers 1 (the
+// only Q-network shape before the key existed) and arena.box_proximity_penalty 0 (no such term).
 DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin);
 
 // The fully resolved config as YAML (what every run writes next to its results).

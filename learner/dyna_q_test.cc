@@ -56,6 +56,9 @@ TEST(DynaQ, StateRewardFromObsMatchesTheArena) {
   d.reach_tolerance = 0.3;
   d.proximity_penalty = 0.25;
   d.proximity_margin = 0.8;
+  // Not a state term: the observation does not give a robot's gap to a box exactly, so the
+  // structured model learns the box ramp with the collision part (world_model.cc).
+  d.box_proximity_penalty = 0;
   ArenaDef apart = d;
   apart.proximity_penalty = 0;
   Arena arena(d);

@@ -302,22 +302,29 @@ TEST(Trainer, QLayersStackHiddenLayersThroughTheSnapshot) {
 
 // Snapshots written before learner.q_layers existed have no such key; their one-layer network
 // still loads as one layer, although the default is now two.
-TEST(Trainer, SnapshotWithoutQLayersKeyLoadsAsOneHiddenLayer) {
+TEST(Trainer, SnapshotWithoutLaterKeysLoadsAsItWasTrained) {
   const std::string dir = FreshDir("no_q_layers");
   fs::create_directories(dir);
-  SyncTrainer t(Config(8, {"learner.q_layers=1", "learner.q_hidden=24"}), "");
+  SyncTrainer t(
+      Config(8, {"learner.q_layers=1", "learner.q_hidden=24", "arena.box_proximity_penalty=0"}), "");
   t.Run(nullptr, nullptr);
   pb::Snapshot old = t.MakeSnapshot();
   std::string yaml = old.config_yaml();
-  const size_t at = yaml.find("  q_layers: 1\n");
-  ASSERT_NE(at, std::string::npos) << yaml;
-  yaml.erase(at, std::string("  q_layers: 1\n").size());
+  // A file from before the two keys existed: neither line is in it.
+  for (const std::string key : {"  q_layers: 1", "  box_proximity_penalty: 0"}) {
+    const size_t at = yaml.find(key);
+    ASSERT_NE(at, std::string::npos) << yaml;
+    yaml.erase(at, yaml.find('\n', at) + 1 - at);
+  }
   old.set_config_yaml(yaml);
   const std::string path = dir + "/old.ddq";
   WriteSnapshot(path, old);
-  ASSERT_EQ(LoadConfig("", {}).learner.q_layers, 2);  // the test means something only then
+  // The test means something only while today's defaults differ.
+  ASSERT_EQ(LoadConfig("", {}).learner.q_layers, 2);
+  ASSERT_GT(LoadConfig("", {}).arena.box_proximity_penalty, 0.0);
   const LoadedPolicy p = LoadPolicy(path);
   EXPECT_EQ(p.config.learner.q_layers, 1);
+  EXPECT_EQ(p.config.arena.box_proximity_penalty, 0.0);
   EXPECT_EQ(p.q->q().sizes(), (std::vector<int>{kObsDim, 24, 17}));
   EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
 }
