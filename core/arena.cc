@@ -307,17 +307,21 @@ float DistanceReward(const ArenaDef& def, float d) {
   return -float(def.distance_weight) * d + bonus;
 }
 
+namespace {
+// -penalty * (1 - gap / margin) while gap < margin, never beyond -penalty; 0 when penalty is 0.
+float ProximityRamp(double penalty, double margin, float gap) {
+  if (penalty <= 0 || gap >= float(margin)) return 0.0f;
+  return -float(penalty) * std::min(1.0f, 1.0f - gap / float(margin));
+}
+}  // namespace
+
 float ProximityReward(const ArenaDef& def, float centre_distance) {
-  const float gap = centre_distance - float(def.robot_diameter);
-  const float margin = float(def.proximity_margin);
-  if (def.proximity_penalty <= 0 || gap >= margin) return 0.0f;
-  return -float(def.proximity_penalty) * std::min(1.0f, 1.0f - gap / margin);
+  return ProximityRamp(def.proximity_penalty, def.proximity_margin,
+                       centre_distance - float(def.robot_diameter));
 }
 
 float BoxProximityReward(const ArenaDef& def, float gap) {
-  const float margin = float(def.box_proximity_margin);
-  if (def.box_proximity_penalty <= 0 || gap >= margin) return 0.0f;
-  return -float(def.box_proximity_penalty) * std::min(1.0f, 1.0f - gap / margin);
+  return ProximityRamp(def.box_proximity_penalty, def.box_proximity_margin, gap);
 }
 
 float StateReward(const ArenaDef& def, float d, const std::array<float, kNumRobots - 1>& others) {

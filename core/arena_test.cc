@@ -19,6 +19,22 @@ const std::array<Vec2, kNumRobots> kApart = {Vec2{0.8f, 1.5f}, Vec2{2.0f, 0.5f},
 // Action index whose acceleration points at `angle_deg` (8 directions, 45 degrees apart).
 int Toward(int angle_deg) { return 1 + angle_deg / 45; }
 
+// One step with every robot still, from `at` on the open layout: the learning rewards and the
+// episode stats after it.
+struct StillStep {
+  std::array<float, kNumRobots> reward{};
+  EpisodeStats stats;
+};
+StillStep StepStill(const ArenaDef& def, const std::array<Vec2, kNumRobots>& at) {
+  const int still[kNumRobots] = {0, 0, 0};
+  Arena arena(def);
+  arena.Reset(OpenLayout(at), 1);
+  StillStep out;
+  arena.Step(still, out.reward.data());
+  out.stats = arena.stats();
+  return out;
+}
+
 TEST(Arena, LidarMatchesHandComputedDistances) {
   for (const char* method : {"analytic", "box2d"}) {
     ArenaDef d = DefaultArenaDef();
@@ -308,19 +324,13 @@ TEST(Arena, ProximityPenaltyRampsWithTheGapAndStaysOutOfEpisodeTotals) {
   const float centre = float(on.robot_diameter) + gap;
   const std::array<Vec2, kNumRobots> at = {Vec2{1.0f, 1.0f}, Vec2{1.0f + centre, 1.0f},
                                            Vec2{2.0f, 1.0f}};
-  float r_off[kNumRobots], r_on[kNumRobots];
-  const int still[kNumRobots] = {0, 0, 0};
-  Arena a_off(off), a_on(on);
-  a_off.Reset(OpenLayout(at), 1);
-  a_on.Reset(OpenLayout(at), 1);
-  a_off.Step(still, r_off);
-  a_on.Step(still, r_on);
+  const StillStep a_off = StepStill(off, at), a_on = StepStill(on, at);
   const float expected = -2.0f * (1.0f - gap / 0.10f);
-  EXPECT_NEAR(r_on[0] - r_off[0], expected, 1e-4f);
-  EXPECT_NEAR(r_on[1] - r_off[1], expected, 1e-4f);
-  EXPECT_NEAR(r_on[2] - r_off[2], 0.0f, 1e-6f);
-  EXPECT_EQ(a_on.stats().agent_collisions, 0);
-  EXPECT_DOUBLE_EQ(a_on.stats().total_reward, a_off.stats().total_reward);
+  EXPECT_NEAR(a_on.reward[0] - a_off.reward[0], expected, 1e-4f);
+  EXPECT_NEAR(a_on.reward[1] - a_off.reward[1], expected, 1e-4f);
+  EXPECT_NEAR(a_on.reward[2] - a_off.reward[2], 0.0f, 1e-6f);
+  EXPECT_EQ(a_on.stats.agent_collisions, 0);
+  EXPECT_DOUBLE_EQ(a_on.stats.total_reward, a_off.stats.total_reward);
   // The ramp: zero at the margin and beyond, the full penalty at contact, never more.
   EXPECT_EQ(ProximityReward(on, float(on.robot_diameter) + 0.10f), 0.0f);
   EXPECT_EQ(ProximityReward(on, 1.0f), 0.0f);
@@ -341,18 +351,12 @@ TEST(Arena, BoxProximityPenaltyRampsWithTheGapToABoxAndStaysOutOfEpisodeTotals) 
   const float gap = 0.012f;
   const float x = 2.0f - 0.29f - 0.5f * float(on.robot_diameter) - gap;
   const std::array<Vec2, kNumRobots> at = {Vec2{x, 1.5f}, Vec2{2.0f, 0.5f}, Vec2{3.0f, 1.0f}};
-  float r_off[kNumRobots], r_on[kNumRobots];
-  const int still[kNumRobots] = {0, 0, 0};
-  Arena a_off(off), a_on(on);
-  a_off.Reset(OpenLayout(at), 1);
-  a_on.Reset(OpenLayout(at), 1);
-  a_off.Step(still, r_off);
-  a_on.Step(still, r_on);
-  EXPECT_NEAR(r_on[0] - r_off[0], -2.0f * (1.0f - gap / 0.02f), 1e-3f);
-  EXPECT_EQ(r_on[1], r_off[1]);
-  EXPECT_EQ(r_on[2], r_off[2]);
-  EXPECT_EQ(a_on.stats().object_collisions, 0);
-  EXPECT_DOUBLE_EQ(a_on.stats().total_reward, a_off.stats().total_reward);  // the paper's reward
+  const StillStep a_off = StepStill(off, at), a_on = StepStill(on, at);
+  EXPECT_NEAR(a_on.reward[0] - a_off.reward[0], -2.0f * (1.0f - gap / 0.02f), 1e-3f);
+  EXPECT_EQ(a_on.reward[1], a_off.reward[1]);
+  EXPECT_EQ(a_on.reward[2], a_off.reward[2]);
+  EXPECT_EQ(a_on.stats.object_collisions, 0);
+  EXPECT_DOUBLE_EQ(a_on.stats.total_reward, a_off.stats.total_reward);  // the paper's reward
   EXPECT_EQ(BoxProximityReward(on, 0.02f), 0.0f);
   EXPECT_NEAR(BoxProximityReward(on, 0.0f), -2.0f, 1e-6f);
   EXPECT_NEAR(BoxProximityReward(on, -0.01f), -2.0f, 1e-6f);  // never more than the penalty

@@ -6,7 +6,6 @@
 // Every participant uses the local profile (shared memory + 127.0.0.1) on a domain of its own
 // (60-69), so a bench never talks to a test or a real run.
 #include <fcntl.h>
-#include <pthread.h>
 #include <spdlog/spdlog.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -31,6 +30,7 @@
 
 #include "core/dds.h"
 #include "core/layout.h"
+#include "core/parallel.h"
 #include "core/q_policy.h"
 #include "core/rng.h"
 #include "core/wire_check.h"
@@ -84,12 +84,6 @@ bool SleepUnless(double seconds, const std::atomic<bool>* stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   return true;
-}
-
-double ThreadCpuSeconds(clockid_t clock) {
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
 double ProcessCpuSeconds() {
@@ -243,16 +237,14 @@ void RegisterBenchIngest(CLI::App* bench) {
     std::vector<StatusPoint> points;
     std::atomic<bool> stop_learner{false}, stop_publishers{false}, go{false};
     std::atomic<int> ready{0};
-    clockid_t learner_clock{};
     std::string learner_error;
     std::thread learner_thread([&] {
-      pthread_getcpuclockid(pthread_self(), &learner_clock);
       try {
         learner.Run(&stop_learner, [&](const wire::LearnerStatus& s) {
           const std::lock_guard<std::mutex> lock(mu);
           points.push_back({Clock::now(), s.transitions_inserted(), s.batches_received(),
                             s.batches_invalid(), s.batches_stale(), s.batches_lost(),
-                            ThreadCpuSeconds(learner_clock)});
+                            ThisThreadCpuSeconds()});  // the callback runs on the learner thread
         });
       } catch (const std::exception& e) {
         learner_error = e.what();
@@ -737,9 +729,8 @@ struct SyncRun {
 // windows either side of it.
 class SyncMeter {
  public:
-  SyncMeter(const DdqConfig& cfg, const std::atomic<bool>* stop) : cfg_(cfg), trainer_(cfg, ""), stop_(stop) {
-    pthread_getcpuclockid(pthread_self(), &me_);
-  }
+  // Measure on the thread that runs the trainer (it reads that thread's CPU clock).
+  SyncMeter(const DdqConfig& cfg, const std::atomic<bool>* stop) : cfg_(cfg), trainer_(cfg, ""), stop_(stop) {}
   void Warm(double seconds) { RunFor(seconds); }
   SyncRun Measure(double seconds) {
     const SyncAgentCounts a = Counts();
@@ -768,7 +759,7 @@ class SyncMeter {
   };
   SyncAgentCounts Counts() {
     return {trainer_.env_steps(), trainer_.agent().q().updates(), trainer_.agent().learn_calls(),
-            trainer_.agent().learn_cpu_seconds(), ThreadCpuSeconds(me_)};
+            trainer_.agent().learn_cpu_seconds(), ThisThreadCpuSeconds()};
   }
   // Runs the trainer (stopping at its next episode boundary) for `s` seconds, or until a signal.
   void RunFor(double s) {
@@ -784,7 +775,6 @@ class SyncMeter {
   DdqConfig cfg_;
   SyncTrainer trainer_;
   const std::atomic<bool>* stop_;
-  clockid_t me_{};
 };
 
 // The mean of equally long windows.
