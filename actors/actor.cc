@@ -26,14 +26,14 @@ double ActorEpsilon(const DdqConfig& cfg, int id, int num_actors, uint64_t globa
   return std::pow(LinearEpsilon(cfg.learner, global_episodes), exponent);
 }
 
+uint64_t ActorArenaSeed(const DdqConfig& cfg, int id) { return MixSeed(cfg.run.seed, 0xAC7000u, uint64_t(id)); }
+
 struct Actor::Impl {
   Impl(const DdqConfig& c, int i, int n)
       : cfg(c),
         id(i),
         num_actors(n),
-        // Actor i plays its own stream of layouts: distinct from every other actor's and from the
-        // evaluation seeds.
-        vec(c.arena, c.run.arenas, MixSeed(c.run.seed, 0xAC7000u, uint64_t(i)), c.run.threads),
+        vec(c.arena, c.run.arenas, ActorArenaSeed(c, i), c.run.threads),
         rng(MixSeed(c.run.seed, 0xE951u, uint64_t(i))),
         participant(c.dds, "ddq-actor-" + std::to_string(i)),
         transitions(participant, dds::kTransitionsTopic, dds::Channel::kTransitions,
@@ -80,6 +80,7 @@ struct Actor::Impl {
     batch.actor_id(uint32_t(id));
     batch.batch_seq(sequence);
     batch.policy_version(policy_of_batch);
+    layout_in_batch.assign(size_t(vec.size()), -1);
   }
 
   // Sends the open batch; gives up after `max_attempts` blocked writes (0 = no limit).
@@ -133,6 +134,7 @@ struct Actor::Impl {
   uint64_t learner_episodes = 0;
   uint64_t sequence = 0, policy_of_batch = 0;
   wire::TransitionBatch batch;
+  std::vector<int> layout_in_batch;  // per arena: its episode's entry in batch.rects(), or -1
 };
 
 Actor::Actor(const DdqConfig& cfg, int id, int num_actors)
@@ -189,9 +191,12 @@ void Actor::Run(const std::atomic<bool>* stop, uint64_t max_steps,
     s.batch.policy_version(k.policy_version);
     const uint64_t global = std::max(s.learner_episodes, k.episodes * uint64_t(s.num_actors));
     k.epsilon = ActorEpsilon(s.cfg, s.id, s.num_actors, global);
-    // Layouts of the episodes being played, before the step resets finished arenas.
-    const uint16_t first_layout = uint16_t(s.batch.rects().size() / (size_t(kNumBoxes + kNumObstacles) * kRectFloats));
+    // Each episode's static rectangles go into a batch once, at its first step in the batch,
+    // before the step resets finished arenas; its later steps point back at them.
     for (int i = 0; i < m; ++i) {
+      if (s.layout_in_batch[size_t(i)] >= 0) continue;
+      s.layout_in_batch[size_t(i)] =
+          int(s.batch.rects().size() / (size_t(kNumBoxes + kNumObstacles) * kRectFloats));
       const auto rects = StaticRects(s.vec.arena(i).layout());
       AppendRects(rects.data(), int(rects.size()), &s.batch.rects());
     }
@@ -207,9 +212,11 @@ void Actor::Run(const std::atomic<bool>* stop, uint64_t max_steps,
       b.reward().push_back(out.reward[size_t(j)]);
       // Episodes end by the time limit, not in a terminal state: the learner bootstraps.
       b.terminal().push_back(0);
-      b.layout().push_back(uint16_t(first_layout + j / kNumRobots));
+      b.layout().push_back(uint16_t(s.layout_in_batch[size_t(j / kNumRobots)]));
     }
     b.count(b.count() + uint32_t(n));
+    for (int i = 0; i < m; ++i)
+      if (out.done[size_t(i)]) s.layout_in_batch[size_t(i)] = -1;  // its next episode's layout is new
     size_t f = 0;
     for (int i = 0; i < m && f < out.finished.size(); ++i) {
       if (!out.done[size_t(i)]) continue;

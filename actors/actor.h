@@ -31,6 +31,10 @@ struct ActorCounters {
 // is the run's episode count as far as the actor knows it.
 double ActorEpsilon(const DdqConfig& cfg, int id, int num_actors, uint64_t global_episodes);
 
+// Seed of actor `id`'s arenas: its own stream of layouts, distinct from every other actor's
+// and from the evaluation seeds. A VecArena built with it replays the actor's episodes.
+uint64_t ActorArenaSeed(const DdqConfig& cfg, int id);
+
 class Actor {
  public:
   // Joins the DDS domain of cfg.dds. Throws std::runtime_error when DDS refuses.

@@ -13,7 +13,10 @@
 
 #include "actors/actor.h"
 #include "core/dds.h"
+#include "core/layout.h"
 #include "core/q_policy.h"
+#include "core/rng.h"
+#include "core/vec_arena.h"
 #include "core/wire_check.h"
 #include "learner/service.h"
 #include "trainingPubSubTypes.h"
@@ -116,6 +119,86 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
   EXPECT_NO_THROW(third.Run(&stop_now));
   fs::remove_all(dir_a);
   fs::remove_all(dir_b);
+}
+
+// Each batch carries an episode's static rectangles once, and every transition points at the
+// rectangles of the episode it was played in: replaying the batches' actions through an arena
+// set built like the actor's reproduces every observation, reward and layout.
+TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
+  const DdqConfig cfg = SmallConfig(123, 1000000);
+  const int m = cfg.run.arenas, n = m * kNumRobots;
+  const int per_layout = (kNumBoxes + kNumObstacles) * kRectFloats;
+  dds::Participant learner_side(cfg.dds, "fake-learner");
+  dds::Reader<wire::TransitionBatch, wire::TransitionBatchPubSubType> tr(
+      learner_side, dds::kTransitionsTopic, dds::Channel::kTransitions, 256);
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(learner_side, dds::kWeightsTopic,
+                                                         dds::Channel::kWeights);
+  Actor actor(cfg, 0, 1);
+  ASSERT_TRUE(WaitFor([&] { return tr.matched() > 0; }, 30));  // no batch goes unheard
+  Rng init(7);
+  nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), init);
+  wire::Weights w;
+  WeightsFromMlp(net, 1, 0, &w);
+  ASSERT_TRUE(ww.Write(w));
+  // 2.3 episodes per arena: every arena resets twice, some inside a batch.
+  const uint64_t steps = uint64_t(cfg.arena.episode_steps) * 7 / 3;
+  actor.Run(nullptr, steps);
+  ASSERT_EQ(actor.counters().batches_dropped, 0u);
+
+  std::vector<wire::TransitionBatch> batches;
+  wire::TransitionBatch b;
+  const uint64_t sent = actor.counters().batches_sent;
+  WaitFor([&] {
+    while (tr.Take(&b)) batches.push_back(b);
+    return batches.size() >= sent;
+  }, 10.0);
+  ASSERT_EQ(batches.size(), sent);
+  VecArena replay(cfg.arena, m, ActorArenaSeed(cfg, 0));
+  VecStep out;
+  uint64_t replayed = 0;
+  size_t layouts_sent = 0, resets_inside_batches = 0;
+  for (size_t bi = 0; bi < batches.size(); ++bi) {
+    const wire::TransitionBatch& batch = batches[bi];
+    ASSERT_EQ(CheckTransitionBatch(batch, cfg.arena.NumActions()), "") << "batch " << bi;
+    ASSERT_EQ(batch.batch_seq(), bi);
+    ASSERT_EQ(batch.count() % uint32_t(n), 0u);
+    const size_t layouts = batch.rects().size() / size_t(per_layout);
+    layouts_sent += layouts;
+    std::vector<int> arena_of(layouts, -1);
+    const int batch_steps = int(batch.count()) / n;
+    for (int t = 0; t < batch_steps; ++t, ++replayed) {
+      for (int j = 0; j < n; ++j) {
+        const size_t k = size_t(t * n + j);
+        const int i = j / kNumRobots;
+        for (int d = 0; d < kObsDim; ++d)
+          ASSERT_EQ(batch.obs()[k * kObsDim + size_t(d)], replay.observations()[size_t(j * kObsDim + d)])
+              << "batch " << bi << " step " << t << " robot " << j;
+        const uint16_t l = batch.layout()[k];
+        ASSERT_LT(l, layouts);
+        // One entry per episode: it belongs to a single arena.
+        if (arena_of[l] < 0) arena_of[l] = i;
+        ASSERT_EQ(arena_of[l], i) << "layout entry " << l << " of batch " << bi;
+        const auto want = StaticRects(replay.arena(i).layout());
+        for (int r = 0; r < kNumBoxes + kNumObstacles; ++r) {
+          const Obb got = RectAt(batch.rects(), size_t(l) * size_t(kNumBoxes + kNumObstacles) + size_t(r));
+          ASSERT_EQ(got.center.x, want[size_t(r)].center.x);
+          ASSERT_EQ(got.center.y, want[size_t(r)].center.y);
+          ASSERT_EQ(got.half.x, want[size_t(r)].half.x);
+          ASSERT_EQ(got.angle, want[size_t(r)].angle);
+        }
+      }
+      replay.Step(batch.action().data() + size_t(t * n), &out);
+      for (int j = 0; j < n; ++j)
+        ASSERT_EQ(batch.reward()[size_t(t * n + j)], out.reward[size_t(j)]);
+      for (int i = 0; i < m; ++i)
+        if (out.done[size_t(i)] && t + 1 < batch_steps) ++resets_inside_batches;
+    }
+    for (size_t l = 0; l < layouts; ++l) EXPECT_GE(arena_of[l], 0) << "unused layout entry " << l;
+  }
+  EXPECT_EQ(replayed, steps);
+  // m entries a batch, plus one for each episode that started inside one: not one a step.
+  EXPECT_EQ(layouts_sent, size_t(m) * batches.size() + resets_inside_batches);
+  EXPECT_GT(resets_inside_batches, 0u);
 }
 
 TEST(Service, ActorEpsilonSpreadsApeXStyle) {
