@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 
 namespace ddq {
 namespace {
@@ -107,6 +110,65 @@ TEST(Config, ResolvedYamlRoundTrips) {
 TEST(Config, PaperConfigLoads) {
   const DdqConfig cfg = LoadConfig(DDQ_SOURCE_DIR "/configs/paper.yaml", {});
   EXPECT_EQ(cfg.arena.episode_steps, 35);
+}
+
+// "section.key" -> value, for YAML in the layout ConfigToYaml writes ("section:", "  key: value").
+std::map<std::string, std::string> KeysOf(const std::string& yaml) {
+  std::map<std::string, std::string> out;
+  std::istringstream in(yaml);
+  std::string line, section;
+  while (std::getline(in, line)) {
+    const size_t colon = line.find(':');
+    if (line.empty() || line[0] == '#' || colon == std::string::npos) continue;
+    if (line[0] != ' ') {
+      section = line.substr(0, colon);
+      continue;
+    }
+    const size_t indent = line.find_first_not_of(' ');
+    std::string value = line.substr(colon + 1);
+    value = value.substr(0, value.find('#'));
+    value.erase(0, value.find_first_not_of(' '));
+    value.erase(value.find_last_not_of(' ') + 1);
+    out[section + "." + line.substr(indent, colon - indent)] = value;
+  }
+  return out;
+}
+
+// The oldest config stored with results (docs/results/study30k, 2026-12-12) against today's
+// schema: every key it lacks, outside the deployment sections, is listed with what its
+// absence meant, and a stored config without them loads with those values.
+TEST(Config, EveryLaterKeySaysWhatItsAbsenceMeant) {
+  std::ifstream f(DDQ_SOURCE_DIR "/tests/data/stored_config_2026-12-12.yaml");
+  ASSERT_TRUE(f) << "fixture missing";
+  const std::string oldest((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const auto old_keys = KeysOf(oldest);
+  const auto now_keys = KeysOf(ConfigToYaml(LoadConfig("", {})));
+  ASSERT_GT(old_keys.size(), 50u);
+  std::set<std::string> listed;
+  for (const LaterKey& k : LaterConfigKeys()) {
+    EXPECT_TRUE(now_keys.count(k.key)) << k.key << " is listed but is not in the schema";
+    EXPECT_FALSE(old_keys.count(k.key)) << k.key << " is listed but the oldest stored config has it";
+    EXPECT_TRUE(listed.insert(k.key).second) << k.key << " is listed twice";
+  }
+  for (const auto& [key, value] : now_keys) {
+    if (old_keys.count(key) || key.rfind("dds.", 0) == 0 || key.rfind("service.", 0) == 0) continue;
+    EXPECT_TRUE(listed.count(key)) << key << " was added after the first stored configs: add it to "
+                                   << "LaterConfigKeys() with the value that reproduces a run without it";
+  }
+  const auto loaded = KeysOf(ConfigToYaml(LoadStoredConfig(oldest, "fixture")));
+  int differs_from_today = 0;
+  for (const LaterKey& k : LaterConfigKeys()) {
+    if (!k.when_absent) {
+      EXPECT_EQ(loaded.at(k.key), now_keys.at(k.key)) << k.key;
+      continue;
+    }
+    const auto want = KeysOf(ConfigToYaml(LoadConfig("", {std::string(k.key) + "=" + k.when_absent})));
+    EXPECT_EQ(loaded.at(k.key), want.at(k.key)) << k.key;
+    differs_from_today += loaded.at(k.key) != now_keys.at(k.key);
+  }
+  EXPECT_GT(differs_from_today, 0);  // otherwise the test shows nothing
+  // What the file does say is kept.
+  for (const auto& [key, value] : old_keys) EXPECT_EQ(loaded.at(key), value) << key;
 }
 
 }  // namespace

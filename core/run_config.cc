@@ -51,10 +51,26 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
   return ApplyConfigText(DdqConfig{}, yaml, origin, sets);
 }
 
+const std::vector<LaterKey>& LaterConfigKeys() {
+  static const std::vector<LaterKey> keys = {
+      {"arena.hold_bonus", "0"},       // no bonus before it
+      {"arena.penalty_scale", "1"},    // the paper's unscaled penalties
+      {"learner.learning_rate_end", nullptr},  // unused without a decay
+      {"learner.learning_rate_decay_episodes", "0"},  // a constant step size
+      {"arena.proximity_penalty", "0"},
+      {"arena.proximity_margin", nullptr},  // unused without the penalty
+      {"learner.q_layers", "1"},  // the only Q-network shape before it
+      {"arena.box_proximity_penalty", "0"},
+      {"arena.box_proximity_margin", nullptr},
+  };
+  return keys;
+}
+
 DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin) {
   DdqConfig before_new_keys;
-  before_new_keys.learner.q_layers = 1;
-  before_new_keys.arena.box_proximity_penalty = 0;
+  ConfigSchema schema = MakeSchema(before_new_keys);
+  for (const LaterKey& k : LaterConfigKeys())
+    if (k.when_absent) schema.ApplySet(std::string(k.key) + "=" + k.when_absent);
   return ApplyConfigText(before_new_keys, yaml, origin, {});
 }
 

@@ -53,10 +53,20 @@ DdqConfig LoadConfig(const std::string& file, const std::vector<std::string>& se
 DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
                          const std::vector<std::string>& sets = {});
 
+// A key added to the schema after the first configs were stored with results (2026-12-12).
+struct LaterKey {
+  const char* key;          // "section.field"
+  const char* when_absent;  // the value that reproduces what a config written before the key
+                            // did; nullptr when today's default already does
+};
+// Every such key outside the deployment sections (dds, service), in the order they came. A
+// new key that changes what a run does goes here as well; Config.EveryLaterKeySaysWhatItsAbsenceMeant
+// fails until it does.
+const std::vector<LaterKey>& LaterConfigKeys();
+
 // A config this program stored with its results (a snapshot's or a checkpoint's). Such files
-// are fully resolved, so a key missing from one was added after it was written; it takes the
-// value that reproduces how that file's run behaved, not today's default: learner.q_layers 1 (the
-// only Q-network shape before the key existed) and arena.box_proximity_penalty 0 (no such term).
+// are fully resolved, so a key missing from one was added after it was written; it takes its
+// LaterConfigKeys() value, which reproduces how that file's run behaved, not today's default.
 DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin);
 
 // The fully resolved config as YAML (what every run writes next to its results).
