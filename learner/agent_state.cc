@@ -142,7 +142,8 @@ void CheckCheckpointFits(const pb::Checkpoint& c, uint32_t format, const DdqConf
     std::string list;
     for (const std::string& d : diff) list += (list.empty() ? "" : ", ") + d;
     throw ConfigError("checkpoint was written with a different config (checkpoint -> now: " +
-                      list + "); resume with the config it was trained with");
+                      list + "); resume with the config it was trained with, or start over with --fresh " +
+                      "(ddq learner: without --resume) or in another --out directory");
   }
 }
 

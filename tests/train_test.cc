@@ -153,6 +153,7 @@ TEST(Train, AFailingChildIsNamedAndTheOthersAreStopped) {
   EXPECT_NE(err.find("train: learner (pid "), std::string::npos) << err;
   EXPECT_NE(err.find("exited with code 2"), std::string::npos) << err;
   EXPECT_NE(err.find("different config"), std::string::npos) << err;
+  EXPECT_NE(err.find("start over with --fresh"), std::string::npos) << err;
   EXPECT_EQ(ProcessesMentioning(out), 0);
   fs::remove_all(d);
 }
