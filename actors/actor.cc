@@ -76,7 +76,15 @@ struct Actor::Impl {
   }
 
   void StartBatch() {
-    batch = wire::TransitionBatch();
+    // Emptied, not replaced: the sequences keep their capacity from one batch to the next.
+    batch.count(0);
+    batch.obs().clear();
+    batch.next_obs().clear();
+    batch.action().clear();
+    batch.reward().clear();
+    batch.terminal().clear();
+    batch.rects().clear();
+    batch.layout().clear();
     batch.actor_id(uint32_t(id));
     batch.batch_seq(sequence);
     batch.policy_version(policy_of_batch);
