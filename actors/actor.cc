@@ -95,9 +95,13 @@ struct Actor::Impl {
   void Send(const std::atomic<bool>* stop, ActorCounters* k, int max_attempts = 0) {
     if (batch.count() == 0) return;
     bool ok = false;
+    // With no learner matched (it is gone or restarting) a write would succeed and reach no
+    // one: the batch is dropped, and counted so, rather than counted as sent.
+    const bool learner_there = transitions.matched() > 0;
     // Reliable KEEP_ALL: write() blocks while the learner's buffers are full. Keep trying while
     // a learner is there (it is slow, not gone); drop the batch when none is.
-    for (int attempt = 1; !ok && !(stop && stop->load()) && !k->learner_finished; ++attempt) {
+    for (int attempt = 1; learner_there && !ok && !(stop && stop->load()) && !k->learner_finished;
+         ++attempt) {
       ok = transitions.Write(batch);
       if (!ok && transitions.matched() == 0) break;
       if (!ok) {
@@ -177,6 +181,17 @@ void Actor::Run(const std::atomic<bool>* stop, uint64_t max_steps,
   if (s.have_weights)
     spdlog::info("actor {}: first weights (version {}) after {:.0f} ms", s.id, k.policy_version,
                  1000.0 * std::chrono::duration<double>(Clock::now() - s.created).count());
+  // The learner that sent them reads ddq/transitions, but discovery matches each pair of
+  // endpoints on its own: until our writer has matched that reader, a batch reaches no one.
+  const auto match_start = Clock::now();
+  while (s.have_weights && s.transitions.matched() == 0 && !stopping()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const double waited = std::chrono::duration<double>(Clock::now() - match_start).count();
+    if (s.cfg.service.weights_wait_seconds > 0 && waited > s.cfg.service.weights_wait_seconds)
+      throw std::runtime_error("actor " + std::to_string(s.id) + ": weights came, but no learner's " +
+                               dds::kTransitionsTopic + " reader matched within " +
+                               std::to_string(int(waited)) + " s");
+  }
   const int m = s.vec.size();
   const int n = m * kNumRobots;
   std::vector<int> actions(size_t(n), 0);
