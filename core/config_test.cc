@@ -5,7 +5,6 @@
 #include <fstream>
 #include <map>
 #include <set>
-#include <sstream>
 
 namespace ddq {
 namespace {
@@ -112,26 +111,9 @@ TEST(Config, PaperConfigLoads) {
   EXPECT_EQ(cfg.arena.episode_steps, 35);
 }
 
-// "section.key" -> value, for YAML in the layout ConfigToYaml writes ("section:", "  key: value").
 std::map<std::string, std::string> KeysOf(const std::string& yaml) {
-  std::map<std::string, std::string> out;
-  std::istringstream in(yaml);
-  std::string line, section;
-  while (std::getline(in, line)) {
-    const size_t colon = line.find(':');
-    if (line.empty() || line[0] == '#' || colon == std::string::npos) continue;
-    if (line[0] != ' ') {
-      section = line.substr(0, colon);
-      continue;
-    }
-    const size_t indent = line.find_first_not_of(' ');
-    std::string value = line.substr(colon + 1);
-    value = value.substr(0, value.find('#'));
-    value.erase(0, value.find_first_not_of(' '));
-    value.erase(value.find_last_not_of(' ') + 1);
-    out[section + "." + line.substr(indent, colon - indent)] = value;
-  }
-  return out;
+  const auto entries = ConfigEntries(yaml);
+  return {entries.begin(), entries.end()};
 }
 
 // The oldest config stored with results (docs/results/study30k, 2026-12-12) against today's

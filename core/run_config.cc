@@ -74,31 +74,40 @@ DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin) {
   return ApplyConfigText(before_new_keys, yaml, origin, {});
 }
 
+std::vector<std::pair<std::string, std::string>> ConfigEntries(const std::string& yaml) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::istringstream in(yaml);
+  std::string line, section;
+  while (std::getline(in, line)) {
+    const size_t colon = line.find(':');
+    if (line.empty() || line[0] == '#' || colon == std::string::npos) continue;
+    if (line[0] != ' ') {
+      section = line.substr(0, colon);
+      continue;
+    }
+    const size_t indent = line.find_first_not_of(' ');
+    std::string value = line.substr(colon + 1);
+    value = value.substr(0, value.find("  #"));  // the doc comment ToYaml(true) adds
+    value.erase(0, value.find_first_not_of(' '));
+    value.erase(value.find_last_not_of(' ') + 1);
+    out.emplace_back(section + "." + line.substr(indent, colon - indent), value);
+  }
+  return out;
+}
+
 std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) {
   DdqConfig x = a;
   x.train = b.train;
   x.run.threads = b.run.threads;
   x.dds = b.dds;
   x.service = b.service;
-  // Both texts come from the same schema, so line k of one is the same key as line k of the
-  // other: "section:" lines, then "  key: value" lines.
-  std::istringstream ya(ConfigToYaml(x)), yb(ConfigToYaml(b));
+  // Both texts come from the same schema, so entry k of one is the same key as entry k of the
+  // other.
+  const auto ea = ConfigEntries(ConfigToYaml(x)), eb = ConfigEntries(ConfigToYaml(b));
   std::vector<std::string> out;
-  std::string la, lb, section;
-  while (std::getline(ya, la) && std::getline(yb, lb)) {
-    if (!la.empty() && la[0] != ' ') {
-      section = la.substr(0, la.find(':'));
-      continue;
-    }
-    if (la == lb) continue;
-    const size_t indent = la.find_first_not_of(' '), colon = la.find(':');
-    auto value = [](const std::string& line) {
-      const size_t c = line.find(':');
-      return c == std::string::npos ? line : line.substr(c + 2);
-    };
-    out.push_back(section + "." + la.substr(indent, colon - indent) + ": " + value(la) + " -> " +
-                  value(lb));
-  }
+  for (size_t k = 0; k < ea.size() && k < eb.size(); ++k)
+    if (ea[k].second != eb[k].second)
+      out.push_back(ea[k].first + ": " + ea[k].second + " -> " + eb[k].second);
   return out;
 }
 

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/arena_def.h"
@@ -68,6 +69,10 @@ const std::vector<LaterKey>& LaterConfigKeys();
 // are fully resolved, so a key missing from one was added after it was written; it takes its
 // LaterConfigKeys() value, which reproduces how that file's run behaved, not today's default.
 DdqConfig LoadStoredConfig(const std::string& yaml, const std::string& origin);
+
+// The ("section.key", value) pairs of a config in ConfigToYaml's layout, in file order; doc
+// comments are left out.
+std::vector<std::pair<std::string, std::string>> ConfigEntries(const std::string& yaml);
 
 // The fully resolved config as YAML (what every run writes next to its results).
 std::string ConfigToYaml(const DdqConfig& cfg, bool with_docs = false);
