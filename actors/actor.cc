@@ -161,36 +161,34 @@ void Actor::Run(const std::atomic<bool>* stop, uint64_t max_steps,
   ActorCounters& k = counters_;
   const auto stopping = [&] { return stop && stop->load(); };
   // The first weights: a learner publishes them at start (transient-local, so they are there
-  // as soon as we match).
+  // as soon as we match). The learner that sent them also reads ddq/transitions, but
+  // discovery matches each pair of endpoints on its own: until our writer has matched that
+  // reader too, a batch would reach no one.
   const auto wait_start = Clock::now();
   auto last_note = wait_start;
-  while (!s.have_weights && !stopping()) {
-    s.weights.Wait(0.1);
-    s.PollWeights(&k);
+  while (!(s.have_weights && s.transitions.matched() > 0) && !stopping()) {
+    if (!s.have_weights) {
+      s.weights.Wait(0.1);
+      s.PollWeights(&k);
+      if (s.have_weights)
+        spdlog::info("actor {}: first weights (version {}) after {:.0f} ms", s.id, k.policy_version,
+                     1000.0 * std::chrono::duration<double>(Clock::now() - s.created).count());
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
     const auto now = Clock::now();
     const double waited = std::chrono::duration<double>(now - wait_start).count();
+    const std::string what = s.have_weights ? std::string("a ") + dds::kTransitionsTopic +
+                                                  " reader of the learner that sent weights"
+                                            : "weights from a learner";
     if (s.cfg.service.weights_wait_seconds > 0 && waited > s.cfg.service.weights_wait_seconds)
-      throw std::runtime_error("actor " + std::to_string(s.id) + ": no weights from a learner on DDS domain " +
+      throw std::runtime_error("actor " + std::to_string(s.id) + ": no " + what + " on DDS domain " +
                                std::to_string(s.cfg.dds.domain) + " after " +
                                std::to_string(int(waited)) + " s");
     if (std::chrono::duration<double>(now - last_note).count() >= 5) {
-      spdlog::info("actor {}: waiting for weights on DDS domain {} ({:.0f} s)", s.id, s.cfg.dds.domain, waited);
+      spdlog::info("actor {}: waiting for {} on DDS domain {} ({:.0f} s)", s.id, what, s.cfg.dds.domain, waited);
       last_note = now;
     }
-  }
-  if (s.have_weights)
-    spdlog::info("actor {}: first weights (version {}) after {:.0f} ms", s.id, k.policy_version,
-                 1000.0 * std::chrono::duration<double>(Clock::now() - s.created).count());
-  // The learner that sent them reads ddq/transitions, but discovery matches each pair of
-  // endpoints on its own: until our writer has matched that reader, a batch reaches no one.
-  const auto match_start = Clock::now();
-  while (s.have_weights && s.transitions.matched() == 0 && !stopping()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    const double waited = std::chrono::duration<double>(Clock::now() - match_start).count();
-    if (s.cfg.service.weights_wait_seconds > 0 && waited > s.cfg.service.weights_wait_seconds)
-      throw std::runtime_error("actor " + std::to_string(s.id) + ": weights came, but no learner's " +
-                               dds::kTransitionsTopic + " reader matched within " +
-                               std::to_string(int(waited)) + " s");
   }
   const int m = s.vec.size();
   const int n = m * kNumRobots;
