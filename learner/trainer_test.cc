@@ -300,8 +300,9 @@ TEST(Trainer, QLayersStackHiddenLayersThroughTheSnapshot) {
   EXPECT_THROW(LoadPolicy(path), SnapshotError);
 }
 
-// Snapshots written before learner.q_layers existed have no such key; their one-layer network
-// still loads as one layer, although the default is now two.
+// Snapshots written before learner.q_layers and arena.box_proximity_penalty existed have
+// neither key; they load as they were trained (one hidden layer, no box ramp), although
+// today's defaults differ.
 TEST(Trainer, SnapshotWithoutLaterKeysLoadsAsItWasTrained) {
   const std::string dir = FreshDir("no_q_layers");
   fs::create_directories(dir);
