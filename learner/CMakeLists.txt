@@ -13,4 +13,5 @@ add_library(ddq_learner STATIC
 target_include_directories(ddq_learner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_learner PUBLIC ddq_core ddq_dds Eigen3::Eigen PRIVATE ddq_flags)
 
-ddq_add_test(learner_tests SOURCES adam_test.cc replay_test.cc dyna_q_test.cc trainer_test.cc LIBS ddq_learner)
+ddq_add_test(learner_tests SOURCES adam_test.cc replay_test.cc dyna_q_test.cc trainer_test.cc trainer_pin_test.cc
+             LIBS ddq_learner)
