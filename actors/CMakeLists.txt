@@ -1,4 +1,10 @@
-# ddq_actor: the environment actor (DESIGN §2). Depends on core only, never on learner/.
-add_library(ddq_actor STATIC actor.cc)
+# ddq_acting: the one acting loop (Actor) over the role interfaces; no DDS, no learner code.
+add_library(ddq_acting STATIC actor.cc)
+target_include_directories(ddq_acting PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_acting PUBLIC ddq_sim ddq_roles ddq_policy ddq_config spdlog::spdlog
+                      PRIVATE ddq_flags)
+
+# ddq_actor: the actor process's node: the acting loop on the training domain's topics.
+add_library(ddq_actor STATIC dds_actor.cc)
 target_include_directories(ddq_actor PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(ddq_actor PUBLIC ddq_dds PRIVATE ddq_flags)
+target_link_libraries(ddq_actor PUBLIC ddq_acting ddq_dds PRIVATE ddq_flags)

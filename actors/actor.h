@@ -1,16 +1,19 @@
-// An environment actor (DESIGN §2): M Box2D arenas played with an epsilon-greedy Q-network
-// policy. It streams its real transitions to the learner on ddq/transitions in batches tagged
-// with the policy version it acted with, reports finished episodes on ddq/episodes, and swaps
-// in new weights from ddq/weights as they arrive. It never includes learner code.
+// The environment actor (DESIGN §2), the one acting loop in the tree: M Box2D arenas played
+// with an epsilon-greedy Q-network policy. It sees only a WeightSource (the latest versioned
+// weights) and an ExperienceSink (core/roles/roles.h): the DDS actor process (dds_actor.h) and
+// the synchronous trainer (learner/trainer.h) are this loop with different implementations.
+// Real transitions go out in batches tagged with the policy version they were played with;
+// finished episodes are reported one by one. It never includes learner code.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <functional>
-#include <memory>
-#include <string>
 
-#include "core/run_config.h"
+#include "core/base/rng.h"
+#include "core/config/run_config.h"
+#include "core/roles/roles.h"
+#include "core/sim/vec_arena.h"
 
 namespace ddq {
 
@@ -35,24 +38,59 @@ double ActorEpsilon(const DdqConfig& cfg, int id, int num_actors, uint64_t globa
 // and from the evaluation seeds. A VecArena built with it replays the actor's episodes.
 uint64_t ActorArenaSeed(const DdqConfig& cfg, int id);
 
+struct ActorSetup {
+  int id = 0, num_actors = 1;
+  uint64_t arena_seed = 0;  // the VecArena's seed
+  int batch_steps = 4;      // decision steps of all arenas per batch
+  // The exploration rate for the run's episode count as the actor knows it.
+  std::function<double(uint64_t global_episodes)> epsilon;
+};
+
 class Actor {
  public:
-  // Joins the DDS domain of cfg.dds. Throws std::runtime_error when DDS refuses.
-  Actor(const DdqConfig& cfg, int id, int num_actors);
-  ~Actor();
+  // `rng` draws the exploration; it, `weights` and `sink` must outlive the actor.
+  Actor(const DdqConfig& cfg, const ActorSetup& setup, WeightSource& weights, ExperienceSink& sink,
+        Rng& rng);
 
-  // Plays until `stop`, until the learner reports it has finished, or (when > 0) `max_steps`
-  // decision steps. Waits for the first weights (cfg.service.weights_wait_seconds, 0 = for
-  // ever; throws when that runs out). `progress` hears about every `progress_seconds`.
+  // One decision step of every arena with the current weights (there must be some): takes in
+  // new weights, plays, reports finished episodes, and sends the batch when it is full or the
+  // policy version changed. `stop` ends a blocked send early.
+  void Step(const std::atomic<bool>* stop = nullptr);
+  // Sends what the open batch holds (after at most `max_attempts` blocked writes, 0 = no limit).
+  void Flush(const std::atomic<bool>* stop, int max_attempts);
+
+  // Waits for the first weights and for the sink to be heard (cfg.service.weights_wait_seconds,
+  // 0 = for ever; throws naming what was missing when that runs out), then plays until `stop`,
+  // until the learner reports it has finished, or (when > 0) `max_steps` decision steps. What
+  // was played before a stop is still sent. `progress` hears every `progress_seconds`.
   void Run(const std::atomic<bool>* stop, uint64_t max_steps = 0,
            const std::function<void(const ActorCounters&)>& progress = {});
 
   const ActorCounters& counters() const { return counters_; }
+  VecArena& arenas() { return vec_; }
+  const VecArena& arenas() const { return vec_; }
 
  private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
+  void TakeWeights();
+  void StartBatch();
+  void Report(bool force);
+
+  DdqConfig cfg_;
+  ActorSetup setup_;
+  WeightSource& weights_;
+  ExperienceSink& sink_;
+  Rng& rng_;
+  VecArena vec_;
   ActorCounters counters_;
+  ExperienceBatch batch_;
+  std::vector<int> layout_in_batch_;  // per arena: its episode's entry in batch_.layouts, or -1
+  std::vector<int> actions_;
+  std::vector<float> obs_;
+  VecStep out_;
+  int steps_in_batch_ = 0;
+  uint64_t sequence_ = 0;
+  std::function<void(const ActorCounters&)> progress_;
+  std::chrono::steady_clock::time_point last_progress_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace ddq

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "core/evaluate.h"
-#include "core/run_config.h"
+#include "core/sim/evaluate.h"
+#include "core/config/run_config.h"
 
 namespace ddq::cli {
 

@@ -7,10 +7,11 @@
 #include <memory>
 #include <optional>
 
-#include "core/oracle.h"
-#include "core/render.h"
+#include "core/sim/oracle.h"
+#include "core/report/render.h"
 #include "deploy/cli.h"
-#include "learner/trainer.h"
+#include "core/policy/policy.h"
+#include "learner//trainer.h"
 
 namespace ddq::cli {
 namespace {
@@ -70,7 +71,7 @@ void RegisterRender(CLI::App& app) {
     if (!args->snapshot.empty()) {
       policy = LoadPolicy(args->snapshot);
       cfg.arena = policy->config.arena;
-      ctl = std::make_unique<GreedyController>(*policy->q);
+      ctl = std::make_unique<GreedyController>(policy->q);
       label = "greedy (" + std::filesystem::path(args->snapshot).filename().string() + ")";
     } else if (args->policy == "oracle") {
       ctl = std::make_unique<Oracle>(cfg.arena, cfg.oracle);

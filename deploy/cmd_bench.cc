@@ -6,10 +6,10 @@
 #include <chrono>
 #include <memory>
 
-#include "core/rng.h"
+#include "core/base/rng.h"
 #include "learner/dyna_q.h"
-#include "learner/gemm.h"
-#include "core/vec_arena.h"
+#include "core/nn/gemm.h"
+#include "core/sim/vec_arena.h"
 #include "deploy/cli.h"
 
 namespace ddq::cli {
@@ -152,8 +152,8 @@ void RegisterBenchArena(CLI::App* bench) {
     DdqConfig cfg = Load(*opts);
     const int m = *arenas, rounds = std::max(1, *decisions / m);
     ArenaDef analytic = cfg.arena, box2d = cfg.arena;
-    analytic.lidar = "analytic";
-    box2d.lidar = "box2d";
+    analytic.lidar = LidarMethod::kAnalytic;
+    box2d.lidar = LidarMethod::kBox2d;
     spdlog::info("bench arena: {} arenas, {} rounds, {} substeps", m, rounds, cfg.arena.substeps);
     // Warm up caches and the allocator once, then measure each loop.
     ArenaRate(cfg.arena, m, std::max(1, rounds / 10), cfg.run.seed);
@@ -161,12 +161,12 @@ void RegisterBenchArena(CLI::App* bench) {
     const double fast = ArenaRate(analytic, m, rounds, cfg.run.seed);
     const double slow = ArenaRate(box2d, m, rounds, cfg.run.seed);
     const auto [lidar_analytic_ns, lidar_box2d_ns] = LidarCost(cfg.arena, 20000);
-    const bool is_analytic = cfg.arena.lidar == "analytic";
+    const bool is_analytic = cfg.arena.lidar == LidarMethod::kAnalytic;
     nlohmann::json j = {
         {"arenas", m},
         {"decisions", int64_t(rounds) * m},
         {"substeps", cfg.arena.substeps},
-        {"lidar", cfg.arena.lidar},
+        {"lidar", Name(cfg.arena.lidar)},
         {"steps_per_second", is_analytic ? fast : slow},
         {"raw_steps_per_second", raw},
         {"cost_ratio", raw / (is_analytic ? fast : slow)},
@@ -220,7 +220,7 @@ void RegisterBenchLearner(CLI::App* bench) {
   cmd->add_option("--seconds", *seconds, "seconds per measurement")->check(CLI::Range(0.05, 600.0));
   cmd->callback([opts, seconds] {
     DdqConfig cfg = Load(*opts);
-    cfg.learner.algorithm = "ddq";
+    cfg.learner.algorithm = Algorithm::kDdq;
     DynaQAgent agent(cfg.arena, cfg.learner, cfg.run.seed);
     FillReplay(cfg.arena, agent, 20000, cfg.run.seed);
     Rng rng(3);

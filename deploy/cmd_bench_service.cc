@@ -28,17 +28,17 @@
 #include <sstream>
 #include <thread>
 
-#include "core/dds.h"
-#include "core/layout.h"
-#include "core/parallel.h"
-#include "core/q_policy.h"
-#include "core/rng.h"
-#include "core/wire_check.h"
+#include "core/dds/dds.h"
+#include "core/sim/layout.h"
+#include "core/base/parallel.h"
+#include "core/policy/q_policy.h"
+#include "core/base/rng.h"
+#include "core/dds/wire_check.h"
 #include "deploy/cli.h"
 #include "deploy/process.h"
 #include "deploy/signals.h"
 #include "learner/replay.h"
-#include "learner/service.h"
+#include "learner/service/service.h"
 #include "learner/trainer.h"
 #include "trainingPubSubTypes.h"
 
@@ -56,7 +56,7 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 void UseLocalDomain(DdqConfig* cfg, int domain) {
   if (domain < 60 || domain > 69)
     throw ConfigError("--domain " + std::to_string(domain) + " must be in [60, 69]");
-  cfg->dds.profile = "local";
+  cfg->dds.profile = DdsProfile::kLocal;
   cfg->dds.domain = domain;
 }
 
@@ -654,7 +654,7 @@ ServiceRun MeasureService(const DdqConfig& base, int actors, int domain, double 
     };
     const auto t0 = Clock::now();
     // Learning has started: the learner has run its first Q updates.
-    while (!stop->load() && !(have && last.state() == 1 && last.q_updates() > 0)) {
+    while (!stop->load() && !(have && last.state() == wire::LEARNER_TRAINING && last.q_updates() > 0)) {
       poll();
       if (Seconds(t0, Clock::now()) > 60)
         throw std::runtime_error("no learning status from ddq train after 60 s");

@@ -4,11 +4,12 @@
 #include <chrono>
 #include <iostream>
 
-#include "core/snapshot_io.h"
+#include "core/io/snapshot_io.h"
 #include "deploy/cli.h"
 #include "deploy/signals.h"
-#include "learner/gemm.h"
-#include "learner/study.h"
+#include "core/nn/gemm.h"
+#include "core/policy/policy.h"
+#include "learner//study.h"
 #include "learner/trainer.h"
 
 namespace ddq::cli {
@@ -65,7 +66,7 @@ void RegisterTrainSync(CLI::App& app) {
     StudyOptions so;
     so.out_dir = *out;
     so.resume = !*fresh;
-    const StudyRun run{"train", cfg.learner.algorithm == "ddq" ? "DDQ" : "DQN", {}};
+    const StudyRun run{"train", cfg.learner.algorithm == Algorithm::kDdq ? "DDQ" : "DQN", {}};
     const auto* stop = InstallStopSignals();
     StudyResult r = TrainOne(cfg, run, so, stop);
     WriteStudyReport({r}, *out, cfg);
@@ -96,7 +97,7 @@ void RegisterEval(CLI::App& app) {
                   "distances to their targets and speeds) to this CSV file");
   cmd->callback([snapshot, episodes, json, csv, contacts_csv] {
     const LoadedPolicy p = LoadPolicy(*snapshot);
-    GreedyController greedy(*p.q);
+    GreedyController greedy(p.q);
     AgentContactLog contacts;
     const std::vector<EpisodeStats> eps = EvaluationEpisodes(
         p.config.arena, greedy, *episodes, contacts_csv->empty() ? StepObserver{} : contacts.Observer());

@@ -13,13 +13,13 @@
 #include <fstream>
 #include <thread>
 
-#include "actors/actor.h"
-#include "core/dds.h"
-#include "core/wire_check.h"
+#include "actors/dds_actor.h"
+#include "core/dds/dds.h"
+#include "core/dds/wire_check.h"
 #include "deploy/cli.h"
 #include "deploy/process.h"
 #include "deploy/signals.h"
-#include "learner/service.h"
+#include "learner/service/service.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq::cli {
@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 nlohmann::json StatusJson(const wire::LearnerStatus& s) {
-  nlohmann::json j = {{"state", int(s.state())},
+  nlohmann::json j = {{"state", LearnerStateName(s.state())},
                       {"policy_version", s.policy_version()},
                       {"episodes", s.episodes()},
                       {"episode_budget", s.episode_budget()},
@@ -86,7 +86,7 @@ void RegisterLearner(CLI::App& app) {
     if (*resume && !learner.Resume([](const std::string& m) { spdlog::info("learner: {}", m); }))
       spdlog::info("learner: no checkpoint in {}/checkpoints; starting fresh", *out);
     spdlog::info("learner: DDS domain {} ({}), {} episodes, algorithm {}", cfg.dds.domain,
-                 cfg.dds.profile, cfg.train.episodes, cfg.learner.algorithm);
+                 Name(cfg.dds.profile), cfg.train.episodes, Name(cfg.learner.algorithm));
     learner.Run(stop);
     learner.WriteResults();
     nlohmann::json j = StatusJson(learner.last_status());
@@ -111,7 +111,7 @@ void RegisterActor(CLI::App& app) {
     if (*id >= *num) throw ConfigError("--id " + std::to_string(*id) + " must be below --actors " + std::to_string(*num));
     const DdqConfig cfg = Load(*opts);
     const auto* stop = InstallStopSignals();
-    Actor actor(cfg, *id, *num);
+    DdsActor actor(cfg, *id, *num);
     actor.Run(stop, *steps, [&](const ActorCounters& k) {
       spdlog::debug("actor {}: {} steps, {} episodes, version {}", *id, k.steps, k.episodes, k.policy_version);
     });
@@ -216,7 +216,7 @@ void RegisterTrain(CLI::App& app) {
                                 *out + "/logs/actor" + std::to_string(i) + ".json"),
                           true});
     spdlog::info("train: learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
-                 children[0].pid, n, cfg.dds.domain, cfg.dds.profile, *out);
+                 children[0].pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
     dds::Participant participant(cfg.dds, "ddq-train");
     dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
         participant, dds::kStatusTopic, dds::Channel::kStatus);

@@ -4,7 +4,7 @@
 
 #include <iostream>
 
-#include "core/config.h"
+#include "core/config/config.h"
 #include "deploy/cli.h"
 
 int main(int argc, char** argv) {

@@ -1,17 +1,23 @@
-# ddq_learner: the learning core (optimizer, replay, DQN, Deep Dyna-Q, trainer, study).
+# ddq_learner: the learning core: replay, DQN, the world models, Deep Dyna-Q, the agent's
+# checkpoint state, and the synchronous trainer (the acting loop plus this learner in one
+# process). No DDS.
 add_library(ddq_learner STATIC
-  adam.cc
-  gemm.cc
   replay.cc
   dqn_update.cc
   world_model.cc
   dyna_q.cc
   agent_state.cc
-  trainer.cc
-  study.cc
-  service.cc)
+  trainer.cc)
 target_include_directories(ddq_learner PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(ddq_learner PUBLIC ddq_core ddq_dds Eigen3::Eigen PRIVATE ddq_flags)
+target_link_libraries(ddq_learner PUBLIC ddq_acting ddq_roles ddq_sim ddq_io ddq_policy ddq_nn
+                      Eigen3::Eigen PRIVATE ddq_flags)
 
-ddq_add_test(learner_tests SOURCES adam_test.cc replay_test.cc dyna_q_test.cc trainer_test.cc trainer_pin_test.cc
-             LIBS ddq_learner)
+# ddq_study: the paper's study (Tables 1-2, Fig. 13, trajectories) over the synchronous trainer.
+add_library(ddq_study STATIC study.cc)
+target_include_directories(ddq_study PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_study PUBLIC ddq_learner ddq_report spdlog::spdlog PRIVATE ddq_flags)
+
+ddq_add_test(learner_tests SOURCES replay_test.cc dyna_q_test.cc trainer_test.cc trainer_pin_test.cc
+             LIBS ddq_study)
+
+add_subdirectory(service)

@@ -1,7 +1,7 @@
 #include "learner/agent_state.h"
 
-#include "core/nn_snapshot.h"
-#include "core/snapshot_io.h"
+#include "core/io/nn_snapshot.h"
+#include "core/io/snapshot_io.h"
 
 namespace ddq {
 namespace {
@@ -122,7 +122,7 @@ pb::Snapshot AgentSnapshot(const DynaQAgent& a, const DdqConfig& cfg, uint64_t v
   s.set_env_steps(env_steps);
   s.set_episodes(episodes);
   s.set_config_yaml(ConfigToYaml(cfg));
-  s.set_algorithm(cfg.learner.algorithm);
+  s.set_algorithm(Name(cfg.learner.algorithm));
   MlpToTensors(a.q().q(), "q", s.mutable_q_network());
   if (const WorldModel* m = a.model()) {
     MlpToTensors(m->transition(), "transition", s.mutable_transition_network());

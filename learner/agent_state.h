@@ -6,25 +6,11 @@
 #include <vector>
 
 #include "checkpoint.pb.h"
-#include "core/evaluate.h"
-#include "core/run_config.h"
+#include "core/sim/evaluate.h"
+#include "core/config/run_config.h"
 #include "learner/dyna_q.h"
 
 namespace ddq {
-
-struct EpisodeRecord {
-  uint64_t episode = 0;
-  double total_reward = 0;
-  bool achieved = false;
-  int agent_collisions = 0;
-  int object_collisions = 0;
-};
-
-struct EvalPoint {
-  uint64_t episode = 0;
-  EvalMetrics metrics;
-  double wall_seconds = 0;
-};
 
 void EvalToProto(const EvalMetrics& e, pb::EvalMetrics* out);
 EvalMetrics EvalFromProto(const pb::EvalMetrics& p);

@@ -1,6 +1,6 @@
 #include "learner/dqn_update.h"
 
-#include "core/q_policy.h"
+#include "core/policy/q_policy.h"
 
 #include <algorithm>
 #include <cstring>

@@ -5,9 +5,9 @@
 
 #include <cstdint>
 
-#include "core/learner_def.h"
-#include "core/nn.h"
-#include "learner/adam.h"
+#include "core/config/learner_def.h"
+#include "core/nn/nn.h"
+#include "core/nn/adam.h"
 #include "learner/replay.h"
 
 namespace ddq {

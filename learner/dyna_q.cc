@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/parallel.h"
+#include "core/base/parallel.h"
 
 namespace ddq {
 
@@ -20,7 +20,7 @@ DynaQAgent::DynaQAgent(const ArenaDef& arena, const LearnerDef& def, uint64_t se
       replay_(def.replay_capacity) {
   // The model's initial weights come from their own stream, after the Q-network's, so adding
   // a model never changes the Q-network's initial weights.
-  if (def.algorithm == "ddq") {
+  if (def.algorithm == Algorithm::kDdq) {
     Rng model_init(MixSeed(seed, 0x6D696E69));
     model_ = std::make_unique<WorldModel>(arena, def, model_init);
   }
@@ -107,6 +107,12 @@ void DynaQAgent::Plan(double epsilon) {
   }
   stats_.plan_loss = q_.Update(plan_batch_);
   ++planning_updates_;
+}
+
+void RememberBatch(const ExperienceBatch& b, DynaQAgent* agent) {
+  for (size_t k = 0; k < b.count(); ++k)
+    agent->Remember(&b.obs[k * kObsDim], b.action[k], b.reward[k], &b.next_obs[k * kObsDim],
+                    b.terminal[k] != 0, b.layouts[b.layout[k]]);
 }
 
 }  // namespace ddq

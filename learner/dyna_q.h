@@ -12,11 +12,12 @@
 
 #include <memory>
 
-#include "core/arena_def.h"
-#include "core/learner_def.h"
+#include "core/config/arena_def.h"
+#include "core/config/learner_def.h"
 #include "learner/dqn_update.h"
 #include "learner/replay.h"
 #include "learner/world_model.h"
+#include "core/roles/experience.h"
 
 namespace ddq {
 
@@ -80,5 +81,8 @@ class DynaQAgent {
   std::vector<int> actions_;
   std::vector<float> rewards_;
 };
+
+// Stores every transition of an actor's batch, in order, with its episode's rectangles.
+void RememberBatch(const ExperienceBatch& batch, DynaQAgent* agent);
 
 }  // namespace ddq

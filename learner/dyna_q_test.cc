@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include "core/arena.h"
-#include "core/parallel.h"
-#include "core/rng.h"
+#include "core/sim/arena.h"
+#include "core/base/parallel.h"
+#include "core/base/rng.h"
 #include "learner/trainer.h"
 
 namespace ddq {

@@ -8,13 +8,13 @@
 #include <string>
 #include <vector>
 
-#include "core/arena_def.h"
-#include "core/geometry.h"
-#include "core/rng.h"
+#include "core/config/arena_def.h"
+#include "core/base/geometry.h"
+#include "core/observation/observation.h"
+#include "core/base/rng.h"
 
 namespace ddq {
 
-using StaticRectSet = std::array<Obb, kNumBoxes + kNumObstacles>;
 
 // A batch in the networks' layout: one column per transition.
 struct Batch {

@@ -7,7 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "core/run_config.h"
+#include "core/config/run_config.h"
+#include "core/report/curves.h"
 #include "learner/trainer.h"
 
 namespace ddq {
@@ -55,7 +56,6 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
                                   const std::atomic<bool>* stop);
 
 // Moving average of the total episode reward over `window` episodes (shorter at the start).
-std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& history, int window);
 // First episode at which the moving average reaches `threshold`, or 0 if never.
 uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, double threshold);
 // Reward levels a fraction f of the way up DQN's curve, best - (1 - f) * (best - first) (so
@@ -72,12 +72,6 @@ std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int windo
 // points averaged (0 when none qualifies).
 EvalMetrics MeanEvaluation(const std::vector<EvalPoint>& evals, uint64_t from_episode);
 
-// The greedy policy `q` on the fixed layout of evaluation seed 0, as a PNG (paper Fig. 14-20).
-void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,
-                            const std::string& path);
-// dir/curve.csv (reward per episode, raw and moving average) and dir/eval.csv (eval points).
-void WriteRunCurves(const std::vector<EpisodeRecord>& history, const std::vector<EvalPoint>& evals,
-                    int window, const std::string& dir);
 
 // Writes table1.md, table2.md, fig13.png, summary.md, curve CSVs and trajectory pictures.
 void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out_dir,

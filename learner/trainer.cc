@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <optional>
 
-#include "core/nn_snapshot.h"
-#include "core/snapshot_io.h"
+#include "core/io/nn_snapshot.h"
+#include "core/io/snapshot_io.h"
 
 namespace ddq {
 namespace {
@@ -13,49 +13,43 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr uint32_t kCheckpointFormat = 1;
 
-StaticRectSet RectsOf(const Arena& a) { return StaticRects(a.layout()); }
 
 }  // namespace
 
 SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
     : cfg_(cfg),
       checkpoint_dir_(std::move(checkpoint_dir)),
-      vec_(cfg.arena, cfg.run.arenas, cfg.run.seed, cfg.run.threads),
       agent_(cfg.arena, cfg.learner, cfg.run.seed),
-      actions_(size_t(cfg.run.arenas) * kNumRobots) {}
+      weights_(agent_.q().q(), [this] { return agent_.q().updates(); },
+               [this] { return LearnerProgress{episodes_, false}; }),
+      sink_(*this),
+      actor_(cfg,
+             ActorSetup{0, 1, cfg.run.seed, /*batch_steps=*/1,
+                        [this](uint64_t) { return Epsilon(); }},
+             weights_, sink_, *agent_.rngs()[0]) {}
 
 double SyncTrainer::Epsilon() const { return LinearEpsilon(cfg_.learner, uint64_t(episodes_)); }
 
-void SyncTrainer::Step() {
-  const int m = vec_.size();
-  const double eps = Epsilon();
-  // Rectangles of the episodes being played, before any reset.
-  std::vector<StaticRectSet> rects(m);
-  for (int i = 0; i < m; ++i) rects[i] = RectsOf(vec_.arena(i));
-  const std::vector<float> obs = vec_.observations();
-  agent_.Act(obs.data(), m * kNumRobots, eps, actions_.data());
-  vec_.Step(actions_.data(), &out_);
-  ++env_steps_;
-  for (int i = 0; i < m; ++i)
-    for (int r = 0; r < kNumRobots; ++r) {
-      const size_t k = size_t(i) * kNumRobots + r;
-      // Episodes end by the time limit, not in a terminal state: always bootstrap.
-      agent_.Remember(&obs[k * kObsDim], actions_[k], out_.reward[k], &out_.next_obs[k * kObsDim],
-                      false, rects[i]);
-    }
-  agent_.LearnAfter(uint64_t(episodes_));  // the same episode count eps came from
-  for (const EpisodeStats& e : out_.finished)
-    history_.push_back(
-        {++episodes_, e.total_reward, e.achieved, e.agent_collisions, e.object_collisions});
+ExperienceSink::Result SyncTrainer::LearnerSink::Send(const ExperienceBatch& b) {
+  RememberBatch(b, &t_.agent_);
+  ++t_.env_steps_;
+  t_.agent_.LearnAfter(uint64_t(t_.episodes_));  // the same episode count epsilon came from
+  for (const EpisodeStats& e : pending_)
+    t_.history_.push_back(
+        {++t_.episodes_, e.total_reward, e.achieved, e.agent_collisions, e.object_collisions});
+  pending_.clear();
+  return Result::kSent;
 }
 
+void SyncTrainer::Step() { actor_.Step(); }
+
 EvalMetrics SyncTrainer::Evaluate(int episodes) const {
-  GreedyController greedy(agent_.q());
+  GreedyController greedy(agent_.q().q());
   return ddq::Evaluate(cfg_.arena, greedy, episodes);
 }
 
 pb::Snapshot SyncTrainer::MakeSnapshot() const {
-  return AgentSnapshot(agent_, cfg_, agent_.q().updates(), env_steps_ * uint64_t(vec_.size()),
+  return AgentSnapshot(agent_, cfg_, agent_.q().updates(), env_steps_ * uint64_t(vec().size()),
                        episodes_, evals_.empty() ? nullptr : &evals_.back().metrics);
 }
 
@@ -64,7 +58,7 @@ pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
   c.set_format_version(kCheckpointFormat);
   *c.mutable_snapshot() = MakeSnapshot();
   SaveAgentState(agent_, cfg_.train.checkpoint_replay, &c);
-  for (int i = 0; i < vec_.size(); ++i) c.add_arena_episodes(vec_.episodes_started(i));
+  for (int i = 0; i < vec().size(); ++i) c.add_arena_episodes(vec().episodes_started(i));
   c.set_env_steps(env_steps_);
   c.set_episodes(episodes_);
   SaveCurves(history_, evals_, &c);
@@ -75,11 +69,11 @@ pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
 void SyncTrainer::RestoreCheckpoint(const pb::Checkpoint& c) {
   // The run's definition must match; only the budget, cadence and deployment may change.
   CheckCheckpointFits(c, kCheckpointFormat, cfg_);
-  if (c.arena_episodes_size() != vec_.size())
+  if (c.arena_episodes_size() != vec().size())
     throw SnapshotError("checkpoint", "arena state does not match this run");
   RestoreAgentState(c, &agent_);
   std::vector<uint64_t> eps(c.arena_episodes().begin(), c.arena_episodes().end());
-  vec_.RestoreEpisodes(eps);
+  actor_.arenas().RestoreEpisodes(eps);
   env_steps_ = c.env_steps();
   episodes_ = c.episodes();
   RestoreCurves(c, &history_, &evals_);
@@ -131,7 +125,7 @@ bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
 void SyncTrainer::AtEpisodeBoundary() {
   const TrainDef& t = cfg_.train;
   const bool last = episodes_ >= uint64_t(t.episodes);
-  const uint64_t m = uint64_t(vec_.size());
+  const uint64_t m = uint64_t(vec().size());
   // "Every N episodes" fires when a batch of M episodes crosses a multiple of N.
   auto crossed = [&](int interval) {
     return interval > 0 &&
@@ -152,7 +146,7 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
   while (episodes_ < uint64_t(t.episodes)) {
     // A stop request is honoured at the next episode boundary (at most one episode away), so
     // the final checkpoint can be resumed bit for bit.
-    if (stop && stop->load() && vec_.arena(0).step() == 0) break;
+    if (stop && stop->load() && vec().arena(0).step() == 0) break;
     const uint64_t before = episodes_;
     Step();
     wall_seconds_ =
@@ -167,11 +161,11 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
       Progress p;
       p.episode = episodes_;
       p.budget = uint64_t(t.episodes);
-      p.env_steps = env_steps_ * uint64_t(vec_.size());
+      p.env_steps = env_steps_ * uint64_t(vec().size());
       p.epsilon = Epsilon();
       RecentAverages(history_, t.moving_average, &p.mean_reward, &p.achievement_rate);
       const double secs = std::chrono::duration<double>(now - segment_start).count();
-      p.steps_per_second = double(env_steps_ - steps_at_start) * vec_.size() / std::max(secs, 1e-9);
+      p.steps_per_second = double(env_steps_ - steps_at_start) * vec().size() / std::max(secs, 1e-9);
       const double per_episode =
           secs / double(std::max<uint64_t>(1, episodes_ - episodes_at_start));
       p.eta_seconds =
@@ -183,18 +177,6 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
   // Final checkpoint, whether the budget was reached or the run was stopped: both happen at an
   // episode boundary.
   SaveCheckpoint();
-}
-
-LoadedPolicy LoadPolicy(const std::string& path) {
-  LoadedPolicy p;
-  p.snapshot = ReadSnapshot(path);
-  p.config = LoadStoredConfig(p.snapshot.config_yaml(), path + " (embedded config)");
-  Rng unused(0);
-  p.q = std::make_unique<QLearner>(p.config.learner, p.config.arena.NumActions(), unused);
-  p.q->q() = MlpFromTensors(p.snapshot.q_network(),
-                            QLayerSizes(p.config.learner, p.config.arena.NumActions()), "q",
-                            path + " q_network");
-  return p;
 }
 
 }  // namespace ddq

@@ -1,5 +1,7 @@
-// The synchronous single-process trainer: M arenas and the learner in one loop, deterministic
-// for a given seed. Checkpoints are taken at episode boundaries (all arenas end their 35-step
+// The synchronous single-process trainer: the acting loop (actors/actor.h) and the learner in
+// one loop, deterministic for a given seed. The actor sees the learner's own network as its
+// weight source and hands every step's transitions to the learner in process, which learns at
+// once: one decision step of all arenas, then one Learn call. Checkpoints are taken at episode boundaries (all arenas end their 35-step
 // episodes together), so a resumed run continues bit for bit as an unbroken one.
 #pragma once
 
@@ -11,10 +13,13 @@
 #include <vector>
 
 #include "checkpoint.pb.h"
-#include "core/evaluate.h"
-#include "core/q_policy.h"
-#include "core/run_config.h"
-#include "core/vec_arena.h"
+#include "core/sim/evaluate.h"
+#include "core/sim/greedy_controller.h"
+#include "core/policy/q_policy.h"
+#include "core/config/run_config.h"
+#include "actors/actor.h"
+#include "core/roles/in_process.h"
+#include "core/sim/vec_arena.h"
 #include "learner/agent_state.h"
 #include "learner/dyna_q.h"
 
@@ -28,19 +33,6 @@ struct Progress {
   double steps_per_second = 0;  // environment (decision) steps of all arenas
   double eta_seconds = 0;
   LearnStats learn;
-};
-
-// The greedy Q-network policy as a Controller (evaluation, rendering).
-class GreedyController : public Controller {
- public:
-  explicit GreedyController(const QLearner& q) : q_(q.q()) {}
-  explicit GreedyController(const nn::Mlp& q) : q_(q) {}
-  void Act(const Arena&, const float* obs, int* actions) override {
-    GreedyActions(q_, obs, kNumRobots, actions);
-  }
-
- private:
-  const nn::Mlp& q_;
 };
 
 // Throws (ConfigError or SnapshotError, naming the difference) unless the newest good
@@ -75,28 +67,33 @@ class SyncTrainer {
   double Epsilon() const;
 
  private:
+  // The in-process sink: each batch (one step of all arenas) goes into the replay, then one
+  // Learn call, then the step's finished episodes join the curve.
+  class LearnerSink : public ExperienceSink {
+   public:
+    explicit LearnerSink(SyncTrainer& t) : t_(t) {}
+    Result Send(const ExperienceBatch& batch) override;
+    void Episode(const EpisodeReport& e) override { pending_.push_back(e.stats); }
+
+   private:
+    SyncTrainer& t_;
+    std::vector<EpisodeStats> pending_;
+  };
+
   void Step();
   void AtEpisodeBoundary();
+  const VecArena& vec() const { return actor_.arenas(); }
 
   DdqConfig cfg_;
   std::string checkpoint_dir_;
-  VecArena vec_;
   DynaQAgent agent_;
-  std::vector<int> actions_;
-  VecStep out_;
   uint64_t episodes_ = 0, env_steps_ = 0, checkpoint_index_ = 0;
+  LiveWeights weights_;
+  LearnerSink sink_;
+  Actor actor_;
   double wall_seconds_ = 0;  // accumulated over resumed segments
   std::vector<EpisodeRecord> history_;
   std::vector<EvalPoint> evals_;
 };
-
-// A snapshot's Q-network as a usable policy, with the config it was trained with. Throws
-// SnapshotError / ConfigError naming the file.
-struct LoadedPolicy {
-  DdqConfig config;
-  std::unique_ptr<QLearner> q;
-  pb::Snapshot snapshot;
-};
-LoadedPolicy LoadPolicy(const std::string& snapshot_path);
 
 }  // namespace ddq

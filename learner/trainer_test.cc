@@ -5,7 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "core/snapshot_io.h"
+#include "core/io/snapshot_io.h"
+#include "core/policy/policy.h"
 #include "learner/agent_state.h"
 #include "learner/study.h"
 
@@ -264,7 +265,7 @@ TEST(Trainer, SnapshotLoadsAsAPolicyAndBadOnesAreRefused) {
   const std::string path = dir + "/final.ddq";
   WriteSnapshot(path, t.MakeSnapshot());
   const LoadedPolicy p = LoadPolicy(path);
-  EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
+  EXPECT_EQ(p.q.FlattenParams(), t.agent().q().q().FlattenParams());
   EXPECT_EQ(p.config.run.arenas, 4);
   // A wrongly shaped Q-network is refused, naming the layer.
   pb::Snapshot bad = t.MakeSnapshot();
@@ -290,8 +291,8 @@ TEST(Trainer, QLayersStackHiddenLayersThroughTheSnapshot) {
   WriteSnapshot(path, t.MakeSnapshot());
   const LoadedPolicy p = LoadPolicy(path);
   EXPECT_EQ(p.config.learner.q_layers, 2);
-  EXPECT_EQ(p.q->q().sizes(), t.agent().q().q().sizes());
-  EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
+  EXPECT_EQ(p.q.sizes(), t.agent().q().q().sizes());
+  EXPECT_EQ(p.q.FlattenParams(), t.agent().q().q().FlattenParams());
   // The snapshot's config says two hidden layers; its network with one is refused.
   pb::Snapshot bad = t.MakeSnapshot();
   bad.mutable_q_network()->RemoveLast();
@@ -326,8 +327,8 @@ TEST(Trainer, SnapshotWithoutLaterKeysLoadsAsItWasTrained) {
   const LoadedPolicy p = LoadPolicy(path);
   EXPECT_EQ(p.config.learner.q_layers, 1);
   EXPECT_EQ(p.config.arena.box_proximity_penalty, 0.0);
-  EXPECT_EQ(p.q->q().sizes(), (std::vector<int>{kObsDim, 24, 17}));
-  EXPECT_EQ(p.q->q().FlattenParams(), t.agent().q().q().FlattenParams());
+  EXPECT_EQ(p.q.sizes(), (std::vector<int>{kObsDim, 24, 17}));
+  EXPECT_EQ(p.q.FlattenParams(), t.agent().q().q().FlattenParams());
 }
 
 // The CI study: a short DDQ run must learn: its greedy policy beats random play by a clear

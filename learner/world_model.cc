@@ -3,14 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/arena.h"
-#include "core/assignment.h"
+#include "core/observation/observation.h"
+#include "core/task/reward.h"
 
 namespace ddq {
 namespace {
 
-// Observation offsets (DESIGN §4): P 0-1, V 2-3, G 4-9, R 10-13, L 14-29.
-constexpr int kP = 0, kV = 2, kG = 4, kR = 10, kL = 14;
+using namespace obs;  // kP, kV, kG, kR, kL: the observation's named offsets
 constexpr int kStructuredDims = 8;  // dP(2), dV(2), dR(4)
 
 std::vector<int> Hidden(const LearnerDef& d, int in, int out) {
@@ -20,33 +19,11 @@ std::vector<int> Hidden(const LearnerDef& d, int in, int out) {
   return sizes;
 }
 
-int Dims(const LearnerDef& d) { return d.model == "structured" ? kStructuredDims : kObsDim; }
+int Dims(const LearnerDef& d) { return d.model == WorldModelKind::kStructured ? kStructuredDims : kObsDim; }
 
 float StandardNormal(Rng& rng) {
   const double u1 = std::max(rng.Uniform(), 1e-12), u2 = rng.Uniform();
   return float(std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2));
-}
-
-// The least-cost assignment from one robot's observation (robot 0 = the observer).
-Assignment AssignmentFromObs(const float* obs) {
-  return LeastCostAssignment([&](int i, int j) {
-    float dx = obs[kG + 2 * j], dy = obs[kG + 2 * j + 1];
-    if (i > 0) dx -= obs[kR + 2 * (i - 1)], dy -= obs[kR + 2 * (i - 1) + 1];
-    return std::sqrt(dx * dx + dy * dy);
-  });
-}
-
-// Re-sorts G1-3 so the observer's assigned target comes first, as the arena's "assigned"
-// target order does after the robot has moved.
-void PutAssignedTargetFirst(float* obs) {
-  const int own = AssignmentFromObs(obs).target[0];
-  if (own == 0) return;
-  float g[2 * kNumTargets];
-  std::copy(obs + kG, obs + kG + 2 * kNumTargets, g);
-  int k = 0;
-  obs[kG + 2 * k] = g[2 * own], obs[kG + 2 * k + 1] = g[2 * own + 1], ++k;
-  for (int j = 0; j < kNumTargets; ++j)
-    if (j != own) obs[kG + 2 * k] = g[2 * j], obs[kG + 2 * k + 1] = g[2 * j + 1], ++k;
 }
 
 }  // namespace
@@ -58,21 +35,10 @@ std::vector<int> RewardNetworkSizes(const LearnerDef& d, int num_actions) {
   return Hidden(d, kObsDim + num_actions, 1);
 }
 
-float StateRewardFromObs(const ArenaDef& arena, const float* obs) {
-  // Robot 0 here is the observing robot; robots 1-2 are the others, at R relative to it. The
-  // offset of target j from robot k is G_j - R_k.
-  const float scale = float(arena.position_scale);
-  const Assignment as = AssignmentFromObs(obs);
-  std::array<float, kNumRobots - 1> others;
-  for (int k = 0; k < kNumRobots - 1; ++k)
-    others[k] = scale * Length({obs[kR + 2 * k], obs[kR + 2 * k + 1]});
-  return StateReward(arena, as.distance[0] * scale, others);
-}
-
 WorldModel::WorldModel(const ArenaDef& arena, const LearnerDef& def, Rng& init_rng)
     : arena_(arena),
       def_(def),
-      structured_(def.model == "structured"),
+      structured_(def.model == WorldModelKind::kStructured),
       num_actions_(arena.NumActions()),
       dims_(Dims(def)),
       transition_(TransitionNetworkSizes(def, arena.NumActions()), init_rng),
@@ -174,7 +140,7 @@ void WorldModel::Predict(const float* obs, const int* actions, const StaticRectS
       for (int k = 0; k < 4; ++k) s2[kR + k] = s[kR + k] + delta[4 + k];
       // Lidar from the known static layout at the new absolute position.
       LidarScan(arena_, rects[j], {px * scale + half_w, py * scale + half_h}, s2 + kL);
-      if (arena_.target_order == "assigned") PutAssignedTargetFirst(s2);
+      if (arena_.target_order == TargetOrder::kAssigned) PutAssignedTargetFirst(s2);
       // State part computed, collision part learned (never a bonus).
       reward[j] = StateRewardFromObs(arena_, s2) + std::min(rout(0, j), 0.0f);
     } else {

@@ -13,10 +13,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/arena_def.h"
-#include "core/learner_def.h"
-#include "core/nn.h"
-#include "learner/adam.h"
+#include "core/config/arena_def.h"
+#include "core/config/learner_def.h"
+#include "core/nn/nn.h"
+#include "core/nn/adam.h"
 #include "learner/replay.h"
 
 namespace ddq {
@@ -64,11 +64,6 @@ class WorldModel {
   uint64_t updates_ = 0;
   Eigen::MatrixXf x_, delta_, rtarget_, mean_, log_std_, dmean_, dlog_std_, grad_, rgrad_, out_;
 };
-
-// The state part of a robot's learning reward (StateReward: distance to its target under the
-// least-cost assignment, hold bonus, proximity to the other robots), computed from its own
-// observation alone (targets G relative to it, the other robots R relative to it).
-float StateRewardFromObs(const ArenaDef& arena, const float* obs);
 
 // Layer sizes of the transition and reward networks for a config.
 std::vector<int> TransitionNetworkSizes(const LearnerDef& def, int num_actions);

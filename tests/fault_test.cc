@@ -8,10 +8,10 @@
 #include <regex>
 
 #include "checkpoint.pb.h"
-#include "core/dds.h"
-#include "core/snapshot_io.h"
-#include "core/run_config.h"
-#include "core/wire_check.h"
+#include "core/dds/dds.h"
+#include "core/io/snapshot_io.h"
+#include "core/config/run_config.h"
+#include "core/dds/wire_check.h"
 #include "proc_util.h"
 #include "trainingPubSubTypes.h"
 

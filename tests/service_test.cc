@@ -11,14 +11,14 @@
 #include <mutex>
 #include <thread>
 
-#include "actors/actor.h"
-#include "core/dds.h"
-#include "core/layout.h"
-#include "core/q_policy.h"
-#include "core/rng.h"
-#include "core/vec_arena.h"
-#include "core/wire_check.h"
-#include "learner/service.h"
+#include "actors/dds_actor.h"
+#include "core/dds/dds.h"
+#include "core/sim/layout.h"
+#include "core/policy/q_policy.h"
+#include "core/base/rng.h"
+#include "core/sim/vec_arena.h"
+#include "core/dds/wire_check.h"
+#include "learner/service/service.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq {
@@ -60,7 +60,7 @@ TEST(Service, LearnerAndActorTrainOverDds) {
   ServiceLearner learner(cfg, dir);
   std::atomic<bool> stop_actor{false};
   std::thread learner_thread([&] { learner.Run(nullptr); });
-  Actor actor(cfg, 0, 1);
+  DdsActor actor(cfg, 0, 1);
   actor.Run(&stop_actor);  // returns when the learner reports it has finished
   learner_thread.join();
   learner.WriteResults();
@@ -69,7 +69,7 @@ TEST(Service, LearnerAndActorTrainOverDds) {
   EXPECT_TRUE(actor.counters().learner_finished);
   EXPECT_EQ(learner.history().size(), 120u);
   const wire::LearnerStatus& s = learner.last_status();
-  EXPECT_EQ(s.state(), 2);
+  EXPECT_EQ(s.state(), wire::LEARNER_FINISHED);
   EXPECT_EQ(s.batches_invalid(), 0u);
   EXPECT_EQ(s.batches_lost(), 0u);
   EXPECT_GT(s.q_updates(), 100u);
@@ -133,7 +133,7 @@ TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
       learner_side, dds::kTransitionsTopic, dds::Channel::kTransitions, 256);
   dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(learner_side, dds::kWeightsTopic,
                                                          dds::Channel::kWeights);
-  Actor actor(cfg, 0, 1);
+  DdsActor actor(cfg, 0, 1);
   ASSERT_TRUE(WaitFor([&] { return tr.matched() > 0; }, 30));  // no batch goes unheard
   Rng init(7);
   nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), init);
@@ -232,7 +232,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
     });
   });
   ActorCounters seen;
-  Actor actor(cfg, 0, 1);
+  DdsActor actor(cfg, 0, 1);
   std::thread actor_thread([&] {
     actor.Run(&stop_actor, 0, [&](const ActorCounters& k) {
       std::lock_guard<std::mutex> lock(mu);
@@ -299,7 +299,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   }
   // A status with an unknown state must not make the actor stop.
   wire::LearnerStatus bogus;
-  bogus.state(9);
+  bogus.state(wire::LearnerState(9));
   ASSERT_TRUE(sw.Write(bogus));
 
   ASSERT_TRUE(WaitFor([&] { return learner_status().batches_invalid() >= 5; }, 30));

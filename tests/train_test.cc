@@ -53,7 +53,7 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   ASSERT_EQ(train.exit_code(), 0) << train.err();
   const auto j = nlohmann::json::parse(train.out());
   EXPECT_EQ(j["episodes"], 120);
-  EXPECT_EQ(j["state"], 2);
+  EXPECT_EQ(j["state"], "finished");
   EXPECT_EQ(j["actors"], 2);
   EXPECT_EQ(j["actors_seen"], 2);
   EXPECT_EQ(j["batches_invalid"], 0);
@@ -132,7 +132,7 @@ TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
   EXPECT_EQ(ProcessesMentioning(out), 0) << "a child outlived the launcher";
   const auto summary = nlohmann::json::parse(train.out());
   EXPECT_TRUE(summary["stopped"].get<bool>());
-  EXPECT_EQ(summary["state"], 3) << "the summary should carry the learner's final (stopping) status";
+  EXPECT_EQ(summary["state"], "stopping") << "the summary should carry the learner's final (stopping) status";
   fs::remove_all(d);
 }
 

@@ -1,0 +1,50 @@
+// The dds/service config sections: defaults that keep traffic local, and clear errors.
+#include <gtest/gtest.h>
+
+#include "core/config/run_config.h"
+
+namespace ddq {
+namespace {
+
+TEST(ServiceConfig, DefaultsStayOffRosDomainAndOnLoopback) {
+  const DdqConfig cfg = LoadConfig("", {});
+  EXPECT_NE(cfg.dds.domain, 0);
+  EXPECT_EQ(cfg.dds.profile, DdsProfile::kLocal);
+  EXPECT_EQ(ParseInterfaces(cfg.dds.interfaces), std::vector<std::string>{"127.0.0.1"});
+}
+
+TEST(ServiceConfig, BadValuesNameTheirKey) {
+  auto error_of = [](const std::string& set) {
+    try {
+      LoadConfig("", {set});
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("dds.profile=wan").find("dds.profile"), std::string::npos);
+  EXPECT_NE(error_of("dds.domain=300").find("dds.domain"), std::string::npos);
+  EXPECT_NE(error_of("dds.interfaces=10.0.0.300").find("dds.interfaces"), std::string::npos);
+  EXPECT_NE(error_of("dds.discovery_server=localhost").find("dds.discovery_server"), std::string::npos);
+  EXPECT_NE(error_of("dds.discovery_server=10.1.2.3:99999").find("dds.discovery_server"),
+            std::string::npos);
+  EXPECT_NE(error_of("service.epsilon=greedy").find("service.epsilon"), std::string::npos);
+  EXPECT_NE(error_of("service.publish_interval=0").find("service.publish_interval"), std::string::npos);
+}
+
+TEST(ServiceConfig, ParsesAddressLists) {
+  EXPECT_EQ(ParseInterfaces("198.51.100.1, 198.51.100.2"),
+            (std::vector<std::string>{"198.51.100.1", "198.51.100.2"}));
+  EXPECT_EQ(ParseHostPort("198.51.100.1:11811"), (std::pair<std::string, int>{"198.51.100.1", 11811}));
+}
+
+TEST(ServiceConfig, SameRunIgnoresDeploymentButNotLearning) {
+  const DdqConfig a = LoadConfig("", {});
+  EXPECT_TRUE(SameRun(a, LoadConfig("", {"dds.domain=9", "service.actors=4", "train.episodes=5",
+                                         "run.threads=2"})));
+  EXPECT_FALSE(SameRun(a, LoadConfig("", {"learner.discount=0.8"})));
+  EXPECT_FALSE(SameRun(a, LoadConfig("", {"run.arenas=4"})));
+}
+
+}  // namespace
+}  // namespace ddq

@@ -1,0 +1,208 @@
+#include "core/dds/dds.h"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <random>
+
+namespace ddq::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+namespace frtps = eprosima::fastrtps::rtps;
+using eprosima::fastdds::rtps::SharedMemTransportDescriptor;
+using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
+
+namespace {
+
+// Participants on one host find each other through up to this many loopback ports.
+constexpr uint32_t kLoopbackPeers = 64;
+
+fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name,
+                                             int participant_id) {
+  fdds::DomainParticipantQos q;
+  q.name(name);
+  q.wire_protocol().participant_id = participant_id;
+  auto& t = q.transport();
+  t.use_builtin_transports = false;
+  if (def.shared_memory) {
+    auto shm = std::make_shared<SharedMemTransportDescriptor>();
+    // A port left by a killed process is declared dead after this long (default 1 s), which is
+    // what a restarted peer waits for before it can talk to the survivors.
+    shm->healthy_check_timeout_ms(200);
+    t.user_transports.push_back(shm);
+  }
+  auto udp = std::make_shared<UDPv4TransportDescriptor>();
+  udp->maxInitialPeersRange = kLoopbackPeers;
+  auto& b = q.wire_protocol().builtin;
+  // A dead peer is noticed within seconds, not the default 20 s, so its unacknowledged
+  // transitions stop holding up the writers.
+  b.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(4, 0);
+  // Announcing every 250 ms lets a restarted peer be found well within a second.
+  b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 250000000);
+  if (def.profile == DdsProfile::kLocal) {
+    udp->interfaceWhiteList.emplace_back("127.0.0.1");
+    frtps::Locator_t peer;
+    frtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
+    b.initialPeersList.push_back(peer);
+  } else {
+    // Loopback always stays in the list: Fast DDS 2.9 rewrites the addresses of same-host
+    // peers (e.g. a discovery server next to the learner) to 127.0.0.1, and would drop them
+    // if loopback were filtered out.
+    udp->interfaceWhiteList.emplace_back("127.0.0.1");
+    for (const std::string& ip : ParseInterfaces(def.interfaces))
+      if (ip != "127.0.0.1") udp->interfaceWhiteList.push_back(ip);
+    const auto [host, port] = ParseHostPort(def.discovery_server);
+    eprosima::fastdds::rtps::RemoteServerAttributes server;
+    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
+                                                                       server.guidPrefix))
+      throw std::runtime_error("dds.discovery_server_id " + std::to_string(def.discovery_server_id) +
+                               " has no default GUID prefix");
+    frtps::Locator_t loc;
+    frtps::IPLocator::setIPv4(loc, host);
+    loc.port = uint32_t(port);
+    server.metatrafficUnicastLocatorList.push_back(loc);
+    b.discovery_config.discoveryProtocol = frtps::DiscoveryProtocol_t::CLIENT;
+    b.discovery_config.m_DiscoveryServers.push_back(server);
+  }
+  t.user_transports.push_back(udp);
+  return q;
+}
+
+// RTPS well-known ports (PB 7400, DG 250, PG 2, d1 10, d3 11) of participant `id`.
+bool PortFree(int port) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return true;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(uint16_t(port));
+  a.sin_addr.s_addr = htonl(INADDR_ANY);
+  const bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  close(fd);
+  return ok;
+}
+
+bool PortsFree(int domain, int id) {
+  const int base = 7400 + 250 * domain;
+  return PortFree(base + 10 + 2 * id) && PortFree(base + 11 + 2 * id);
+}
+
+}  // namespace
+
+namespace {
+
+// The channel's shape, on a writer's or a reader's QoS alike.
+template <class Qos>
+void ApplyChannel(Qos& q, Channel c, int depth) {
+  depth = std::max(1, depth);
+  q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+  q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  q.history().depth = depth;
+  switch (c) {
+    case Channel::kTransitions:
+      q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+      q.resource_limits().max_samples = depth;
+      q.resource_limits().max_instances = 1;
+      q.resource_limits().max_samples_per_instance = depth;
+      break;
+    case Channel::kWeights:
+      q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      break;
+    case Channel::kEvents:
+      break;
+    case Channel::kStatus:
+      q.history().depth = 1;
+      break;
+  }
+  // No data sharing: Fast DDS would put the bounded types (episodes, status) in per-endpoint
+  // /dev/shm segments that a killed process never removes. The shared-memory transport still
+  // carries them between processes on one host.
+  q.data_sharing().off();
+  // Large samples are not copied into a fixed pool sized from the type's bound.
+  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+}
+
+}  // namespace
+
+fdds::DataWriterQos WriterQos(Channel c, int depth) {
+  fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
+  // Weights: one sample kept for late joiners, whatever the reader keeps.
+  ApplyChannel(q, c, c == Channel::kWeights ? 1 : depth);
+  // write() waits this long for room before it gives up (the actor then retries or counts).
+  if (c == Channel::kTransitions) {
+    q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
+    // The learner's back-pressure is its full reader: it refuses new batches until it has taken
+    // some, and the writer resends what was refused when the reader's ACKNACK asks for it. At
+    // Fast DDS's default 5 ms before answering an ACKNACK, an actor's resend thread woke about
+    // 3,000 times a second and took a third of the actor's CPU (docs/SCALING.md, pass 8). 20 ms
+    // is still under the ~40 ms of batches the learner's reader holds, so the learner is not
+    // starved.
+    q.reliable_writer_qos().times.nackResponseDelay = eprosima::fastrtps::Duration_t(0, 20000000);
+  }
+  return q;
+}
+
+fdds::DataReaderQos ReaderQos(Channel c, int depth) {
+  fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
+  ApplyChannel(q, c, depth);
+  return q;
+}
+
+Participant::Participant(const DdsDef& def, const std::string& name) {
+  // Roles that share a process (tests, benches) talk through the same transports as separate
+  // processes do; Fast DDS's intra-process shortcut also does not honour the transitions'
+  // KEEP_ALL flow control the same way.
+  static const bool intraprocess_off = [] {
+    eprosima::fastrtps::LibrarySettingsAttributes lib;
+    lib.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(lib);
+    return true;
+  }();
+  (void)intraprocess_off;
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  // A participant id (hence its ports) drawn at random rather than the lowest free one: a
+  // process restarted after kill -9 would otherwise take over the dead one's shared-memory
+  // port, and the survivors need over a second to notice that the port changed hands.
+  // Fast DDS binds its unicast ports shared (SO_REUSEADDR), so two processes could end up on
+  // one id; an id is only taken when both of its ports can be bound exclusively right now.
+  std::random_device rd;
+  for (int attempt = 0; attempt < 64 && !participant_; ++attempt) {
+    const int id = int(rd() % kLoopbackPeers);
+    if (attempt < 60 && !PortsFree(def.domain, id)) continue;
+    participant_ = factory->create_participant(def.domain, MakeParticipantQos(def, name, id));
+  }
+  if (!participant_)
+    throw std::runtime_error("Fast DDS refused the participant '" + name + "' on domain " +
+                             std::to_string(def.domain) + " (profile " + std::string(Name(def.profile)) + ")");
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    throw std::runtime_error("cannot create a DDS publisher/subscriber for '" + name + "'");
+  }
+}
+
+Participant::~Participant() {
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::FindOrCreateTopic(const std::string& name, fdds::TypeSupport type) {
+  if (!participant_->find_type(type.get_type_name())) type.register_type(participant_);
+  if (auto* d = participant_->lookup_topicdescription(name)) return static_cast<fdds::Topic*>(d);
+  fdds::Topic* t = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (!t) throw std::runtime_error("cannot create the DDS topic " + name);
+  return t;
+}
+
+}  // namespace ddq::dds

@@ -1,0 +1,130 @@
+// DDS plumbing shared by every role (DESIGN §6): a participant built from the `dds` config
+// section (local: shared memory + loopback only; cluster: a Fast DDS discovery server), the
+// training topics' names and QoS, and small typed writer/reader wrappers.
+//
+// Network safety: the local profile never lets traffic leave the machine. UDP is allow-listed
+// to 127.0.0.1, discovery goes to loopback peers (and shared memory), and no other interface is
+// opened. The cluster profile uses exactly the interfaces the config lists.
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "core/config/service_def.h"
+
+namespace ddq::dds {
+
+inline constexpr const char* kTransitionsTopic = "ddq/transitions";
+inline constexpr const char* kWeightsTopic = "ddq/weights";
+inline constexpr const char* kEpisodesTopic = "ddq/episodes";
+inline constexpr const char* kStatusTopic = "ddq/learner_status";
+
+// The four QoS shapes of DESIGN §6.
+enum class Channel {
+  kTransitions,  // reliable, KEEP_ALL bounded by `depth`: a slow learner back-pressures actors
+  kWeights,      // reliable, transient-local, KEEP_LAST 1: late joiners get the newest at once
+  kEvents,       // reliable, KEEP_LAST `depth`: episode stats
+  kStatus,       // reliable, volatile, KEEP_LAST 1: only the newest status matters
+};
+eprosima::fastdds::dds::DataWriterQos WriterQos(Channel c, int depth);
+eprosima::fastdds::dds::DataReaderQos ReaderQos(Channel c, int depth);
+
+class Participant {
+ public:
+  // Throws std::runtime_error when Fast DDS refuses the participant.
+  Participant(const DdsDef& def, const std::string& name);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+  eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
+  // The topic `name` of type PubSubType (registered on first use).
+  template <class PubSubType>
+  eprosima::fastdds::dds::Topic* GetTopic(const std::string& name);
+
+ private:
+  eprosima::fastdds::dds::Topic* FindOrCreateTopic(const std::string& name,
+                                                   eprosima::fastdds::dds::TypeSupport type);
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+};
+
+template <class PubSubType>
+eprosima::fastdds::dds::Topic* Participant::GetTopic(const std::string& name) {
+  return FindOrCreateTopic(name, eprosima::fastdds::dds::TypeSupport(new PubSubType()));
+}
+
+// A typed DataWriter that lives as long as the wrapper (the participant must outlive it).
+template <class T, class PubSubType>
+class Writer {
+ public:
+  Writer(Participant& p, const std::string& topic, Channel c, int depth = 1) : p_(p) {
+    writer_ = p.publisher()->create_datawriter(p.GetTopic<PubSubType>(topic), WriterQos(c, depth));
+    if (!writer_) throw std::runtime_error("cannot create a DDS writer on " + topic);
+  }
+  ~Writer() { p_.publisher()->delete_datawriter(writer_); }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+  // False when the sample could not be queued in time (reliable flow control was full).
+  bool Write(const T& sample) { return writer_->write(const_cast<T*>(&sample)); }
+  int matched() const {
+    eprosima::fastdds::dds::PublicationMatchedStatus s;
+    writer_->get_publication_matched_status(s);
+    return s.current_count;
+  }
+  eprosima::fastdds::dds::DataWriter* get() const { return writer_; }
+
+ private:
+  Participant& p_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+};
+
+// A typed DataReader polled with Take (no listener threads calling into user code).
+template <class T, class PubSubType>
+class Reader {
+ public:
+  Reader(Participant& p, const std::string& topic, Channel c, int depth = 1) : p_(p) {
+    reader_ = p.subscriber()->create_datareader(p.GetTopic<PubSubType>(topic), ReaderQos(c, depth));
+    if (!reader_) throw std::runtime_error("cannot create a DDS reader on " + topic);
+  }
+  ~Reader() { p_.subscriber()->delete_datareader(reader_); }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+  // Takes the next valid data sample into `out`; false when there is none.
+  bool Take(T* out) {
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader_->take_next_sample(out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) return true;
+    return false;
+  }
+  // Waits up to `seconds` for an unread sample; true when one is there.
+  bool Wait(double seconds) {
+    const int32_t s = int32_t(seconds);
+    const uint32_t ns = uint32_t((seconds - s) * 1e9);
+    return reader_->wait_for_unread_message(eprosima::fastrtps::Duration_t(s, ns));
+  }
+  int matched() const {
+    eprosima::fastdds::dds::SubscriptionMatchedStatus s;
+    reader_->get_subscription_matched_status(s);
+    return s.current_count;
+  }
+
+ private:
+  Participant& p_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+};
+
+}  // namespace ddq::dds

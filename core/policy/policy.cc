@@ -1,0 +1,26 @@
+#include "core/policy/policy.h"
+
+#include "core/io/nn_snapshot.h"
+#include "core/io/snapshot_io.h"
+#include "core/policy/q_policy.h"
+
+namespace ddq {
+namespace {
+
+LoadedPolicy FromSnapshot(pb::Snapshot snapshot, const std::string& origin) {
+  DdqConfig config = LoadStoredConfig(snapshot.config_yaml(), origin + " (embedded config)");
+  nn::Mlp q = MlpFromTensors(snapshot.q_network(),
+                             QLayerSizes(config.learner, config.arena.NumActions()), "q",
+                             origin + " q_network");
+  return {std::move(config), std::move(q), std::move(snapshot)};
+}
+
+}  // namespace
+
+LoadedPolicy LoadPolicy(const std::string& path) { return FromSnapshot(ReadSnapshot(path), path); }
+
+LoadedPolicy ParsePolicy(const std::string& bytes, const std::string& origin) {
+  return FromSnapshot(ParseSnapshot(bytes, origin), origin);
+}
+
+}  // namespace ddq

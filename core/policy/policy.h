@@ -1,0 +1,28 @@
+// The policy library: a weight snapshot -> a greedy action (DESIGN §3). The bridge, `ddq eval` and
+// anything else that only acts load a policy here. It links neither Box2D nor learner code.
+#pragma once
+
+#include <string>
+
+#include "core/config/run_config.h"
+#include "core/nn/nn.h"
+#include "snapshot.pb.h"
+
+namespace ddq {
+
+// A snapshot's Q-network as a usable policy, with the config it was trained with (its arena's
+// action set and observation scales are the ones the network expects).
+struct LoadedPolicy {
+  DdqConfig config;
+  nn::Mlp q;
+  pb::Snapshot snapshot;
+};
+
+// Reads and verifies `snapshot_path`: the envelope, the embedded config and the Q-network's
+// tensors against that config. Throws SnapshotError / ConfigError naming the file.
+LoadedPolicy LoadPolicy(const std::string& snapshot_path);
+
+// The same from envelope bytes held in memory (e.g. a download), named by `origin`.
+LoadedPolicy ParsePolicy(const std::string& envelope_bytes, const std::string& origin);
+
+}  // namespace ddq

@@ -1,0 +1,185 @@
+#include "core/sim/arena.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "core/sim/world.h"
+
+namespace ddq {
+namespace {
+
+void HashBytes(uint64_t& h, const void* data, size_t n) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001B3ull;
+}
+template <class T>
+void HashValue(uint64_t& h, const T& v) {
+  HashBytes(h, &v, sizeof(v));
+}
+
+}  // namespace
+
+struct Arena::Impl {
+  ArenaDef def;
+  Layout layout;
+  World world;
+  LidarScene scene;
+  std::array<Vec2, kNumRobots> command{};  // filtered velocity command, m/s
+  std::array<float, kNumRobots> penalty{};
+  EpisodeStats stats;
+  int step = 0;
+  bool record = false;
+  std::vector<std::array<Vec2, kNumRobots>> trajectory;
+
+  explicit Impl(const ArenaDef& d) : def(d), world(d) {}
+
+  void Build(const Layout& l, uint64_t seed) {
+    layout = l;
+    stats = EpisodeStats{};
+    stats.seed = seed;
+    step = 0;
+    command = {};
+    trajectory.clear();
+    world.Build(layout);
+    scene = LidarScene(StaticRects(layout));
+    if (record) Record();
+  }
+
+  void Record() { trajectory.push_back(world.Positions()); }
+
+  // The contacts begun in this step, in the order the physics reported them: counted once
+  // each, and penalised to the robots in them.
+  void ScoreContacts() {
+    for (const ContactBegin& c : world.contacts()) {
+      switch (c.other) {
+        case BodyKind::kRobot:
+          ++stats.agent_collisions;
+          penalty[c.robot] += float(def.agent_collision_penalty);
+          penalty[c.other_index] += float(def.agent_collision_penalty);
+          break;
+        case BodyKind::kBox:
+          ++stats.object_collisions;
+          penalty[c.robot] += float(def.object_collision_penalty);
+          break;
+        case BodyKind::kObstacle:
+          ++stats.obstacle_collisions;
+          penalty[c.robot] += float(def.obstacle_collision_penalty);
+          break;
+        case BodyKind::kWall:
+          ++stats.wall_collisions;
+          penalty[c.robot] += float(def.wall_collision_penalty);
+          break;
+      }
+    }
+  }
+
+  void Observe(float* out) const {
+    BuildObservation(def, world.Positions(), command, layout.targets, scene, out);
+    if (def.lidar == LidarMethod::kBox2d)
+      for (int i = 0; i < kNumRobots; ++i)
+        world.LidarBox2d(world.Position(i), out + i * kObsDim + obs::kL);
+  }
+};
+
+Arena::Arena(const ArenaDef& def) : impl_(std::make_unique<Impl>(def)) {}
+Arena::~Arena() = default;
+Arena::Arena(Arena&&) noexcept = default;
+Arena& Arena::operator=(Arena&&) noexcept = default;
+
+void Arena::Reset(uint64_t seed) { impl_->Build(GenerateLayout(impl_->def, seed), seed); }
+void Arena::Reset(const Layout& layout, uint64_t seed) { impl_->Build(layout, seed); }
+
+bool Arena::Step(const int* actions, float* rewards) {
+  Impl& m = *impl_;
+  const ArenaDef& d = m.def;
+  for (int i = 0; i < kNumRobots; ++i) {
+    const int a = std::clamp(actions[i], 0, d.NumActions() - 1);
+    m.command[i] = NextVelocity(d, m.command[i], a);
+  }
+  m.penalty = {};
+  m.world.ClearContacts();
+  const float sub_dt = float(d.SubstepDt());
+  for (int s = 0; s < d.substeps; ++s) {
+    m.world.Substep(m.command, sub_dt);
+    if (m.record) m.Record();
+  }
+  m.ScoreContacts();
+  const auto pos = m.world.Positions();
+  const Assignment as = EuclideanAssignment(pos, m.layout.targets);
+  for (int i = 0; i < kNumRobots; ++i) {
+    const float paper = -float(d.distance_weight) * as.distance[i] - m.penalty[i];
+    m.stats.total_reward += paper;
+    std::array<float, kNumRobots - 1> others;
+    for (int j = 0, k = 0; j < kNumRobots; ++j)
+      if (j != i) others[k++] = Length(pos[j] - pos[i]);
+    rewards[i] = StateReward(d, as.distance[i], others) - float(d.penalty_scale) * m.penalty[i];
+    // Not part of StateReward: the observation does not give the gap to a box exactly, so the
+    // structured world model learns this term with the collision part.
+    if (d.box_proximity_penalty > 0)
+      for (const Obb& box : m.layout.boxes)
+        rewards[i] += BoxProximityReward(
+            d, PointObbDistance(pos[i], box) - 0.5f * float(d.robot_diameter));
+  }
+  ++m.step;
+  m.stats.steps = m.step;
+  m.stats.final_distance = as.total;
+  m.stats.worst_final_distance = *std::max_element(as.distance.begin(), as.distance.end());
+  if (m.step >= d.episode_steps) m.stats.achieved = Achieved();
+  return m.step >= d.episode_steps;
+}
+
+void Arena::Observe(float* out) const { impl_->Observe(out); }
+const ArenaDef& Arena::def() const { return impl_->def; }
+const Layout& Arena::layout() const { return impl_->layout; }
+const EpisodeStats& Arena::stats() const { return impl_->stats; }
+int Arena::step() const { return impl_->step; }
+bool Arena::done() const { return impl_->step >= impl_->def.episode_steps; }
+Vec2 Arena::position(int robot) const { return impl_->world.Position(robot); }
+Vec2 Arena::velocity(int robot) const { return impl_->command[robot]; }
+
+Assignment Arena::CurrentAssignment() const {
+  return EuclideanAssignment(impl_->world.Positions(), impl_->layout.targets);
+}
+
+bool Arena::Achieved() const {
+  return FormationAchieved(impl_->def, impl_->world.Positions(), impl_->layout.targets);
+}
+
+void Arena::Lidar(Vec2 p, float* out) const {
+  if (impl_->def.lidar == LidarMethod::kBox2d) {
+    LidarBox2d(p, out);
+  } else {
+    LidarAnalytic(p, out);
+  }
+}
+void Arena::LidarAnalytic(Vec2 p, float* out) const { impl_->scene.Scan(impl_->def, p, out); }
+void Arena::LidarBox2d(Vec2 p, float* out) const { impl_->world.LidarBox2d(p, out); }
+
+uint64_t Arena::StateHash() const {
+  const Impl& m = *impl_;
+  uint64_t h = 0xCBF29CE484222325ull;
+  HashValue(h, m.step);
+  for (int i = 0; i < kNumRobots; ++i) {
+    const Vec2 p = m.world.Position(i), v = m.world.BodyVelocity(i);
+    HashValue(h, p.x), HashValue(h, p.y), HashValue(h, v.x), HashValue(h, v.y);
+    HashValue(h, m.command[i].x), HashValue(h, m.command[i].y);
+  }
+  HashValue(h, m.stats.total_reward);
+  HashValue(h, m.stats.agent_collisions), HashValue(h, m.stats.object_collisions);
+  HashValue(h, m.stats.obstacle_collisions), HashValue(h, m.stats.wall_collisions);
+  for (const Obb& r : StaticRects(m.layout)) HashValue(h, r);
+  HashValue(h, m.layout.starts), HashValue(h, m.layout.targets);
+  return h;
+}
+
+void Arena::set_record(bool on) { impl_->record = on; }
+const std::vector<std::array<Vec2, kNumRobots>>& Arena::trajectory() const {
+  return impl_->trajectory;
+}
+
+void Arena::SetRobotState(int robot, Vec2 p, Vec2 v) {
+  impl_->world.SetRobotPosition(robot, p);
+  impl_->command[robot] = v;
+}
+
+}  // namespace ddq

@@ -1,0 +1,21 @@
+// The greedy Q-network policy as a Controller (evaluation, rendering).
+#pragma once
+
+#include "core/nn/nn.h"
+#include "core/policy/q_policy.h"
+#include "core/sim/evaluate.h"
+
+namespace ddq {
+
+class GreedyController : public Controller {
+ public:
+  explicit GreedyController(const nn::Mlp& q) : q_(q) {}
+  void Act(const Arena&, const float* obs, int* actions) override {
+    GreedyActions(q_, obs, kNumRobots, actions);
+  }
+
+ private:
+  const nn::Mlp& q_;
+};
+
+}  // namespace ddq

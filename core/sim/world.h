@@ -1,0 +1,58 @@
+// The physics of the formation-change field (DESIGN §4): a Box2D 2.4 world with the walls, the
+// static boxes and obstacles of one layout, and three omnidirectional disc robots that track
+// commanded velocities. It knows nothing of rewards or observations: it reports which contacts
+// began, and the task layer (core/sim/arena.h) turns them into penalties and counts. Box2D types
+// stay in world.cc.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/base/geometry.h"
+#include "core/config/arena_def.h"
+#include "core/sim/layout.h"
+
+namespace ddq {
+
+enum class BodyKind : uint8_t { kRobot = 1, kBox = 2, kObstacle = 3, kWall = 4 };
+
+// A contact that began during a substep: robot `robot` touched `other` (index other_index of
+// its kind). A robot-robot contact is one event, with the lower fixture's robot first.
+struct ContactBegin {
+  int robot = 0;
+  BodyKind other = BodyKind::kWall;
+  int other_index = 0;
+};
+
+class World {
+ public:
+  explicit World(const ArenaDef& def);
+  ~World();
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+
+  // A fresh world for `layout`, the robots at its starts and at rest.
+  void Build(const Layout& layout);
+  // One physics substep of `dt` seconds; each robot's motor controller tracks its command
+  // (metres/second), contacts push it off between substeps. Begun contacts are appended to
+  // contacts() in the order Box2D reports them.
+  void Substep(const std::array<Vec2, kNumRobots>& command, float dt);
+  const std::vector<ContactBegin>& contacts() const;
+  void ClearContacts();
+
+  Vec2 Position(int robot) const;
+  std::array<Vec2, kNumRobots> Positions() const;
+  Vec2 BodyVelocity(int robot) const;  // Box2D's linear velocity (after contacts)
+  // Normalised lidar ranges by Box2D ray casts against the static fixtures.
+  void LidarBox2d(Vec2 p, float* out) const;
+  // Test hook: place robot i at p.
+  void SetRobotPosition(int robot, Vec2 p);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ddq

@@ -1,0 +1,374 @@
+#include "learner/service/service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include "core/dds/dds.h"
+#include "core/dds/roles_dds.h"
+#include "core/base/parallel.h"
+#include "core/io/snapshot_io.h"
+#include "core/dds/wire_check.h"
+#include "core/report/curves.h"
+#include "learner/trainer.h"
+#include "trainingPubSubTypes.h"
+
+namespace ddq {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr uint32_t kServiceCheckpointFormat = 1;
+constexpr size_t kVersionsKept = 4096;  // published versions remembered for the lag measure
+
+uint64_t NowMillis() {
+  return uint64_t(std::chrono::duration_cast<std::chrono::milliseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count());
+}
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+struct ServiceLearner::Impl {
+  Impl(const DdqConfig& c, std::string out)
+      : cfg(c),
+        out_dir(std::move(out)),
+        agent(c.arena, c.learner, c.run.seed),
+        participant(c.dds, "ddq-learner"),
+        experience(participant, c.arena.NumActions(), c.service.history_depth),
+        weights_out(participant),
+        status_out(participant, dds::kStatusTopic, dds::Channel::kStatus) {
+    const LearnerDef& l = c.learner;
+    unit = double(std::max(1, l.updates_per_step) * l.batch_size);
+    spi = c.service.samples_per_insert > 0
+              ? c.service.samples_per_insert
+              : double(l.updates_per_step * l.batch_size) / double(kNumRobots * c.run.arenas);
+    if (spi <= 0) spi = unit / double(kNumRobots * c.run.arenas);
+  }
+
+  // --- flow control ---
+  // Transitions that count towards the samples-per-insert budget (learning starts later).
+  double Counted() const { return double(inserted) - double(cfg.learner.learning_starts); }
+  bool LearnAllowed() const {
+    return agent.replay().size() >= cfg.learner.learning_starts &&
+           double(learn_calls) * unit < spi * Counted();
+  }
+  bool InsertAllowed() const {
+    if (agent.replay().size() < cfg.learner.learning_starts) return true;
+    return Counted() - double(learn_calls) * unit / spi <= double(cfg.service.insert_slack);
+  }
+
+  // Two learners on one domain take each other's actors: each drops the other's batches as
+  // stale, and an actor holding the newer learner's weights ignores the older one's, so a job
+  // can sit at 0 updates/s. A live learner publishes its status every status_seconds; hearing
+  // one before this learner has written anything means another job owns the domain.
+  void RefuseIfAnotherLearner() {
+    const double probe = cfg.service.learner_probe_seconds;
+    if (probe <= 0) return;
+    dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> others(
+        participant, dds::kStatusTopic, dds::Channel::kStatus);
+    const auto t0 = Clock::now();
+    wire::LearnerStatus s;
+    while (Seconds(t0, Clock::now()) < probe) {
+      // The reader matches this learner's own status writer too. Discovery on shared memory
+      // and loopback takes well under 0.5 s (0.01-0.22 s measured with both cores busy); with
+      // no other writer by then, nobody else is there. A missed one is the old behaviour, never
+      // a false refusal.
+      if (Seconds(t0, Clock::now()) > 0.5 && others.matched() <= 1) return;
+      if (!others.Wait(0.05)) continue;
+      while (others.Take(&s)) {
+        if (!CheckLearnerStatus(s).empty()) continue;
+        throw std::runtime_error(
+            "another ddq learner is already running on DDS domain " +
+            std::to_string(cfg.dds.domain) + " (at episode " + std::to_string(s.episodes()) +
+            ", policy version " + std::to_string(s.policy_version()) +
+            "); stop it, or give this job its own domain with --set dds.domain=N");
+      }
+    }
+  }
+
+  void Publish() {
+    version = std::max(version + 1, NowMillis() << 20);
+    weights_out.Publish(agent.q().q(), version, agent.q().updates());
+    published[version] = agent.q().updates();
+    while (published.size() > kVersionsKept) published.erase(published.begin());
+  }
+
+  // A batch the experience source has validated: sequence, staleness, then the replay.
+  void Ingest(const ExperienceBatch& b) {
+    // Sequence gaps: batches an actor sent that never arrived. A restarted actor starts at 0.
+    auto [it, fresh] = next_sequence.try_emplace(b.actor_id, 0);
+    if (!fresh && b.sequence > it->second) batches_lost += b.sequence - it->second;
+    it->second = b.sequence + 1;
+    const auto v = published.find(b.policy_version);
+    if (v == published.end() || agent.q().updates() - v->second > uint64_t(cfg.service.max_policy_lag)) {
+      ++batches_stale;
+      return;
+    }
+    const uint64_t lag = agent.q().updates() - v->second;
+    lag_sum += double(lag);
+    ++lag_count;
+    lag_max = std::max(lag_max, lag);
+    RememberBatch(b, &agent);
+    inserted += b.count();
+  }
+
+  bool DrainEpisodes() {
+    bool any = false;
+    EpisodeReport e;
+    while (experience.TakeEpisode(&e)) {
+      any = true;
+      actors.insert(e.actor_id);
+      if (episodes >= uint64_t(cfg.train.episodes)) continue;  // past the budget
+      history.push_back({++episodes, e.stats.total_reward, e.stats.achieved,
+                         e.stats.agent_collisions, e.stats.object_collisions});
+      const int every = cfg.train.eval_interval;
+      if (every > 0 && episodes % uint64_t(every) == 0) RunEval();
+    }
+    return any;
+  }
+
+  void RunEval() {
+    GreedyController greedy(agent.q().q());
+    const EvalMetrics m = ddq::Evaluate(cfg.arena, greedy, cfg.train.eval_episodes);
+    evals.push_back({episodes, m, WallSeconds()});
+    spdlog::info("learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
+                 episodes, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
+    const bool better = !best || m.achievement_rate > best->achievement_rate ||
+                        (m.achievement_rate == best->achievement_rate && m.mean_reward > best->mean_reward);
+    if (better) {
+      best = m;
+      fs::create_directories(out_dir);
+      WriteSnapshot(out_dir + "/best.ddq", MakeSnapshot(&m));
+    }
+  }
+
+  double WallSeconds() const { return wall_before + Seconds(segment_start, Clock::now()); }
+
+  pb::Snapshot MakeSnapshot(const EvalMetrics* eval) const {
+    return AgentSnapshot(agent, cfg, version, inserted / kNumRobots, episodes, eval);
+  }
+
+  void SaveCheckpoint() {
+    pb::Checkpoint c;
+    c.set_format_version(kServiceCheckpointFormat);
+    *c.mutable_snapshot() = MakeSnapshot(evals.empty() ? nullptr : &evals.back().metrics);
+    SaveAgentState(agent, cfg.train.checkpoint_replay, &c);
+    c.set_env_steps(inserted / kNumRobots);
+    c.set_episodes(episodes);
+    SaveCurves(history, evals, &c);
+    c.set_wall_seconds(WallSeconds());
+    c.set_learn_calls(learn_calls);
+    c.set_policy_version(version);
+    c.set_transitions_inserted(inserted);
+    const std::string dir = out_dir + "/checkpoints";
+    fs::create_directories(dir);
+    ++checkpoints_written;
+    WriteEnvelope(CheckpointPath(dir, episodes), "checkpoint", c.SerializeAsString());
+    PruneCheckpoints(dir, cfg.train.checkpoint_keep);
+  }
+
+  void Restore(const pb::Checkpoint& c) {
+    CheckCheckpointFits(c, kServiceCheckpointFormat, cfg);
+    if (c.arena_episodes_size() != 0)
+      throw SnapshotError("checkpoint", "is a synchronous trainer's (ddq train-sync / study), not a learner's");
+    RestoreAgentState(c, &agent);
+    RestoreCurves(c, &history, &evals);
+    episodes = c.episodes();
+    wall_before = c.wall_seconds();
+    learn_calls = c.learn_calls();
+    version = c.policy_version();
+    inserted = c.transitions_inserted();
+    for (const EvalPoint& e : evals)
+      if (!best || e.metrics.achievement_rate > best->achievement_rate) best = e.metrics;
+  }
+
+  wire::LearnerStatus MakeStatus(wire::LearnerState state) {
+    const auto now = Clock::now();
+    const double dt = std::max(1e-9, Seconds(last_status_time, now));
+    wire::LearnerStatus s;
+    s.status_seq(status_sequence++);
+    s.state(state);
+    s.policy_version(version);
+    s.episodes(episodes);
+    s.episode_budget(uint64_t(cfg.train.episodes));
+    s.transitions_inserted(inserted);
+    s.batches_received(experience.batches_received());
+    s.batches_invalid(experience.batches_invalid());
+    s.batches_stale(batches_stale);
+    s.batches_lost(batches_lost);
+    s.q_updates(agent.q().updates());
+    s.planning_updates(agent.planning_updates());
+    s.model_updates(agent.model() ? agent.model()->updates() : 0);
+    s.inserts_per_second(double(inserted - last_status_inserted) / dt);
+    s.updates_per_second(double(agent.q().updates() - last_status_updates) / dt);
+    s.samples_per_insert(Counted() > 0 ? double(learn_calls) * unit / Counted() : 0.0);
+    s.policy_lag_mean(lag_count ? lag_sum / double(lag_count) : 0.0);
+    s.policy_lag_max(lag_max);
+    s.q_loss(agent.stats().q_loss);
+    s.model_loss(agent.stats().model_loss.transition_nll);
+    double mr = 0, ar = 0;
+    RecentAverages(history, cfg.train.moving_average, &mr, &ar);
+    s.mean_reward(mr);
+    s.achievement_rate(ar);
+    if (!evals.empty()) {
+      const EvalPoint& e = evals.back();
+      s.eval_episode(e.episode);
+      s.eval_achievement_rate(float(e.metrics.achievement_rate));
+      s.eval_agent_collisions(float(e.metrics.agent_collisions));
+      s.eval_object_collisions(float(e.metrics.object_collisions));
+      s.eval_mean_reward(float(e.metrics.mean_reward));
+    }
+    s.wall_seconds(WallSeconds());
+    s.actors_seen(uint32_t(actors.size()));
+    s.learn_cpu_seconds(agent.learn_cpu_seconds());
+    s.learn_calls(agent.learn_calls());
+    s.thread_cpu_seconds(ThisThreadCpuSeconds());
+    last_status_time = now;
+    last_status_inserted = inserted;
+    last_status_updates = agent.q().updates();
+    return s;
+  }
+
+  DdqConfig cfg;
+  std::string out_dir;
+  DynaQAgent agent;
+  dds::Participant participant;
+  DdsExperienceSource experience;
+  DdsWeightPublisher weights_out;
+  dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> status_out;
+
+  double unit = 64, spi = 1;
+  uint64_t learn_calls = 0, version = 0, inserted = 0, episodes = 0;
+  uint64_t batches_stale = 0, batches_lost = 0, checkpoints_written = 0;
+  double lag_sum = 0;
+  uint64_t lag_count = 0, lag_max = 0;
+  std::map<uint64_t, uint64_t> published;  // version -> Q updates behind it
+  std::map<uint32_t, uint64_t> next_sequence;
+  std::set<uint32_t> actors;
+  std::vector<EpisodeRecord> history;
+  std::vector<EvalPoint> evals;
+  std::optional<EvalMetrics> best;
+  bool finished = false;
+  double wall_before = 0;
+  Clock::time_point segment_start = Clock::now(), last_status_time = Clock::now();
+  uint64_t last_status_inserted = 0, last_status_updates = 0, status_sequence = 0;
+  wire::LearnerStatus last_status;
+};
+
+ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir)
+    : impl_(std::make_unique<Impl>(cfg, std::move(out_dir))) {}
+
+ServiceLearner::~ServiceLearner() = default;
+
+bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) {
+  const std::string dir = impl_->out_dir + "/checkpoints";
+  if (!fs::exists(dir)) return false;
+  auto loaded = LoadLatestGoodCheckpoint(dir, "checkpoint");
+  if (!loaded) return false;
+  for (const std::string& s : loaded->skipped) log("skipped bad checkpoint " + s);
+  pb::Checkpoint c;
+  if (!c.ParseFromString(loaded->payload))
+    throw SnapshotError(loaded->path, "checkpoint payload does not parse");
+  impl_->Restore(c);
+  log("resumed from " + loaded->path + " at episode " + std::to_string(impl_->episodes) + ", " +
+      std::to_string(impl_->agent.q().updates()) + " Q updates");
+  return true;
+}
+
+void ServiceLearner::Run(const std::atomic<bool>* stop,
+                         const std::function<void(const wire::LearnerStatus&)>& status) {
+  Impl& s = *impl_;
+  const ServiceDef& sv = s.cfg.service;
+  s.segment_start = Clock::now();
+  s.last_status_time = s.segment_start;
+  s.last_status_inserted = s.inserted;
+  s.last_status_updates = s.agent.q().updates();
+  s.RefuseIfAnotherLearner();
+  fs::create_directories(s.out_dir);
+  std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
+  s.Publish();  // the current weights, at once, for actors already waiting
+  auto last_checkpoint = Clock::now(), last_data = Clock::now(), last_status = Clock::now();
+  auto emit = [&](wire::LearnerState state) {
+    s.last_status = s.MakeStatus(state);
+    s.status_out.Write(s.last_status);
+    if (status) status(s.last_status);
+  };
+  ExperienceBatch batch;
+  while (!(stop && stop->load())) {
+    if (s.episodes >= uint64_t(s.cfg.train.episodes)) {
+      s.finished = true;
+      break;
+    }
+    bool busy = s.DrainEpisodes();
+    for (int taken = 0; taken < 64 && s.InsertAllowed() && s.experience.TakeBatch(&batch); ++taken) {
+      s.Ingest(batch);
+      busy = true;
+    }
+    if (s.LearnAllowed()) {
+      s.agent.LearnAfter(uint64_t(s.episodes));
+      ++s.learn_calls;
+      if (s.learn_calls % uint64_t(sv.publish_interval) == 0) s.Publish();
+      busy = true;
+    }
+    const auto now = Clock::now();
+    if (busy) {
+      last_data = now;
+    } else {
+      s.experience.Wait(0.005);
+      if (sv.idle_exit_seconds > 0 && Seconds(last_data, now) > sv.idle_exit_seconds) {
+        spdlog::warn("learner: no data for {:.0f} s; stopping", sv.idle_exit_seconds);
+        break;
+      }
+    }
+    if (Seconds(last_status, now) >= sv.status_seconds) {
+      last_status = now;
+      emit(s.agent.replay().size() < s.cfg.learner.learning_starts ? wire::LEARNER_WARMUP
+                                                                   : wire::LEARNER_TRAINING);
+    }
+    if (sv.checkpoint_seconds > 0 && Seconds(last_checkpoint, now) >= sv.checkpoint_seconds) {
+      last_checkpoint = now;
+      s.SaveCheckpoint();
+    }
+  }
+  if (s.finished && (s.evals.empty() || s.evals.back().episode != s.episodes)) s.RunEval();
+  s.Publish();
+  s.SaveCheckpoint();
+  // Say how it ended a few times, so every actor hears it before this participant goes.
+  for (int k = 0; k < 5; ++k) {
+    emit(s.finished ? wire::LEARNER_FINISHED : wire::LEARNER_STOPPING);
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  }
+}
+
+void ServiceLearner::WriteResults() {
+  Impl& s = *impl_;
+  WriteRunCurves(s.history, s.evals, s.cfg.train.moving_average, s.out_dir);
+  const EvalMetrics* last = s.evals.empty() ? nullptr : &s.evals.back().metrics;
+  WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
+  RenderPolicyTrajectory(s.cfg, s.agent.q().q(), std::string("service ") + Name(s.cfg.learner.algorithm),
+                         s.out_dir + "/trajectory.png");
+}
+
+bool ServiceLearner::finished() const { return impl_->finished; }
+const std::vector<EpisodeRecord>& ServiceLearner::history() const { return impl_->history; }
+const std::vector<EvalPoint>& ServiceLearner::evals() const { return impl_->evals; }
+const wire::LearnerStatus& ServiceLearner::last_status() const { return impl_->last_status; }
+EvalMetrics ServiceLearner::Evaluate(int episodes) const {
+  GreedyController greedy(impl_->agent.q().q());
+  return ddq::Evaluate(impl_->cfg.arena, greedy, episodes);
+}
+
+}  // namespace ddq
