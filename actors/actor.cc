@@ -59,8 +59,8 @@ void Actor::StartBatch() {
 void Actor::Report(bool force) {
   if (!progress_) return;
   const auto now = Clock::now();
-  if (force || std::chrono::duration<double>(now - last_progress_).count() >=
-                   cfg_.train.progress_seconds) {
+  if (force ||
+      std::chrono::duration<double>(now - last_progress_).count() >= cfg_.train.progress_seconds) {
     last_progress_ = now;
     progress_(counters_);
   }
@@ -102,7 +102,8 @@ void Actor::Step(const std::atomic<bool>* stop) {
   // A batch carries one policy version: a new one closes the batch.
   if (k.policy_version != batch_.policy_version && batch_.count() > 0) Flush(stop, 0);
   batch_.policy_version = k.policy_version;
-  const uint64_t global = std::max(weights_.progress().episodes, k.episodes * uint64_t(setup_.num_actors));
+  const uint64_t global =
+      std::max(weights_.progress().episodes, k.episodes * uint64_t(setup_.num_actors));
   k.epsilon = setup_.epsilon(global);
   const int m = vec_.size();
   const int n = m * kNumRobots;

@@ -18,11 +18,12 @@
 namespace ddq {
 
 struct ActorCounters {
-  uint64_t steps = 0;            // decision steps of all arenas
-  uint64_t transitions = 0;      // transitions sent
+  uint64_t steps = 0;        // decision steps of all arenas
+  uint64_t transitions = 0;  // transitions sent
   uint64_t episodes = 0;
   uint64_t batches_sent = 0;
-  uint64_t batches_dropped = 0;  // no learner matched, or one that stayed full past the attempts allowed
+  uint64_t batches_dropped =
+      0;  // no learner matched, or one that stayed full past the attempts allowed
   uint64_t weights_received = 0;
   uint64_t weights_rejected = 0;  // failed validation
   uint64_t policy_version = 0;    // version acting now

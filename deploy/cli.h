@@ -3,12 +3,11 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
-
 #include <string>
 #include <vector>
 
-#include "core/sim/evaluate.h"
 #include "core/config/run_config.h"
+#include "core/sim/evaluate.h"
 
 namespace ddq::cli {
 
@@ -26,11 +25,11 @@ nlohmann::json ToJson(const EvalMetrics& m);
 void PrintMetrics(const nlohmann::json& j, bool json);
 
 // Registrations, one per file.
-void RegisterArenaCommands(CLI::App& app);  // oracle, render, config
-void RegisterBenchCommands(CLI::App& app);  // bench arena, bench learner
+void RegisterArenaCommands(CLI::App& app);           // oracle, render, config
+void RegisterBenchCommands(CLI::App& app);           // bench arena, bench learner
 void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
-void RegisterLearnCommands(CLI::App& app);  // study, eval
-void RegisterServiceCommands(CLI::App& app);  // learner, actor, train
+void RegisterLearnCommands(CLI::App& app);           // study, eval
+void RegisterServiceCommands(CLI::App& app);         // learner, actor, train
 
 // Thrown by a command that stopped early on SIGINT/SIGTERM after a clean shutdown: exit 130.
 struct StoppedBySignal {};

@@ -2,15 +2,15 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <iostream>
 #include <filesystem>
+#include <iostream>
 #include <memory>
 #include <optional>
 
-#include "core/sim/oracle.h"
-#include "core/report/render.h"
-#include "deploy/cli.h"
 #include "core/policy/policy.h"
+#include "core/report/render.h"
+#include "core/sim/oracle.h"
+#include "deploy/cli.h"
 #include "learner//trainer.h"
 
 namespace ddq::cli {
@@ -39,7 +39,8 @@ void RegisterOracle(CLI::App& app) {
     Oracle oracle(cfg.arena, cfg.oracle);
     const auto t0 = std::chrono::steady_clock::now();
     const EvalMetrics m = Evaluate(cfg.arena, oracle, *episodes);
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     spdlog::info("oracle: {} episodes in {:.2f} s", m.episodes, secs);
     PrintMetrics(ToJson(m), opts->json);
   });

@@ -7,10 +7,10 @@
 #include <memory>
 
 #include "core/base/rng.h"
-#include "learner/dyna_q.h"
 #include "core/nn/gemm.h"
 #include "core/sim/vec_arena.h"
 #include "deploy/cli.h"
+#include "learner/dyna_q.h"
 
 namespace ddq::cli {
 namespace {
@@ -27,7 +27,8 @@ class RawScene {
     b2BodyDef wd;
     b2Body* walls = world_.CreateBody(&wd);
     const b2Vec2 c[4] = {{W / 2, -t / 2}, {W / 2, H + t / 2}, {-t / 2, H / 2}, {W + t / 2, H / 2}};
-    const b2Vec2 h[4] = {{W / 2 + t, t / 2}, {W / 2 + t, t / 2}, {t / 2, H / 2 + t}, {t / 2, H / 2 + t}};
+    const b2Vec2 h[4] = {
+        {W / 2 + t, t / 2}, {W / 2 + t, t / 2}, {t / 2, H / 2 + t}, {t / 2, H / 2 + t}};
     for (int k = 0; k < 4; ++k) {
       b2PolygonShape s;
       s.SetAsBox(h[k].x, h[k].y, c[k], 0);
@@ -114,7 +115,8 @@ double RawRate(const ArenaDef& d, int m, int rounds, uint64_t seed) {
   volatile float sink = 0;
   const auto t0 = Clock::now();
   for (int r = 0; r < rounds; ++r)
-    for (int i = 0; i < m; ++i) sink = sink + scenes[i]->Decide(&actions[(size_t(r % 64) * m + i) * kNumRobots]);
+    for (int i = 0; i < m; ++i)
+      sink = sink + scenes[i]->Decide(&actions[(size_t(r % 64) * m + i) * kNumRobots]);
   const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
   return double(rounds) * m / secs;
 }
@@ -129,7 +131,8 @@ std::pair<double, double> LidarCost(const ArenaDef& d, int reps) {
     const auto t0 = Clock::now();
     for (int r = 0; r < reps; ++r)
       for (int i = 0; i < kNumRobots; ++i) {
-        box2d ? arena.LidarBox2d(arena.position(i), out) : arena.LidarAnalytic(arena.position(i), out);
+        box2d ? arena.LidarBox2d(arena.position(i), out)
+              : arena.LidarAnalytic(arena.position(i), out);
         sink += out[r % kNumLidarRays];
       }
     return std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / reps;
@@ -140,7 +143,8 @@ std::pair<double, double> LidarCost(const ArenaDef& d, int reps) {
 }
 
 void RegisterBenchArena(CLI::App* bench) {
-  auto* cmd = bench->add_subcommand("arena", "arena decision steps/s on one core vs a raw Box2D loop");
+  auto* cmd =
+      bench->add_subcommand("arena", "arena decision steps/s on one core vs a raw Box2D loop");
   auto opts = std::make_shared<ConfigOptions>();
   auto arenas = std::make_shared<int>(16);
   auto decisions = std::make_shared<int>(200000);
@@ -194,8 +198,8 @@ void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed) {
     for (int& a : act) a = int(rng.Below(d.NumActions()));
     vec.Step(act.data(), &out);
     for (int k = 0; k < 8 * kNumRobots; ++k)
-      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k], &out.next_obs[size_t(k) * kObsDim],
-                     false, rects[k / kNumRobots]);
+      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k],
+                     &out.next_obs[size_t(k) * kObsDim], false, rects[k / kNumRobots]);
   }
 }
 
@@ -213,7 +217,8 @@ double Rate(double seconds, Fn&& fn) {
 }
 
 void RegisterBenchLearner(CLI::App* bench) {
-  auto* cmd = bench->add_subcommand("learner", "learner update rates on one thread, and this core's GEMM limit");
+  auto* cmd = bench->add_subcommand(
+      "learner", "learner update rates on one thread, and this core's GEMM limit");
   auto opts = std::make_shared<ConfigOptions>();
   auto seconds = std::make_shared<double>(2.0);
   AddConfigOptions(cmd, opts.get());
@@ -240,9 +245,10 @@ void RegisterBenchLearner(CLI::App* bench) {
     std::vector<int> act(64);
     agent.replay().SampleStates(64, rng, &starts, &rects);
     const double imagine = 64 * Rate(*seconds, [&] {
-      agent.q().EpsilonGreedy(starts.data(), 64, 0.1, rng, act.data());
-      agent.model()->Predict(starts.data(), act.data(), rects.data(), 64, rng, next.data(), rew.data());
-    });
+                             agent.q().EpsilonGreedy(starts.data(), 64, 0.1, rng, act.data());
+                             agent.model()->Predict(starts.data(), act.data(), rects.data(), 64,
+                                                    rng, next.data(), rew.data());
+                           });
     const double gflops = MeasureGemmGflops(256, *seconds);
     // One Q update at batch 64 does about 6 multiply-adds per weight per sample: forward of
     // online and target (and online for double DQN) on s', forward on s, backward (2x).
@@ -265,7 +271,8 @@ void RegisterBenchLearner(CLI::App* bench) {
 }  // namespace
 
 void RegisterBenchCommands(CLI::App& app) {
-  auto* bench = app.add_subcommand("bench", "benchmarks (each prints figures; --json for one object)");
+  auto* bench =
+      app.add_subcommand("bench", "benchmarks (each prints figures; --json for one object)");
   bench->require_subcommand(1);
   RegisterBenchArena(bench);
   RegisterBenchLearner(bench);

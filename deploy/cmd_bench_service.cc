@@ -28,12 +28,12 @@
 #include <sstream>
 #include <thread>
 
-#include "core/dds/dds.h"
-#include "core/sim/layout.h"
 #include "core/base/parallel.h"
-#include "core/policy/q_policy.h"
 #include "core/base/rng.h"
+#include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
+#include "core/policy/q_policy.h"
+#include "core/sim/layout.h"
 #include "deploy/cli.h"
 #include "deploy/process.h"
 #include "deploy/signals.h"
@@ -452,7 +452,8 @@ void RegisterBenchBroadcast(CLI::App* bench) {
           const auto b = Clock::now();
           const double over_ms = 1e3 * Seconds(a, b) - 1.0;
           probe_over_ms.push_back(over_ms);
-          if (over_ms > 2.0) stalls.emplace_back(a.time_since_epoch().count(), b.time_since_epoch().count());
+          if (over_ms > 2.0)
+            stalls.emplace_back(a.time_since_epoch().count(), b.time_since_epoch().count());
         }
       });
       const auto t0 = Clock::now();
@@ -502,8 +503,9 @@ void RegisterBenchBroadcast(CLI::App* bench) {
     std::vector<double> clear;  // latencies of deliveries no host stall overlapped
     for (const ReceiverResult& r : results)
       for (const auto& [w0, w1] : r.spans) {
-        const bool in_stall = std::any_of(stalls.begin(), stalls.end(),
-                                          [&](const auto& st) { return st.first < w1 && w0 < st.second; });
+        const bool in_stall = std::any_of(stalls.begin(), stalls.end(), [&](const auto& st) {
+          return st.first < w1 && w0 < st.second;
+        });
         const double ms = 1e-6 * double(w1 - w0);
         if (!in_stall) clear.push_back(ms);
         if (ms > 5.0) ++late, late_in_stall += in_stall ? 1 : 0;
@@ -520,7 +522,8 @@ void RegisterBenchBroadcast(CLI::App* bench) {
         {"deliveries_outside_host_stalls", clear.size()},
         {"host_sleep_overshoot_p99_ms", Percentile(probe_over_ms, 0.99)},
         {"host_sleep_overshoot_max_ms",
-         probe_over_ms.empty() ? 0.0 : *std::max_element(probe_over_ms.begin(), probe_over_ms.end())},
+         probe_over_ms.empty() ? 0.0
+                               : *std::max_element(probe_over_ms.begin(), probe_over_ms.end())},
         {"host_stalls_over_5ms", stalls_over_5ms},
         {"p99_ms", Percentile(all, 0.99)},
         {"max_ms", all.empty() ? 0.0 : *std::max_element(all.begin(), all.end())},
@@ -534,7 +537,8 @@ void RegisterBenchBroadcast(CLI::App* bench) {
         {"publish_prep_p50_us", Percentile(prep_us, 0.5)},
         // How long write() itself took: a late delivery that starts here is the writer's.
         {"write_p99_ms", Percentile(write_ms, 0.99)},
-        {"write_max_ms", write_ms.empty() ? 0.0 : *std::max_element(write_ms.begin(), write_ms.end())},
+        {"write_max_ms",
+         write_ms.empty() ? 0.0 : *std::max_element(write_ms.begin(), write_ms.end())},
         {"actors", *actors},
         {"interval_ms", *interval_ms},
         {"layer_sizes", sizes},
@@ -654,7 +658,8 @@ ServiceRun MeasureService(const DdqConfig& base, int actors, int domain, double 
     };
     const auto t0 = Clock::now();
     // Learning has started: the learner has run its first Q updates.
-    while (!stop->load() && !(have && last.state() == wire::LEARNER_TRAINING && last.q_updates() > 0)) {
+    while (!stop->load() &&
+           !(have && last.state() == wire::LEARNER_TRAINING && last.q_updates() > 0)) {
       poll();
       if (Seconds(t0, Clock::now()) > 60)
         throw std::runtime_error("no learning status from ddq train after 60 s");
@@ -730,7 +735,8 @@ struct SyncRun {
 class SyncMeter {
  public:
   // Measure on the thread that runs the trainer (it reads that thread's CPU clock).
-  SyncMeter(const DdqConfig& cfg, const std::atomic<bool>* stop) : cfg_(cfg), trainer_(cfg, ""), stop_(stop) {}
+  SyncMeter(const DdqConfig& cfg, const std::atomic<bool>* stop)
+      : cfg_(cfg), trainer_(cfg, ""), stop_(stop) {}
   void Warm(double seconds) { RunFor(seconds); }
   SyncRun Measure(double seconds) {
     const SyncAgentCounts a = Counts();
@@ -744,7 +750,8 @@ class SyncMeter {
     r.steps_per_second = steps / dt;
     r.q_updates_per_second = double(b.updates - a.updates) / dt;
     r.cores = (b.cpu - a.cpu) / dt;
-    if (b.learn_calls > a.learn_calls) r.learn_ms_per_call = 1e3 * learn / double(b.learn_calls - a.learn_calls);
+    if (b.learn_calls > a.learn_calls)
+      r.learn_ms_per_call = 1e3 * learn / double(b.learn_calls - a.learn_calls);
     if (steps > 0) {
       r.learn_us_per_step = 1e6 * learn / steps;
       r.other_us_per_step = 1e6 * (b.cpu - a.cpu - learn) / steps;
@@ -802,7 +809,8 @@ struct PerCore {
 PerCore ComparePerCore(const ServiceRun& r, const SyncRun& s) {
   PerCore p;
   if (r.cores <= 0 || r.steps_per_second <= 0 || s.cores <= 0 || s.steps_per_second <= 0) return p;
-  const double service_us = 1e6 * r.cores / r.steps_per_second, sync_us = 1e6 * s.cores / s.steps_per_second;
+  const double service_us = 1e6 * r.cores / r.steps_per_second,
+               sync_us = 1e6 * s.cores / s.steps_per_second;
   p.measured = sync_us / service_us;
   p.overhead_us_per_step = service_us - r.learn_us_per_step;
   p.same_learn_cost = sync_us / (s.learn_us_per_step + p.overhead_us_per_step);
@@ -829,8 +837,8 @@ void RegisterBenchService(CLI::App* bench) {
     UseLocalDomain(&cfg, *domain);
     cfg.train.episodes = 2000000000;  // never finishes inside the bench
     const auto* stop = InstallStopSignals();
-    spdlog::info("bench service: synchronous trainer, {} arenas, 3 windows of {:.0f} s", cfg.run.arenas,
-                 *seconds);
+    spdlog::info("bench service: synchronous trainer, {} arenas, 3 windows of {:.0f} s",
+                 cfg.run.arenas, *seconds);
     SyncMeter meter(cfg, stop);
     meter.Warm(*warmup);
     std::vector<SyncRun> windows;
@@ -838,9 +846,12 @@ void RegisterBenchService(CLI::App* bench) {
       windows.push_back(meter.Measure(*seconds));
       if (stop->load()) throw StoppedBySignal();
       const SyncRun& w = windows.back();
-      spdlog::info("bench service: synchronous trainer: {:.0f} steps/s on {:.2f} cores; Learn {:.3f} ms a call; "
-                   "per step {:.1f} us learning, {:.1f} us the rest",
-                   w.steps_per_second, w.cores, w.learn_ms_per_call, w.learn_us_per_step, w.other_us_per_step);
+      spdlog::info(
+          "bench service: synchronous trainer: {:.0f} steps/s on {:.2f} cores; Learn {:.3f} ms a "
+          "call; "
+          "per step {:.1f} us learning, {:.1f} us the rest",
+          w.steps_per_second, w.cores, w.learn_ms_per_call, w.learn_us_per_step,
+          w.other_us_per_step);
     };
     sync_window();
     const ServiceRun one = MeasureService(cfg, 1, *domain, *warmup, *seconds, stop);
@@ -850,11 +861,13 @@ void RegisterBenchService(CLI::App* bench) {
     if (stop->load()) throw StoppedBySignal();
     sync_window();
     const SyncRun sync = MeanOf(windows);
-    const SyncRun sync_one = MeanOf({windows[0], windows[1]}), sync_two = MeanOf({windows[1], windows[2]});
+    const SyncRun sync_one = MeanOf({windows[0], windows[1]}),
+                  sync_two = MeanOf({windows[1], windows[2]});
     const PerCore pc_one = ComparePerCore(one, sync_one), pc_two = ComparePerCore(two, sync_two);
     nlohmann::json window_json = nlohmann::json::array();
     for (const SyncRun& w : windows)
-      window_json.push_back({{"steps_per_second", w.steps_per_second}, {"learn_ms_per_call", w.learn_ms_per_call}});
+      window_json.push_back(
+          {{"steps_per_second", w.steps_per_second}, {"learn_ms_per_call", w.learn_ms_per_call}});
     auto run_json = [](const ServiceRun& r) {
       return nlohmann::json{
           {"steps_per_second", r.steps_per_second},

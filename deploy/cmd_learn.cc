@@ -5,10 +5,10 @@
 #include <iostream>
 
 #include "core/io/snapshot_io.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 #include "core/nn/gemm.h"
 #include "core/policy/policy.h"
+#include "deploy/cli.h"
+#include "deploy/signals.h"
 #include "learner//study.h"
 #include "learner/trainer.h"
 
@@ -16,7 +16,8 @@ namespace ddq::cli {
 namespace {
 
 void RegisterStudy(CLI::App& app) {
-  auto* cmd = app.add_subcommand("study", "run the paper's study (Tables 1-2, Fig. 13) in one process");
+  auto* cmd =
+      app.add_subcommand("study", "run the paper's study (Tables 1-2, Fig. 13) in one process");
   auto opts = std::make_shared<ConfigOptions>();
   auto sopt = std::make_shared<StudyOptions>();
   auto episodes = std::make_shared<int>(0);
@@ -36,7 +37,8 @@ void RegisterStudy(CLI::App& app) {
     const auto* stop = InstallStopSignals();
     const auto t0 = std::chrono::steady_clock::now();
     const auto results = RunStudy(cfg, *sopt, stop);
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     spdlog::info("study: {} runs in {:.0f} s; report in {}", results.size(), secs, sopt->out_dir);
     nlohmann::json j;
     j["out"] = sopt->out_dir;
@@ -54,7 +56,8 @@ void RegisterStudy(CLI::App& app) {
 }
 
 void RegisterTrainSync(CLI::App& app) {
-  auto* cmd = app.add_subcommand("train-sync", "train one config in this process (deterministic; resumable)");
+  auto* cmd = app.add_subcommand("train-sync",
+                                 "train one config in this process (deterministic; resumable)");
   auto opts = std::make_shared<ConfigOptions>();
   auto out = std::make_shared<std::string>();
   auto fresh = std::make_shared<bool>(false);
@@ -80,7 +83,8 @@ void RegisterTrainSync(CLI::App& app) {
 }
 
 void RegisterEval(CLI::App& app) {
-  auto* cmd = app.add_subcommand("eval", "evaluate a snapshot's greedy policy on the evaluation seeds");
+  auto* cmd =
+      app.add_subcommand("eval", "evaluate a snapshot's greedy policy on the evaluation seeds");
   auto snapshot = std::make_shared<std::string>();
   auto episodes = std::make_shared<int>(100);
   auto json = std::make_shared<bool>(false);
@@ -92,15 +96,17 @@ void RegisterEval(CLI::App& app) {
   cmd->add_option("--episodes-csv", *csv,
                   "also write one row per evaluation episode (index, seed, achieved, reward, "
                   "collisions, final distances) to this CSV file");
-  cmd->add_option("--contacts-csv", *contacts_csv,
-                  "also write one row per robot-robot contact (episode, seed, step, the pair, their "
-                  "distances to their targets and speeds) to this CSV file");
+  cmd->add_option(
+      "--contacts-csv", *contacts_csv,
+      "also write one row per robot-robot contact (episode, seed, step, the pair, their "
+      "distances to their targets and speeds) to this CSV file");
   cmd->callback([snapshot, episodes, json, csv, contacts_csv] {
     const LoadedPolicy p = LoadPolicy(*snapshot);
     GreedyController greedy(p.q);
     AgentContactLog contacts;
-    const std::vector<EpisodeStats> eps = EvaluationEpisodes(
-        p.config.arena, greedy, *episodes, contacts_csv->empty() ? StepObserver{} : contacts.Observer());
+    const std::vector<EpisodeStats> eps =
+        EvaluationEpisodes(p.config.arena, greedy, *episodes,
+                           contacts_csv->empty() ? StepObserver{} : contacts.Observer());
     if (!csv->empty()) WriteEpisodesCsv(*csv, eps);
     if (!contacts_csv->empty()) contacts.WriteCsv(*contacts_csv);
     const EvalMetrics m = Summarise(eps);

@@ -1,8 +1,8 @@
 // ddq learner | actor | train: the distributed actor-learner service (DESIGN §2, §6).
 // `train` is the main job: it starts one learner and N actors on this machine as child
 // processes of this same binary, shows one progress line, and stops them all cleanly.
-#include <spdlog/spdlog.h>
 #include <fcntl.h>
+#include <spdlog/spdlog.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -64,15 +64,17 @@ std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t 
   std::string line = fmt::format(
       "episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  {:.0f} updates/s  {:.0f} inserts/s  "
       "spi {:.2f}  lag {:.0f}  actors {}  ETA {:.0f}s",
-      s.episodes(), s.episode_budget(), s.mean_reward(), s.achievement_rate(), s.updates_per_second(),
-      s.inserts_per_second(), s.samples_per_insert(), s.policy_lag_mean(), s.actors_seen(), eta);
+      s.episodes(), s.episode_budget(), s.mean_reward(), s.achievement_rate(),
+      s.updates_per_second(), s.inserts_per_second(), s.samples_per_insert(), s.policy_lag_mean(),
+      s.actors_seen(), eta);
   if (s.eval_episode() > 0)
     line += fmt::format("  eval@{} {:.2f}", s.eval_episode(), s.eval_achievement_rate());
   return line;
 }
 
 void RegisterLearner(CLI::App& app) {
-  auto* cmd = app.add_subcommand("learner", "the learner: ingest transitions over DDS, train, publish weights");
+  auto* cmd = app.add_subcommand(
+      "learner", "the learner: ingest transitions over DDS, train, publish weights");
   auto opts = std::make_shared<ConfigOptions>();
   auto out = std::make_shared<std::string>();
   auto resume = std::make_shared<bool>(false);
@@ -97,23 +99,28 @@ void RegisterLearner(CLI::App& app) {
 }
 
 void RegisterActor(CLI::App& app) {
-  auto* cmd = app.add_subcommand("actor", "an actor: play M arenas with the learner's policy over DDS");
+  auto* cmd =
+      app.add_subcommand("actor", "an actor: play M arenas with the learner's policy over DDS");
   auto opts = std::make_shared<ConfigOptions>();
   auto id = std::make_shared<int>(0);
   auto num = std::make_shared<int>(1);
   auto steps = std::make_shared<uint64_t>(0);
   AddConfigOptions(cmd, opts.get());
-  cmd->add_option("--id", *id, "this actor's index (its seeds and exploration rate)")->check(CLI::Range(0, 1023));
+  cmd->add_option("--id", *id, "this actor's index (its seeds and exploration rate)")
+      ->check(CLI::Range(0, 1023));
   cmd->add_option("--actors", *num, "how many actors the run has (the exploration spread)")
       ->check(CLI::Range(1, 1024));
   cmd->add_option("--steps", *steps, "stop after this many decision steps (0 = run until stopped)");
   cmd->callback([opts, id, num, steps] {
-    if (*id >= *num) throw ConfigError("--id " + std::to_string(*id) + " must be below --actors " + std::to_string(*num));
+    if (*id >= *num)
+      throw ConfigError("--id " + std::to_string(*id) + " must be below --actors " +
+                        std::to_string(*num));
     const DdqConfig cfg = Load(*opts);
     const auto* stop = InstallStopSignals();
     DdsActor actor(cfg, *id, *num);
     actor.Run(stop, *steps, [&](const ActorCounters& k) {
-      spdlog::debug("actor {}: {} steps, {} episodes, version {}", *id, k.steps, k.episodes, k.policy_version);
+      spdlog::debug("actor {}: {} steps, {} episodes, version {}", *id, k.steps, k.episodes,
+                    k.policy_version);
     });
     const ActorCounters& k = actor.counters();
     PrintMetrics({{"actor", *id},
@@ -141,7 +148,8 @@ struct Child {
 
 std::string Describe(int status) {
   if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("was killed by signal ") + strsignal(WTERMSIG(status));
+  if (WIFSIGNALED(status))
+    return std::string("was killed by signal ") + strsignal(WTERMSIG(status));
   return "ended";
 }
 
@@ -186,7 +194,8 @@ void RegisterTrain(CLI::App& app) {
   auto fresh = std::make_shared<bool>(false);
   AddConfigOptions(cmd, opts.get());
   cmd->add_option("--out", *out, "directory for checkpoints and results (default runs/train)");
-  cmd->add_option("--actors", *actors, "actor processes (default: service.actors, 0 = one per core)")
+  cmd->add_option("--actors", *actors,
+                  "actor processes (default: service.actors, 0 = one per core)")
       ->check(CLI::Range(0, 1024));
   cmd->add_option("--episodes", *episodes, "episode budget (overrides train.episodes)")
       ->check(CLI::Range(1, 2000000000));
@@ -205,15 +214,16 @@ void RegisterTrain(CLI::App& app) {
     std::ofstream(launch) << ConfigToYaml(cfg);
     fs::create_directories(*out + "/logs");
     std::vector<Child> children;
-    children.push_back({"learner",
-                        SpawnSelf({"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
-                              *out + "/logs/learner.json"),
-                        true});
+    children.push_back(
+        {"learner",
+         SpawnSelf({"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
+                   *out + "/logs/learner.json"),
+         true});
     for (int i = 0; i < n; ++i)
       children.push_back({"actor " + std::to_string(i),
                           SpawnSelf({"ddq", "actor", "--config", launch, "--id", std::to_string(i),
-                                 "--actors", std::to_string(n), "--json"},
-                                *out + "/logs/actor" + std::to_string(i) + ".json"),
+                                     "--actors", std::to_string(n), "--json"},
+                                    *out + "/logs/actor" + std::to_string(i) + ".json"),
                           true});
     spdlog::info("train: learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
                  children[0].pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
@@ -252,16 +262,19 @@ void RegisterTrain(CLI::App& app) {
         break;
       }
       const auto now = Clock::now();
-      if (have_status && std::chrono::duration<double>(now - last_line).count() >= cfg.train.progress_seconds) {
+      if (have_status &&
+          std::chrono::duration<double>(now - last_line).count() >= cfg.train.progress_seconds) {
         last_line = now;
-        spdlog::info("train: {}", ProgressLine(last, std::chrono::duration<double>(now - t0).count(),
-                                               episodes_at_start));
+        spdlog::info(
+            "train: {}",
+            ProgressLine(last, std::chrono::duration<double>(now - t0).count(), episodes_at_start));
       }
     }
     // The last progress line, however short the run.
     if (have_status)
-      spdlog::info("train: {}", ProgressLine(last, std::chrono::duration<double>(Clock::now() - t0).count(),
-                                             episodes_at_start));
+      spdlog::info("train: {}",
+                   ProgressLine(last, std::chrono::duration<double>(Clock::now() - t0).count(),
+                                episodes_at_start));
     // The learner writes its final checkpoint when it gets SIGTERM; actors just stop.
     StopAll(children, 30.0);
     // The learner's last words (finished or stopping, with its final counts) arrive while it
@@ -283,7 +296,8 @@ void RegisterTrain(CLI::App& app) {
     }
     PrintMetrics(j, opts->json);
     if (stop->load()) {
-      spdlog::info("train: stopped; resume with the same command (checkpoints in {}/checkpoints)", *out);
+      spdlog::info("train: stopped; resume with the same command (checkpoints in {}/checkpoints)",
+                   *out);
       throw StoppedBySignal();
     }
     spdlog::info("train: done in {:.0f} s; results in {}", j["wall_seconds"].get<double>(), *out);

@@ -1,9 +1,10 @@
 #include "deploy/signals.h"
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdint>
 #include <ctime>
-#include <unistd.h>
 
 namespace ddq::cli {
 namespace {
@@ -24,7 +25,8 @@ extern "C" void OnStopSignal(int sig) {
     return;
   }
   g_first_ns.store(now);
-  static const char kMsg[] = "\nstopping cleanly (a second signal, a second or more later, aborts)\n";
+  static const char kMsg[] =
+      "\nstopping cleanly (a second signal, a second or more later, aborts)\n";
   [[maybe_unused]] ssize_t n = write(STDERR_FILENO, kMsg, sizeof(kMsg) - 1);
 }
 }  // namespace

@@ -63,7 +63,8 @@ void SaveAgentState(const DynaQAgent& a, bool with_replay, pb::Checkpoint* c) {
 }
 
 void RestoreAgentState(const pb::Checkpoint& c, DynaQAgent* a) {
-  if (c.rng_state_size() != 16) throw SnapshotError("checkpoint", "RNG state does not match this run");
+  if (c.rng_state_size() != 16)
+    throw SnapshotError("checkpoint", "RNG state does not match this run");
   LoadNet(c.q(), &a->q().q(), &a->q().optimizer(), "q");
   LoadNet(c.q_target(), &a->q().target(), nullptr, "q_target");
   if (WorldModel* m = a->model()) {
@@ -141,8 +142,8 @@ void CheckCheckpointFits(const pb::Checkpoint& c, uint32_t format, const DdqConf
   if (!diff.empty()) {
     std::string list;
     for (const std::string& d : diff) list += (list.empty() ? "" : ", ") + d;
-    throw ConfigError("checkpoint was written with a different config (checkpoint -> now: " +
-                      list + "); resume with the config it was trained with, or start over with --fresh " +
+    throw ConfigError("checkpoint was written with a different config (checkpoint -> now: " + list +
+                      "); resume with the config it was trained with, or start over with --fresh " +
                       "(ddq learner: without --resume) or in another --out directory");
   }
 }

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "checkpoint.pb.h"
-#include "core/sim/evaluate.h"
 #include "core/config/run_config.h"
+#include "core/sim/evaluate.h"
 #include "learner/dyna_q.h"
 
 namespace ddq {

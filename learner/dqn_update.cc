@@ -1,9 +1,9 @@
 #include "learner/dqn_update.h"
 
-#include "core/policy/q_policy.h"
-
 #include <algorithm>
 #include <cstring>
+
+#include "core/policy/q_policy.h"
 
 namespace ddq {
 

@@ -6,8 +6,8 @@
 #include <cstdint>
 
 #include "core/config/learner_def.h"
-#include "core/nn/nn.h"
 #include "core/nn/adam.h"
+#include "core/nn/nn.h"
 #include "learner/replay.h"
 
 namespace ddq {

@@ -14,10 +14,10 @@
 
 #include "core/config/arena_def.h"
 #include "core/config/learner_def.h"
+#include "core/roles/experience.h"
 #include "learner/dqn_update.h"
 #include "learner/replay.h"
 #include "learner/world_model.h"
-#include "core/roles/experience.h"
 
 namespace ddq {
 

@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include "core/sim/arena.h"
 #include "core/base/parallel.h"
 #include "core/base/rng.h"
+#include "core/sim/arena.h"
 #include "learner/trainer.h"
 
 namespace ddq {

@@ -8,13 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "core/config/arena_def.h"
 #include "core/base/geometry.h"
-#include "core/observation/observation.h"
 #include "core/base/rng.h"
+#include "core/config/arena_def.h"
+#include "core/observation/observation.h"
 
 namespace ddq {
-
 
 // A batch in the networks' layout: one column per transition.
 struct Batch {

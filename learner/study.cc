@@ -12,10 +12,10 @@
 #include <sstream>
 #include <thread>
 
+#include "core/io/snapshot_io.h"
 #include "core/report/curves.h"
 #include "core/report/plot.h"
 #include "core/report/render.h"
-#include "core/io/snapshot_io.h"
 
 namespace ddq {
 namespace fs = std::filesystem;
@@ -38,7 +38,8 @@ std::vector<StudyRun> PaperStudyRuns(const DdqConfig& base) {
     const std::string name = StudyRunName(algo, lr, g);
     for (const StudyRun& r : runs)
       if (r.name == name) return;
-    runs.push_back({name, (algo == "ddq" ? "DDQ (" : "DQN (") + Short(lr) + ", γ " + Short(g) + ")",
+    runs.push_back({name,
+                    (algo == "ddq" ? "DDQ (" : "DQN (") + Short(lr) + ", γ " + Short(g) + ")",
                     {"learner.algorithm=" + algo, "learner.learning_rate=" + Short(lr),
                      "learner.discount=" + Short(g)}});
   };
@@ -48,7 +49,6 @@ std::vector<StudyRun> PaperStudyRuns(const DdqConfig& base) {
   add("dqn", lr, 0.9);
   return runs;
 }
-
 
 uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& h, int window, double threshold) {
   const auto ma = MovingAverage(h, window);
@@ -97,13 +97,12 @@ EvalMetrics MeanEvaluation(const std::vector<EvalPoint>& evals, uint64_t from_ep
   }
   if (m.episodes == 0) return m;
   const double n = m.episodes;
-  for (double* v : {&m.achievement_rate, &m.agent_collisions, &m.object_collisions, &m.obstacle_collisions,
-                    &m.wall_collisions, &m.mean_reward, &m.mean_final_distance})
+  for (double* v :
+       {&m.achievement_rate, &m.agent_collisions, &m.object_collisions, &m.obstacle_collisions,
+        &m.wall_collisions, &m.mean_reward, &m.mean_final_distance})
     *v /= n;
   return m;
 }
-
-
 
 DdqConfig StudyRunConfig(const DdqConfig& base, const StudyRun& run) {
   DdqConfig cfg = base;
@@ -159,7 +158,8 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
     bool known = false;
     std::string names;
     for (const StudyRun& r : all) known = known || r.name == name, names += " " + r.name;
-    if (!known) throw ConfigError("study run '" + name + "' is not one of this config's runs:" + names);
+    if (!known)
+      throw ConfigError("study run '" + name + "' is not one of this config's runs:" + names);
   }
   // A run that cannot resume is refused now, before any run trains, not minutes later.
   if (opt.resume) {
@@ -172,8 +172,10 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
       }
     }
     if (!refused.empty())
-      throw ConfigError("cannot resume the study in " + opt.out_dir + " (start it with --fresh, "
-                        "another --out, or the config the runs were trained with):" + refused);
+      throw ConfigError("cannot resume the study in " + opt.out_dir +
+                        " (start it with --fresh, "
+                        "another --out, or the config the runs were trained with):" +
+                        refused);
   }
   fs::create_directories(opt.out_dir);
   std::ofstream(opt.out_dir + "/config.yaml") << ConfigToYaml(base, true);
@@ -230,7 +232,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   {
     std::ofstream t(out + "/table1.md");
     t << "# Table 1: DDQ (lr " << Short(lr) << ") at three discount rates, greedy policy over "
-      << "the evaluation episodes (the paper's runs used lr 0.01)\n\n| Evaluation | γ 0.85 | γ 0.9 | γ 0.95 | paper 0.85 | paper 0.9 | "
+      << "the evaluation episodes (the paper's runs used lr 0.01)\n\n| Evaluation | γ 0.85 | γ 0.9 "
+         "| γ 0.95 | paper 0.85 | paper 0.9 | "
          "paper 0.95 |\n"
       << "|---|---|---|---|---|---|---|\n";
     const char* paper[4][3] = {
@@ -339,7 +342,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   s << "\nEpisodes to first reach a fraction of DQN's climb (its moving average from the first "
        "full window to its best), and the ratio to DQN's own:\n\n| run |";
   for (size_t k = 0; k < levels.size(); ++k)
-    s << " " << Fixed(100 * fractions[k], std::floor(100 * fractions[k]) == 100 * fractions[k] ? 0 : 1)
+    s << " "
+      << Fixed(100 * fractions[k], std::floor(100 * fractions[k]) == 100 * fractions[k] ? 0 : 1)
       << "% (" << Fixed(levels[k], 1) << ") |";
   s << "\n|---|";
   for (size_t k = 0; k < levels.size(); ++k) s << "---|";

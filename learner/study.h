@@ -60,9 +60,9 @@ std::vector<StudyResult> RunStudy(const DdqConfig& base, const StudyOptions& opt
 uint64_t EpisodesToReach(const std::vector<EpisodeRecord>& history, int window, double threshold);
 // Reward levels a fraction f of the way up DQN's curve, best - (1 - f) * (best - first) (so
 // f = 1 is `best` exactly), where `first` is its moving average at the first full window and
-// `best` its best full-window moving average. The study's summary gives the episodes every run needs for each level, a
-// check on "first reaches DQN's best" that one stretch of easy layouts near the end cannot
-// decide on its own. Empty when the history is shorter than the window.
+// `best` its best full-window moving average. The study's summary gives the episodes every run
+// needs for each level, a check on "first reaches DQN's best" that one stretch of easy layouts near
+// the end cannot decide on its own. Empty when the history is shorter than the window.
 std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int window,
                                 const std::vector<double>& fractions);
 
@@ -71,7 +71,6 @@ std::vector<double> ClimbLevels(const std::vector<EpisodeRecord>& dqn, int windo
 // noise than its one final evaluation carries. `episodes` of the result is the number of
 // points averaged (0 when none qualifies).
 EvalMetrics MeanEvaluation(const std::vector<EvalPoint>& evals, uint64_t from_episode);
-
 
 // Writes table1.md, table2.md, fig13.png, summary.md, curve CSVs and trajectory pictures.
 void WriteStudyReport(const std::vector<StudyResult>& results, const std::string& out_dir,

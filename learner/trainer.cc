@@ -13,20 +13,22 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr uint32_t kCheckpointFormat = 1;
 
-
 }  // namespace
 
 SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
     : cfg_(cfg),
       checkpoint_dir_(std::move(checkpoint_dir)),
       agent_(cfg.arena, cfg.learner, cfg.run.seed),
-      weights_(agent_.q().q(), [this] { return agent_.q().updates(); },
-               [this] { return LearnerProgress{episodes_, false}; }),
+      weights_(
+          agent_.q().q(), [this] { return agent_.q().updates(); },
+          [this] {
+            return LearnerProgress{episodes_, false};
+          }),
       sink_(*this),
-      actor_(cfg,
-             ActorSetup{0, 1, cfg.run.seed, /*batch_steps=*/1,
-                        [this](uint64_t) { return Epsilon(); }},
-             weights_, sink_, *agent_.rngs()[0]) {}
+      actor_(
+          cfg,
+          ActorSetup{0, 1, cfg.run.seed, /*batch_steps=*/1, [this](uint64_t) { return Epsilon(); }},
+          weights_, sink_, *agent_.rngs()[0]) {}
 
 double SyncTrainer::Epsilon() const { return LinearEpsilon(cfg_.learner, uint64_t(episodes_)); }
 
@@ -109,7 +111,8 @@ std::optional<std::string> LoadNewestCheckpoint(const std::string& dir,
 
 void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
   pb::Checkpoint c;
-  if (LoadNewestCheckpoint(checkpoint_dir, [](const std::string&) {}, &c))
+  if (LoadNewestCheckpoint(
+          checkpoint_dir, [](const std::string&) {}, &c))
     CheckCheckpointFits(c, kCheckpointFormat, cfg);
 }
 
@@ -165,7 +168,8 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
       p.epsilon = Epsilon();
       RecentAverages(history_, t.moving_average, &p.mean_reward, &p.achievement_rate);
       const double secs = std::chrono::duration<double>(now - segment_start).count();
-      p.steps_per_second = double(env_steps_ - steps_at_start) * vec().size() / std::max(secs, 1e-9);
+      p.steps_per_second =
+          double(env_steps_ - steps_at_start) * vec().size() / std::max(secs, 1e-9);
       const double per_episode =
           secs / double(std::max<uint64_t>(1, episodes_ - episodes_at_start));
       p.eta_seconds =

@@ -1,8 +1,9 @@
 // The synchronous single-process trainer: the acting loop (actors/actor.h) and the learner in
 // one loop, deterministic for a given seed. The actor sees the learner's own network as its
 // weight source and hands every step's transitions to the learner in process, which learns at
-// once: one decision step of all arenas, then one Learn call. Checkpoints are taken at episode boundaries (all arenas end their 35-step
-// episodes together), so a resumed run continues bit for bit as an unbroken one.
+// once: one decision step of all arenas, then one Learn call. Checkpoints are taken at episode
+// boundaries (all arenas end their 35-step episodes together), so a resumed run continues bit for
+// bit as an unbroken one.
 #pragma once
 
 #include <atomic>
@@ -12,13 +13,13 @@
 #include <string>
 #include <vector>
 
+#include "actors/actor.h"
 #include "checkpoint.pb.h"
+#include "core/config/run_config.h"
+#include "core/policy/q_policy.h"
+#include "core/roles/in_process.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/greedy_controller.h"
-#include "core/policy/q_policy.h"
-#include "core/config/run_config.h"
-#include "actors/actor.h"
-#include "core/roles/in_process.h"
 #include "core/sim/vec_arena.h"
 #include "learner/agent_state.h"
 #include "learner/dyna_q.h"

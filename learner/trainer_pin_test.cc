@@ -26,11 +26,11 @@ struct Fnv {
 };
 
 DdqConfig PinConfig() {
-  return LoadConfig("", {"run.seed=11", "run.arenas=4", "learner.learning_starts=500",
-                         "learner.model_warmup_updates=20", "learner.planning_steps=2",
-                         "learner.epsilon_decay_episodes=40", "train.eval_interval=16",
-                         "train.eval_episodes=4", "train.checkpoint_interval=0",
-                         "train.episodes=48"});
+  return LoadConfig(
+      "", {"run.seed=11", "run.arenas=4", "learner.learning_starts=500",
+           "learner.model_warmup_updates=20", "learner.planning_steps=2",
+           "learner.epsilon_decay_episodes=40", "train.eval_interval=16", "train.eval_episodes=4",
+           "train.checkpoint_interval=0", "train.episodes=48"});
 }
 
 // Eigen picks its kernels by instruction set (-march=native), and another set sums in another

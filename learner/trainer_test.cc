@@ -82,12 +82,15 @@ TEST(Study, ClimbLevelsSpanDqnsCurveAndRunsAreTimedAgainstThem) {
   const std::vector<double> w = ClimbLevels(dqn, 10, {0.0});
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NEAR(w[0], -100.0 + 0.5 * 4.5, 1e-9);
-  EXPECT_TRUE(ClimbLevels(std::vector<EpisodeRecord>(dqn.begin(), dqn.begin() + 5), 10, {0.5}).empty());
+  EXPECT_TRUE(
+      ClimbLevels(std::vector<EpisodeRecord>(dqn.begin(), dqn.begin() + 5), 10, {0.5}).empty());
   // Rewards for which first + (best - first) rounds above best: the 100% level is still one that
   // the curve reaches, at its best.
-  const std::vector<EpisodeRecord> odd = {{1, -199.88940061975697}, {2, -80.0299167076943},
-                                         {3, -96.91023893015888}, {4, -62.86132610550224},
-                                         {5, -64.57461789714847}};
+  const std::vector<EpisodeRecord> odd = {{1, -199.88940061975697},
+                                          {2, -80.0299167076943},
+                                          {3, -96.91023893015888},
+                                          {4, -62.86132610550224},
+                                          {5, -64.57461789714847}};
   const std::vector<double> top = ClimbLevels(odd, 1, {1.0});
   ASSERT_EQ(top.size(), 1u);
   EXPECT_EQ(top[0], MovingAverage(odd, 1)[3]);
@@ -246,7 +249,8 @@ TEST(Study, ResumeChecksEveryRunBeforeTrainingAny) {
     const std::string what = e.what();
     EXPECT_NE(what.find("dqn_lr0.001_g0.9"), std::string::npos) << what;
     EXPECT_NE(what.find("learner.model_hidden: 16 -> 32"), std::string::npos) << what;
-    EXPECT_EQ(what.find("ddq_lr0.001_g0.9:"), std::string::npos) << what;  // it has nothing to resume
+    EXPECT_EQ(what.find("ddq_lr0.001_g0.9:"), std::string::npos)
+        << what;  // it has nothing to resume
   }
   EXPECT_FALSE(fs::exists(out + "/ddq_lr0.001_g0.9"));
   EXPECT_EQ(ReadAll(out + "/dqn_lr0.001_g0.9/config.yaml"), dqn_config);
@@ -308,7 +312,8 @@ TEST(Trainer, SnapshotWithoutLaterKeysLoadsAsItWasTrained) {
   const std::string dir = FreshDir("no_q_layers");
   fs::create_directories(dir);
   SyncTrainer t(
-      Config(8, {"learner.q_layers=1", "learner.q_hidden=24", "arena.box_proximity_penalty=0"}), "");
+      Config(8, {"learner.q_layers=1", "learner.q_hidden=24", "arena.box_proximity_penalty=0"}),
+      "");
   t.Run(nullptr, nullptr);
   pb::Snapshot old = t.MakeSnapshot();
   std::string yaml = old.config_yaml();

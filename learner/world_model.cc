@@ -9,7 +9,7 @@
 namespace ddq {
 namespace {
 
-using namespace obs;  // kP, kV, kG, kR, kL: the observation's named offsets
+using namespace obs;                // kP, kV, kG, kR, kL: the observation's named offsets
 constexpr int kStructuredDims = 8;  // dP(2), dV(2), dR(4)
 
 std::vector<int> Hidden(const LearnerDef& d, int in, int out) {
@@ -19,7 +19,9 @@ std::vector<int> Hidden(const LearnerDef& d, int in, int out) {
   return sizes;
 }
 
-int Dims(const LearnerDef& d) { return d.model == WorldModelKind::kStructured ? kStructuredDims : kObsDim; }
+int Dims(const LearnerDef& d) {
+  return d.model == WorldModelKind::kStructured ? kStructuredDims : kObsDim;
+}
 
 float StandardNormal(Rng& rng) {
   const double u1 = std::max(rng.Uniform(), 1e-12), u2 = rng.Uniform();

@@ -15,8 +15,8 @@
 
 #include "core/config/arena_def.h"
 #include "core/config/learner_def.h"
-#include "core/nn/nn.h"
 #include "core/nn/adam.h"
+#include "core/nn/nn.h"
 #include "learner/replay.h"
 
 namespace ddq {

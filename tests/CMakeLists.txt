@@ -7,3 +7,54 @@ ddq_add_test(fault_tests SOURCES fault_test.cc LIBS ddq_dds nlohmann_json::nlohm
 add_dependencies(fault_tests ddq)
 ddq_add_test(train_tests SOURCES train_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(train_tests ddq)
+
+# The libraries' dependency rules (docs/ARCHITECTURE.md): a program built against just the
+# observation and policy libraries, and checks that it and the roles keep their distance.
+add_executable(policy_probe deps/policy_probe.cc)
+target_link_libraries(policy_probe PRIVATE ddq_policy ddq_observation ddq_flags)
+if(DDQ_SANITIZE)
+  target_sources(policy_probe PRIVATE ${PROJECT_SOURCE_DIR}/tests/sanitizer_options.cc)
+endif()
+set_target_properties(policy_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/deps/check.sh ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:policy_probe>
+                 ${PROJECT_SOURCE_DIR}/docs/results/study60k_box/ddq_lr0.001_g0.85/final.ddq)
+set_tests_properties(Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner PROPERTIES
+                     ENVIRONMENT "${DDQ_TEST_ENV}")
+
+# Configure-time: the observation and policy targets' link closures hold no Box2D and no
+# learner target (a new link that breaks the rule fails the configure step).
+function(ddq_link_closure target out)
+  set(seen "")
+  set(todo ${target})
+  while(todo)
+    list(POP_FRONT todo t)
+    if(t IN_LIST seen OR NOT TARGET ${t})
+      continue()
+    endif()
+    list(APPEND seen ${t})
+    get_target_property(libs ${t} INTERFACE_LINK_LIBRARIES)
+    get_target_property(type ${t} TYPE)
+    if(NOT type STREQUAL "INTERFACE_LIBRARY")
+      get_target_property(direct ${t} LINK_LIBRARIES)
+      if(direct)
+        list(APPEND libs ${direct})
+      endif()
+    endif()
+    foreach(l ${libs})
+      if(l AND NOT l MATCHES "^\\$<")
+        list(APPEND todo ${l})
+      endif()
+    endforeach()
+  endwhile()
+  set(${out} ${seen} PARENT_SCOPE)
+endfunction()
+foreach(t ddq_observation ddq_policy)
+  ddq_link_closure(${t} closure)
+  foreach(banned box2d::box2d ddq_sim ddq_learner ddq_learner_service ddq_dds)
+    if(banned IN_LIST closure)
+      message(FATAL_ERROR "${t} must not link ${banned} (docs/ARCHITECTURE.md)")
+    endif()
+  endforeach()
+endforeach()

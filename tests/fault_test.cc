@@ -2,16 +2,16 @@
 // killed with -9 and restarted; a corrupted checkpoint; two hosts in network namespaces. Each
 // test uses a DDS domain of its own (130-139), so parallel ctest runs never meet.
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <regex>
 
 #include "checkpoint.pb.h"
-#include "core/dds/dds.h"
-#include "core/io/snapshot_io.h"
 #include "core/config/run_config.h"
+#include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
+#include "core/io/snapshot_io.h"
 #include "proc_util.h"
 #include "trainingPubSubTypes.h"
 
@@ -30,15 +30,21 @@ constexpr double kSlow = 1.0;
 #endif
 
 std::string TempDir(const std::string& name) {
-  const std::string d = (fs::temp_directory_path() / ("ddq_fault_" + name + "_" + std::to_string(getpid()))).string();
+  const std::string d =
+      (fs::temp_directory_path() / ("ddq_fault_" + name + "_" + std::to_string(getpid()))).string();
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
 }
 
 std::vector<std::string> Common(int domain) {
-  return {"--set", "dds.domain=" + std::to_string(domain), "run.arenas=4", "learner.learning_starts=500",
-          "learner.planning_steps=1", "train.eval_interval=0", "train.eval_episodes=10",
+  return {"--set",
+          "dds.domain=" + std::to_string(domain),
+          "run.arenas=4",
+          "learner.learning_starts=500",
+          "learner.planning_steps=1",
+          "train.eval_interval=0",
+          "train.eval_episodes=10",
           "service.status_seconds=0.1"};
 }
 
@@ -99,7 +105,9 @@ class ShmZombieCleaner : public ::testing::Environment {
   void TearDown() override { Clean(); }
 
  private:
-  static void Clean() { testing::Sh("command -v fastdds >/dev/null 2>&1 && fastdds shm clean >/dev/null 2>&1"); }
+  static void Clean() {
+    testing::Sh("command -v fastdds >/dev/null 2>&1 && fastdds shm clean >/dev/null 2>&1");
+  }
 };
 const auto* const kShmCleaner = ::testing::AddGlobalTestEnvironment(new ShmZombieCleaner);
 
@@ -108,12 +116,15 @@ TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
   const std::string d = TempDir("actor");
   const auto sets = Common(domain);
   StatusWatcher w(domain);
-  Proc learner(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, Cmd(sets, {"train.episodes=100000000"})),
-               d + "/learner.out", d + "/learner.err");
-  Proc a0(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "2"}, sets), d + "/a0.out", d + "/a0.err");
+  Proc learner(
+      Cmd({DdqBinary(), "learner", "--out", d + "/out"}, Cmd(sets, {"train.episodes=100000000"})),
+      d + "/learner.out", d + "/learner.err");
+  Proc a0(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "2"}, sets), d + "/a0.out",
+          d + "/a0.err");
   auto a1 = std::make_unique<Proc>(Cmd({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
                                    d + "/a1.out", d + "/a1.err");
-  ASSERT_TRUE(w.WaitFor([](const auto& s) { return s.q_updates() > 200 && s.actors_seen() == 2; }, 60))
+  ASSERT_TRUE(
+      w.WaitFor([](const auto& s) { return s.q_updates() > 200 && s.actors_seen() == 2; }, 60))
       << learner.err();
   a1->Signal(SIGKILL);
   ASSERT_TRUE(a1->Wait(5));
@@ -152,11 +163,13 @@ TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
 TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   const int domain = 131;
   const std::string d = TempDir("learner");
-  const auto sets = Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=1"});
+  const auto sets =
+      Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=1"});
   StatusWatcher w(domain);
   auto learner = std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets),
                                         d + "/learner.out", d + "/learner.err");
-  Proc actor(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "1"}, sets), d + "/a0.out", d + "/a0.err");
+  Proc actor(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "1"}, sets), d + "/a0.out",
+             d + "/a0.err");
   ASSERT_TRUE(w.WaitFor([](const auto& s) { return s.q_updates() > 300; }, 60)) << learner->err();
   // Let at least one periodic checkpoint land, then kill the learner between two of them.
   const std::string ckpt = d + "/out/checkpoints";
@@ -177,25 +190,34 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   std::this_thread::sleep_for(std::chrono::seconds(3));
   ASSERT_TRUE(actor.running()) << actor.err();
 
-  learner = std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out", "--resume"}, sets),
-                                   d + "/learner2.out", d + "/learner2.err");
+  learner =
+      std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out", "--resume"}, sets),
+                             d + "/learner2.out", d + "/learner2.err");
   // Resumed from its checkpoint: it reports the restored counts, then trains on past them with
   // the same actor process, which reconnected on its own.
-  ASSERT_TRUE(w.WaitFor([&](const auto& s) { return s.wall_seconds() > 0 && s.q_updates() > before.q_updates() + 100; }, 60))
+  ASSERT_TRUE(w.WaitFor(
+      [&](const auto& s) {
+        return s.wall_seconds() > 0 && s.q_updates() > before.q_updates() + 100;
+      },
+      60))
       << learner->err();
   const std::string log = learner->err();
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(log, m, std::regex("at episode ([0-9]+), ([0-9]+) Q updates"))) << log;
+  ASSERT_TRUE(std::regex_search(log, m, std::regex("at episode ([0-9]+), ([0-9]+) Q updates")))
+      << log;
   const uint64_t restored_updates = std::stoull(m[2]);
   EXPECT_GT(restored_updates, 0u);
   EXPECT_EQ(restored_updates, saved.q_updates());
   // The last status may be up to one status period older than the checkpoint.
-  const uint64_t lost = before.q_updates() > restored_updates ? before.q_updates() - restored_updates : 0;
+  const uint64_t lost =
+      before.q_updates() > restored_updates ? before.q_updates() - restored_updates : 0;
   RecordProperty("q_updates_lost", std::to_string(lost));
-  RecordProperty("q_updates_lost_fraction", std::to_string(double(lost) / double(before.q_updates())));
+  RecordProperty("q_updates_lost_fraction",
+                 std::to_string(double(lost) / double(before.q_updates())));
   std::cout << "learner kill -9: " << lost << " of " << before.q_updates()
             << " Q updates lost (checkpoint every 1 s); back to the pre-kill count "
-            << std::chrono::duration<double>(Clock::now() - killed_at).count() << " s after the kill\n";
+            << std::chrono::duration<double>(Clock::now() - killed_at).count()
+            << " s after the kill\n";
   EXPECT_TRUE(actor.running());
   EXPECT_NE(actor.err().find("first weights"), std::string::npos);
 
@@ -211,10 +233,12 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
 TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
   const int domain = 132;
   const std::string d = TempDir("corrupt");
-  const auto sets = Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=0.5"});
+  const auto sets =
+      Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=0.5"});
   StatusWatcher w(domain);
   {
-    Proc learner(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets), d + "/l.out", d + "/l.err");
+    Proc learner(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets), d + "/l.out",
+                 d + "/l.err");
     Proc actor(Cmd({DdqBinary(), "actor"}, sets), d + "/a.out", d + "/a.err");
     ASSERT_TRUE(w.WaitFor([&](const auto& s) { return s.episodes() > 40; }, 60)) << learner.err();
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
@@ -225,7 +249,8 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
     ASSERT_EQ(learner.exit_code(), 0) << learner.err();
   }
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(d + "/out/checkpoints")) files.push_back(e.path().string());
+  for (const auto& e : fs::directory_iterator(d + "/out/checkpoints"))
+    files.push_back(e.path().string());
   std::sort(files.begin(), files.end());
   ASSERT_GE(files.size(), 2u);
   const std::string newest = files.back(), previous = files[files.size() - 2];
@@ -255,37 +280,41 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
     GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
   struct Cleanup {
     std::string a, b;
-    ~Cleanup() { testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null"); }
+    ~Cleanup() {
+      testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null");
+    }
   } cleanup{a, b};
   ASSERT_EQ(testing::Sh("ip netns add " + b), 0);
   const std::string va = "dqa" + tag, vb = "dqb" + tag;
-  ASSERT_EQ(testing::Sh("ip link add " + va + " type veth peer name " + vb + " && ip link set " + va +
-                        " netns " + a + " && ip link set " + vb + " netns " + b + " && ip -n " + a +
-                        " addr add 198.51.100.1/24 dev " + va + " && ip -n " + b +
-                        " addr add 198.51.100.2/24 dev " + vb + " && ip -n " + a + " link set " + va +
-                        " up && ip -n " + b + " link set " + vb + " up && ip -n " + a +
-                        " link set lo up && ip -n " + b + " link set lo up"),
+  ASSERT_EQ(testing::Sh("ip link add " + va + " type veth peer name " + vb + " && ip link set " +
+                        va + " netns " + a + " && ip link set " + vb + " netns " + b +
+                        " && ip -n " + a + " addr add 198.51.100.1/24 dev " + va + " && ip -n " +
+                        b + " addr add 198.51.100.2/24 dev " + vb + " && ip -n " + a +
+                        " link set " + va + " up && ip -n " + b + " link set " + vb +
+                        " up && ip -n " + a + " link set lo up && ip -n " + b + " link set lo up"),
             0);
   const std::string d = TempDir("hosts");
-  const std::vector<std::string> cluster = {
-      "dds.profile=cluster", "dds.discovery_server=198.51.100.1:11811", "dds.shared_memory=false",
-      "train.episodes=60"};
+  const std::vector<std::string> cluster = {"dds.profile=cluster",
+                                            "dds.discovery_server=198.51.100.1:11811",
+                                            "dds.shared_memory=false", "train.episodes=60"};
   auto in = [](const std::string& ns, std::vector<std::string> cmd) {
     cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
     return cmd;
   };
   // The server binary itself, not the `fastdds discovery` wrapper: the wrapper would leave its
   // child running when it is signalled (ip netns exec execs, so the pid is the server's).
-  Proc server(in(a, {"fast-discovery-server", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}), d + "/s.out",
-              d + "/s.err");
+  Proc server(in(a, {"fast-discovery-server", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}),
+              d + "/s.out", d + "/s.err");
   Proc learner(in(a, Cmd({DdqBinary(), "learner", "--out", d + "/out", "--json"},
                          Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.1"})))),
                d + "/l.out", d + "/l.err");
-  Proc actor(in(b, Cmd({DdqBinary(), "actor", "--json"}, Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.2"})))),
+  Proc actor(in(b, Cmd({DdqBinary(), "actor", "--json"},
+                       Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.2"})))),
              d + "/a.out", d + "/a.err");
   // The learner ends when the actor's 60 episodes have crossed the link.
-  ASSERT_TRUE(learner.Wait(120 * kSlow)) << "no training across the link\nlearner: " << learner.err()
-                                         << "\nactor: " << actor.err() << "\nserver: " << server.out();
+  ASSERT_TRUE(learner.Wait(120 * kSlow))
+      << "no training across the link\nlearner: " << learner.err() << "\nactor: " << actor.err()
+      << "\nserver: " << server.out();
   EXPECT_EQ(learner.exit_code(), 0) << learner.err();
   const auto j = nlohmann::json::parse(learner.out());
   EXPECT_EQ(j["episodes"], 60);

@@ -30,7 +30,9 @@ class Proc {
  public:
   Proc() = default;
   // Runs argv[0] (a path, or a name looked up on PATH) with stdout/stderr in the given files.
-  Proc(const std::vector<std::string>& argv, const std::string& out, const std::string& err) { Start(argv, out, err); }
+  Proc(const std::vector<std::string>& argv, const std::string& out, const std::string& err) {
+    Start(argv, out, err);
+  }
   ~Proc() {
     if (running()) {
       Signal(SIGKILL);
@@ -71,13 +73,16 @@ class Proc {
   bool Wait(double seconds) {
     const auto t0 = std::chrono::steady_clock::now();
     while (running()) {
-      if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) return false;
+      if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds)
+        return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     return true;
   }
   // The exit code, or 128 + signal.
-  int exit_code() const { return WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_); }
+  int exit_code() const {
+    return WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_);
+  }
   std::string out() const { return ReadFile(out_); }
   std::string err() const { return ReadFile(err_); }
 

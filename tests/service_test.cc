@@ -1,6 +1,8 @@
 // The learner and actors in one process, over real DDS (shared memory + loopback, a domain of
 // the test's own): training through the service, and a rogue publisher that sends garbage on
 // every training topic.
+#include "learner/service/service.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,13 +14,12 @@
 #include <thread>
 
 #include "actors/dds_actor.h"
-#include "core/dds/dds.h"
-#include "core/sim/layout.h"
-#include "core/policy/q_policy.h"
 #include "core/base/rng.h"
-#include "core/sim/vec_arena.h"
+#include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
-#include "learner/service/service.h"
+#include "core/policy/q_policy.h"
+#include "core/sim/layout.h"
+#include "core/sim/vec_arena.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq {
@@ -30,16 +31,17 @@ using Clock = std::chrono::steady_clock;
 // Domains 120-129 belong to this file (fault_test.cc has 130-149): parallel ctest runs
 // never hear each other.
 DdqConfig SmallConfig(int domain, int episodes) {
-  return LoadConfig("", {"dds.domain=" + std::to_string(domain), "run.arenas=4",
-                         "train.episodes=" + std::to_string(episodes), "train.eval_interval=0",
-                         "train.eval_episodes=10", "learner.learning_starts=500",
-                         "learner.replay_capacity=20000", "learner.planning_steps=1",
-                         "service.checkpoint_seconds=0", "service.status_seconds=0.05",
-                         "train.progress_seconds=0"});
+  return LoadConfig(
+      "", {"dds.domain=" + std::to_string(domain), "run.arenas=4",
+           "train.episodes=" + std::to_string(episodes), "train.eval_interval=0",
+           "train.eval_episodes=10", "learner.learning_starts=500", "learner.replay_capacity=20000",
+           "learner.planning_steps=1", "service.checkpoint_seconds=0",
+           "service.status_seconds=0.05", "train.progress_seconds=0"});
 }
 
 std::string TempDir(const std::string& name) {
-  const std::string d = (fs::temp_directory_path() / ("ddq_" + name + "_" + std::to_string(getpid()))).string();
+  const std::string d =
+      (fs::temp_directory_path() / ("ddq_" + name + "_" + std::to_string(getpid()))).string();
   fs::remove_all(d);
   return d;
 }
@@ -97,7 +99,8 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
   auto first = std::make_unique<ServiceLearner>(cfg, dir_a);
   std::atomic<bool> stop_first{false};
   std::atomic<int> statuses{0};
-  std::thread first_thread([&] { first->Run(&stop_first, [&](const wire::LearnerStatus&) { ++statuses; }); });
+  std::thread first_thread(
+      [&] { first->Run(&stop_first, [&](const wire::LearnerStatus&) { ++statuses; }); });
   ASSERT_TRUE(WaitFor([&] { return statuses.load() > 2; }, 10.0));
   ServiceLearner second(cfg, dir_b);
   std::string error;
@@ -109,7 +112,8 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
   stop_first = true;
   first_thread.join();
   first.reset();
-  EXPECT_NE(error.find("another ddq learner is already running on DDS domain 121"), std::string::npos)
+  EXPECT_NE(error.find("another ddq learner is already running on DDS domain 121"),
+            std::string::npos)
       << error;
   EXPECT_NE(error.find("dds.domain"), std::string::npos) << error;
   EXPECT_FALSE(fs::exists(dir_b + "/config.yaml"));  // it wrote nothing
@@ -148,10 +152,12 @@ TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
   std::vector<wire::TransitionBatch> batches;
   wire::TransitionBatch b;
   const uint64_t sent = actor.counters().batches_sent;
-  WaitFor([&] {
-    while (tr.Take(&b)) batches.push_back(b);
-    return batches.size() >= sent;
-  }, 10.0);
+  WaitFor(
+      [&] {
+        while (tr.Take(&b)) batches.push_back(b);
+        return batches.size() >= sent;
+      },
+      10.0);
   ASSERT_EQ(batches.size(), sent);
   VecArena replay(cfg.arena, m, ActorArenaSeed(cfg, 0));
   VecStep out;
@@ -171,7 +177,8 @@ TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
         const size_t k = size_t(t * n + j);
         const int i = j / kNumRobots;
         for (int d = 0; d < kObsDim; ++d)
-          ASSERT_EQ(batch.obs()[k * kObsDim + size_t(d)], replay.observations()[size_t(j * kObsDim + d)])
+          ASSERT_EQ(batch.obs()[k * kObsDim + size_t(d)],
+                    replay.observations()[size_t(j * kObsDim + d)])
               << "batch " << bi << " step " << t << " robot " << j;
         const uint16_t l = batch.layout()[k];
         ASSERT_LT(l, layouts);
@@ -180,7 +187,8 @@ TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
         ASSERT_EQ(arena_of[l], i) << "layout entry " << l << " of batch " << bi;
         const auto want = StaticRects(replay.arena(i).layout());
         for (int r = 0; r < kNumBoxes + kNumObstacles; ++r) {
-          const Obb got = RectAt(batch.rects(), size_t(l) * size_t(kNumBoxes + kNumObstacles) + size_t(r));
+          const Obb got =
+              RectAt(batch.rects(), size_t(l) * size_t(kNumBoxes + kNumObstacles) + size_t(r));
           ASSERT_EQ(got.center.x, want[size_t(r)].center.x);
           ASSERT_EQ(got.center.y, want[size_t(r)].center.y);
           ASSERT_EQ(got.half.x, want[size_t(r)].half.x);
@@ -202,8 +210,8 @@ TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
 }
 
 TEST(Service, ActorEpsilonSpreadsApeXStyle) {
-  DdqConfig cfg = LoadConfig("", {"service.epsilon=apex", "service.epsilon_base=0.4",
-                                  "service.epsilon_alpha=7"});
+  DdqConfig cfg = LoadConfig(
+      "", {"service.epsilon=apex", "service.epsilon_base=0.4", "service.epsilon_alpha=7"});
   EXPECT_DOUBLE_EQ(ActorEpsilon(cfg, 0, 8, 0), 0.4);
   EXPECT_NEAR(ActorEpsilon(cfg, 7, 8, 0), std::pow(0.4, 8.0), 1e-12);
   EXPECT_GT(ActorEpsilon(cfg, 3, 8, 0), ActorEpsilon(cfg, 4, 8, 0));
@@ -265,12 +273,14 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   dds::Participant rogue(cfg.dds, "rogue");
   dds::Writer<wire::TransitionBatch, wire::TransitionBatchPubSubType> tw(
       rogue, dds::kTransitionsTopic, dds::Channel::kTransitions, 16);
-  dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(rogue, dds::kWeightsTopic, dds::Channel::kWeights);
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(rogue, dds::kWeightsTopic,
+                                                         dds::Channel::kWeights);
   dds::Writer<wire::EpisodeStats, wire::EpisodeStatsPubSubType> ew(rogue, dds::kEpisodesTopic,
                                                                    dds::Channel::kEvents, 16);
   dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> sw(rogue, dds::kStatusTopic,
-                                                                    dds::Channel::kStatus);
-  ASSERT_TRUE(WaitFor([&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0; }, 30));
+                                                                     dds::Channel::kStatus);
+  ASSERT_TRUE(
+      WaitFor([&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0; }, 30));
 
   // Five malformed transition batches, each wrong in another way.
   const float nan = std::numeric_limits<float>::quiet_NaN();

@@ -2,9 +2,9 @@
 // budget and writes the study's layout; Ctrl-C stops every child with a final checkpoint; a
 // failing child makes it exit non-zero naming the child. Domains 136-139 are this file's.
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "proc_util.h"
 
@@ -16,17 +16,29 @@ using testing::DdqBinary;
 using testing::Proc;
 
 std::string TempDir(const std::string& name) {
-  const std::string d = (fs::temp_directory_path() / ("ddq_train_" + name + "_" + std::to_string(getpid()))).string();
+  const std::string d =
+      (fs::temp_directory_path() / ("ddq_train_" + name + "_" + std::to_string(getpid()))).string();
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
 }
 
-std::vector<std::string> TrainCmd(const std::string& out, int domain, const std::vector<std::string>& more) {
-  std::vector<std::string> cmd = {DdqBinary(), "train", "--out", out, "--actors", "2", "--json", "--set",
-                                  "dds.domain=" + std::to_string(domain), "run.arenas=4",
-                                  "learner.learning_starts=500", "learner.planning_steps=1",
-                                  "train.eval_episodes=10", "train.progress_seconds=1"};
+std::vector<std::string> TrainCmd(const std::string& out, int domain,
+                                  const std::vector<std::string>& more) {
+  std::vector<std::string> cmd = {DdqBinary(),
+                                  "train",
+                                  "--out",
+                                  out,
+                                  "--actors",
+                                  "2",
+                                  "--json",
+                                  "--set",
+                                  "dds.domain=" + std::to_string(domain),
+                                  "run.arenas=4",
+                                  "learner.learning_starts=500",
+                                  "learner.planning_steps=1",
+                                  "train.eval_episodes=10",
+                                  "train.progress_seconds=1"};
   cmd.insert(cmd.end(), more.begin(), more.end());
   return cmd;
 }
@@ -36,7 +48,8 @@ int ProcessesMentioning(const std::string& needle) {
   int n = 0;
   for (const auto& e : fs::directory_iterator("/proc")) {
     const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid()) continue;
+    if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid())
+      continue;
     std::string cmdline = testing::ReadFile(e.path().string() + "/cmdline");
     for (char& c : cmdline)
       if (c == '\0') c = ' ';
@@ -48,7 +61,8 @@ int ProcessesMentioning(const std::string& needle) {
 TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   const std::string d = TempDir("budget");
   const std::string out = d + "/run";
-  Proc train(TrainCmd(out, 136, {"train.episodes=120", "train.eval_interval=60"}), d + "/t.out", d + "/t.err");
+  Proc train(TrainCmd(out, 136, {"train.episodes=120", "train.eval_interval=60"}), d + "/t.out",
+             d + "/t.err");
   ASSERT_TRUE(train.Wait(300));
   ASSERT_EQ(train.exit_code(), 0) << train.err();
   const auto j = nlohmann::json::parse(train.out());
@@ -59,7 +73,8 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   EXPECT_EQ(j["batches_invalid"], 0);
   EXPECT_GT(j["q_updates"].get<uint64_t>(), 0u);
   EXPECT_EQ(j["eval"]["episode"], 120);
-  for (const char* f : {"config.yaml", "curve.csv", "eval.csv", "final.ddq", "best.ddq", "trajectory.png"})
+  for (const char* f :
+       {"config.yaml", "curve.csv", "eval.csv", "final.ddq", "best.ddq", "trajectory.png"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   EXPECT_FALSE(fs::is_empty(out + "/checkpoints"));
   // One progress line format, from the launcher.
@@ -71,8 +86,8 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   EXPECT_EQ(std::count(eval.begin(), eval.end(), '\n'), 3);
   EXPECT_EQ(ProcessesMentioning(out), 0);
   // The final snapshot is a policy `ddq eval` can load.
-  Proc ev({DdqBinary(), "eval", "--snapshot", out + "/final.ddq", "--episodes", "5", "--json", "--episodes-csv",
-           d + "/eps.csv"},
+  Proc ev({DdqBinary(), "eval", "--snapshot", out + "/final.ddq", "--episodes", "5", "--json",
+           "--episodes-csv", d + "/eps.csv"},
           d + "/e.out", d + "/e.err");
   ASSERT_TRUE(ev.Wait(120));
   EXPECT_EQ(ev.exit_code(), 0) << ev.err();
@@ -97,8 +112,8 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   EXPECT_EQ(rows, 5);
   EXPECT_NEAR(summary["achievement_rate"].get<double>(), achieved / 5.0, 1e-9);
   // ddq render drives a listed episode with the snapshot.
-  Proc render({DdqBinary(), "render", "--snapshot", out + "/final.ddq", "--seed", first_seed, "--out",
-               d + "/ep.png", "--json"},
+  Proc render({DdqBinary(), "render", "--snapshot", out + "/final.ddq", "--seed", first_seed,
+               "--out", d + "/ep.png", "--json"},
               d + "/r.out", d + "/r.err");
   ASSERT_TRUE(render.Wait(60));
   EXPECT_EQ(render.exit_code(), 0) << render.err();
@@ -110,8 +125,8 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
 TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
   const std::string d = TempDir("sigint");
   const std::string out = d + "/run";
-  Proc train(TrainCmd(out, 137, {"train.episodes=100000000", "service.checkpoint_seconds=0"}), d + "/t.out",
-             d + "/t.err");
+  Proc train(TrainCmd(out, 137, {"train.episodes=100000000", "service.checkpoint_seconds=0"}),
+             d + "/t.out", d + "/t.err");
   // Wait until training is under way (the launcher prints progress lines every second).
   for (int k = 0; k < 600 && train.err().find("train: episode ") == std::string::npos; ++k)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -132,7 +147,8 @@ TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
   EXPECT_EQ(ProcessesMentioning(out), 0) << "a child outlived the launcher";
   const auto summary = nlohmann::json::parse(train.out());
   EXPECT_TRUE(summary["stopped"].get<bool>());
-  EXPECT_EQ(summary["state"], "stopping") << "the summary should carry the learner's final (stopping) status";
+  EXPECT_EQ(summary["state"], "stopping")
+      << "the summary should carry the learner's final (stopping) status";
   fs::remove_all(d);
 }
 
@@ -140,13 +156,14 @@ TEST(Train, AFailingChildIsNamedAndTheOthersAreStopped) {
   const std::string d = TempDir("fail");
   const std::string out = d + "/run";
   {
-    Proc first(TrainCmd(out, 138, {"train.episodes=40", "train.eval_interval=0"}), d + "/1.out", d + "/1.err");
+    Proc first(TrainCmd(out, 138, {"train.episodes=40", "train.eval_interval=0"}), d + "/1.out",
+               d + "/1.err");
     ASSERT_TRUE(first.Wait(300));
     ASSERT_EQ(first.exit_code(), 0) << first.err();
   }
   // Same directory, another learning rate: the learner refuses the checkpoint and exits 2.
-  Proc second(TrainCmd(out, 138, {"train.episodes=80", "learner.learning_rate=0.005"}), d + "/2.out",
-              d + "/2.err");
+  Proc second(TrainCmd(out, 138, {"train.episodes=80", "learner.learning_rate=0.005"}),
+              d + "/2.out", d + "/2.err");
   ASSERT_TRUE(second.Wait(120));
   EXPECT_EQ(second.exit_code(), 1);
   const std::string err = second.err();

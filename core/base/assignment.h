@@ -5,8 +5,8 @@
 #include <array>
 #include <limits>
 
-#include "core/config/arena_def.h"
 #include "core/base/geometry.h"
+#include "core/config/arena_def.h"
 
 namespace ddq {
 

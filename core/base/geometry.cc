@@ -23,12 +23,12 @@ float ProjectedRadius(const Obb& box, Vec2 axis, float grow) {
 
 bool ObbsOverlap(const Obb& a, const Obb& b, float clearance) {
   const float grow = 0.5f * clearance;
-  const Vec2 axes[4] = {Rotate({1, 0}, a.angle), Rotate({0, 1}, a.angle),
-                        Rotate({1, 0}, b.angle), Rotate({0, 1}, b.angle)};
+  const Vec2 axes[4] = {Rotate({1, 0}, a.angle), Rotate({0, 1}, a.angle), Rotate({1, 0}, b.angle),
+                        Rotate({0, 1}, b.angle)};
   const Vec2 d = b.center - a.center;
   for (const Vec2& axis : axes) {
-    const float gap = std::fabs(Dot(d, axis)) - ProjectedRadius(a, axis, grow) -
-                      ProjectedRadius(b, axis, grow);
+    const float gap =
+        std::fabs(Dot(d, axis)) - ProjectedRadius(a, axis, grow) - ProjectedRadius(b, axis, grow);
     if (gap > 0) return false;  // separating axis found
   }
   return true;

@@ -16,7 +16,7 @@ TEST(Geometry, RayHitsAxisAlignedBoxFace) {
   EXPECT_NEAR(RayObb({2, 0.5f}, {0, 1}, box), 0.8f, 1e-6f);
   EXPECT_TRUE(std::isinf(RayObb({1, 1.5f}, {-1, 0}, box)));  // pointing away
   EXPECT_TRUE(std::isinf(RayObb({1, 2.0f}, {1, 0}, box)));   // passes above
-  EXPECT_EQ(RayObb({2, 1.5f}, {1, 0}, box), 0.0f);            // starts inside
+  EXPECT_EQ(RayObb({2, 1.5f}, {1, 0}, box), 0.0f);           // starts inside
 }
 
 TEST(Geometry, RayHitsRotatedBoxCornerAndFace) {

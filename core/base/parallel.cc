@@ -1,8 +1,7 @@
 #include "core/base/parallel.h"
 
-#include <ctime>
-
 #include <algorithm>
+#include <ctime>
 
 namespace ddq {
 
@@ -13,7 +12,8 @@ double ThisThreadCpuSeconds() {
 }
 
 ThreadPool::ThreadPool(int threads) {
-  for (int w = 1; w < std::max(1, threads); ++w) workers_.emplace_back([this, w] { WorkerLoop(w); });
+  for (int w = 1; w < std::max(1, threads); ++w)
+    workers_.emplace_back([this, w] { WorkerLoop(w); });
 }
 
 ThreadPool::~ThreadPool() {

@@ -29,7 +29,8 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
   v.Field("obstacle_length", d.obstacle_length, 0.01, 5.0, "metres, along the gate axis");
   v.Field("obstacle_width", d.obstacle_width, 0.01, 5.0, "metres");
   v.Field("obstacle_gap", d.obstacle_gap, 0.1, 5.0, "metres of clear gap between the obstacles");
-  v.Field("start_noise", d.start_noise, 0.0, 0.5, "metres; start = grasp point + uniform disc noise");
+  v.Field("start_noise", d.start_noise, 0.0, 0.5,
+          "metres; start = grasp point + uniform disc noise");
   v.Field("layout_clearance", d.layout_clearance, 0.0, 2.0,
           "metres kept free between any two static bodies and the walls");
   v.Field("min_box_distance", d.min_box_distance, 0.0, 50.0, "metres between box centres");
@@ -40,8 +41,7 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
   v.Field("velocity_iterations", d.velocity_iterations, 1, 100, "Box2D velocity iterations");
   v.Field("position_iterations", d.position_iterations, 1, 100, "Box2D position iterations");
   v.Field("max_speed", d.max_speed, 0.01, 10.0, "metres/second clamp on the commanded velocity");
-  v.Field("acceleration", d.acceleration, 0.01, 50.0,
-          "metres/second^2 of every non-zero action");
+  v.Field("acceleration", d.acceleration, 0.01, 50.0, "metres/second^2 of every non-zero action");
   v.Field("action_directions", d.action_directions, 1, 64,
           "non-zero actions, evenly spaced from +x; action 0 is zero acceleration");
   v.Field("action_magnitudes", d.action_magnitudes, 1, 8,
@@ -52,12 +52,12 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
           "seconds; first-order filter on the velocity command (0 = none)");
   v.Field("lidar_range", d.lidar_range, 0.05, 50.0, "metres; rays report min(d, range)/range");
   v.Enum("lidar", d.lidar, {{"analytic", LidarMethod::kAnalytic}, {"box2d", LidarMethod::kBox2d}},
-          "analytic ray-rectangle lidar, or Box2D world ray casts (same values)");
+         "analytic ray-rectangle lidar, or Box2D world ray casts (same values)");
   v.Field("position_scale", d.position_scale, 0.01, 100.0,
           "metres; positions and relative offsets in the observation are divided by this");
   v.Enum("target_order", d.target_order,
          {{"assigned", TargetOrder::kAssigned}, {"index", TargetOrder::kIndex}},
-          "G1-3 order: own least-cost target first (assigned) or fixed target order (index)");
+         "G1-3 order: own least-cost target first (assigned) or fixed target order (index)");
   v.Field("distance_weight", d.distance_weight, 0.0, 100.0,
           "reward per metre of distance to the assigned target (negated)");
   v.Field("agent_collision_penalty", d.agent_collision_penalty, 0.0, 100.0,
@@ -81,7 +81,8 @@ void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
           "metres of edge-to-edge gap between robots below which proximity_penalty applies");
   v.Field("box_proximity_penalty", d.box_proximity_penalty, 0.0, 100.0,
           "learning-signal penalty per step and box, times (1 - gap / box_proximity_margin) while "
-          "a robot's edge-to-edge gap to the box is under box_proximity_margin (not in the paper; 0 = off)");
+          "a robot's edge-to-edge gap to the box is under box_proximity_margin (not in the paper; "
+          "0 = off)");
   v.Field("box_proximity_margin", d.box_proximity_margin, 0.001, 1.0,
           "metres of edge-to-edge gap between a robot and a box below which box_proximity_penalty "
           "applies (keep it under grasp_standoff)");
@@ -106,8 +107,9 @@ void ValidateArenaDef(const ArenaDef& d) {
   }
   const double longest = std::max({d.box_small_length, d.box_medium_length, d.box_big_length});
   if (longest + 2 * d.layout_clearance >= std::min(d.field_width, d.field_height))
-    fail("config key 'arena.field_width'/'arena.field_height': the field is too small for the "
-         "boxes at 'arena.layout_clearance'");
+    fail(
+        "config key 'arena.field_width'/'arena.field_height': the field is too small for the "
+        "boxes at 'arena.layout_clearance'");
 }
 
 }  // namespace ddq

@@ -128,11 +128,9 @@ class EmitVisitor : public FieldVisitor {
   }
 
  private:
-  void Line(const char* name, const std::string& value, const std::string& type,
-            const char* doc) {
+  void Line(const char* name, const std::string& value, const std::string& type, const char* doc) {
     if (describe_) {
-      os_ << section_ << "." << name << " = " << value << "  (" << type << ")\n    " << doc
-          << "\n";
+      os_ << section_ << "." << name << " = " << value << "  (" << type << ")\n    " << doc << "\n";
     } else {
       os_ << "  " << name << ": " << value;
       if (docs_) os_ << "  # " << doc;

@@ -1,10 +1,10 @@
-#include "core/config/run_config.h"
-
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <map>
 #include <set>
+
+#include "core/config/run_config.h"
 
 namespace ddq {
 namespace {
@@ -31,7 +31,8 @@ TEST(Config, DefaultsAreThePapers) {
 }
 
 TEST(Config, SetOverridesAField) {
-  const DdqConfig cfg = LoadConfig("", {"arena.max_speed=0.25", "run.seed=42", "arena.lidar=box2d"});
+  const DdqConfig cfg =
+      LoadConfig("", {"arena.max_speed=0.25", "run.seed=42", "arena.lidar=box2d"});
   EXPECT_EQ(cfg.arena.max_speed, 0.25);
   EXPECT_EQ(cfg.run.seed, 42u);
   EXPECT_EQ(cfg.arena.lidar, LidarMethod::kBox2d);
@@ -96,7 +97,8 @@ TEST(Config, YamlFileErrors) {
 }
 
 TEST(Config, ResolvedYamlRoundTrips) {
-  const DdqConfig a = LoadConfig("", {"arena.max_speed=0.27", "run.arenas=5", "oracle.lookahead=0.3"});
+  const DdqConfig a =
+      LoadConfig("", {"arena.max_speed=0.27", "run.arenas=5", "oracle.lookahead=0.3"});
   const std::string yaml = ConfigToYaml(a, true);
   const std::string path = ::testing::TempDir() + "/ddq_resolved.yaml";
   std::ofstream(path) << yaml;
@@ -129,13 +131,15 @@ TEST(Config, EveryLaterKeySaysWhatItsAbsenceMeant) {
   std::set<std::string> listed;
   for (const LaterKey& k : LaterConfigKeys()) {
     EXPECT_TRUE(now_keys.count(k.key)) << k.key << " is listed but is not in the schema";
-    EXPECT_FALSE(old_keys.count(k.key)) << k.key << " is listed but the oldest stored config has it";
+    EXPECT_FALSE(old_keys.count(k.key))
+        << k.key << " is listed but the oldest stored config has it";
     EXPECT_TRUE(listed.insert(k.key).second) << k.key << " is listed twice";
   }
   for (const auto& [key, value] : now_keys) {
     if (old_keys.count(key) || key.rfind("dds.", 0) == 0 || key.rfind("service.", 0) == 0) continue;
-    EXPECT_TRUE(listed.count(key)) << key << " was added after the first stored configs: add it to "
-                                   << "LaterConfigKeys() with the value that reproduces a run without it";
+    EXPECT_TRUE(listed.count(key))
+        << key << " was added after the first stored configs: add it to "
+        << "LaterConfigKeys() with the value that reproduces a run without it";
   }
   const auto loaded = KeysOf(ConfigToYaml(LoadStoredConfig(oldest, "fixture")));
   int differs_from_today = 0;
@@ -144,7 +148,8 @@ TEST(Config, EveryLaterKeySaysWhatItsAbsenceMeant) {
       EXPECT_EQ(loaded.at(k.key), now_keys.at(k.key)) << k.key;
       continue;
     }
-    const auto want = KeysOf(ConfigToYaml(LoadConfig("", {std::string(k.key) + "=" + k.when_absent})));
+    const auto want =
+        KeysOf(ConfigToYaml(LoadConfig("", {std::string(k.key) + "=" + k.when_absent})));
     EXPECT_EQ(loaded.at(k.key), want.at(k.key)) << k.key;
     differs_from_today += loaded.at(k.key) != now_keys.at(k.key);
   }

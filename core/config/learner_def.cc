@@ -8,9 +8,12 @@ const char* Name(Algorithm a) { return a == Algorithm::kDqn ? "dqn" : "ddq"; }
 const char* Name(WorldModelKind m) { return m == WorldModelKind::kFull ? "full" : "structured"; }
 
 void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
-  v.Enum("algorithm", d.algorithm, {{"ddq", Algorithm::kDdq}, {"dqn", Algorithm::kDqn}}, "ddq (Deep Dyna-Q) or dqn (the baseline)");
+  v.Enum("algorithm", d.algorithm, {{"ddq", Algorithm::kDdq}, {"dqn", Algorithm::kDqn}},
+         "ddq (Deep Dyna-Q) or dqn (the baseline)");
   v.Field("q_hidden", d.q_hidden, 1, 4096, "neurons per hidden layer of the Q-network (paper: 64)");
-  v.Field("q_layers", d.q_layers, 1, 8, "hidden layers of the Q-network, q_hidden neurons each (paper: 1; the default 2 reaches a better formation, docs/LEARNING.md)");
+  v.Field("q_layers", d.q_layers, 1, 8,
+          "hidden layers of the Q-network, q_hidden neurons each (paper: 1; the default 2 reaches "
+          "a better formation, docs/LEARNING.md)");
   v.Field("learning_rate", d.learning_rate, 1e-6, 1.0,
           "Adam step size of the Q-network (paper: 0.01)");
   v.Field("learning_rate_end", d.learning_rate_end, 1e-6, 1.0,
@@ -39,8 +42,9 @@ void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
   v.Field("rollout_horizon", d.rollout_horizon, 1, 100, "imagined steps per rollout");
   v.Field("imagined_fraction", d.imagined_fraction, 0.0, 1.0,
           "share of a planning batch that is imagined (the rest is real)");
-  v.Enum("model", d.model, {{"structured", WorldModelKind::kStructured}, {"full", WorldModelKind::kFull}},
-          "world model: structured (own motion learned, lidar and targets recomputed) or full");
+  v.Enum("model", d.model,
+         {{"structured", WorldModelKind::kStructured}, {"full", WorldModelKind::kFull}},
+         "world model: structured (own motion learned, lidar and targets recomputed) or full");
   v.Field("model_hidden", d.model_hidden, 1, 4096,
           "neurons per hidden layer of the model nets (paper: 16)");
   v.Field("model_layers", d.model_layers, 1, 8, "hidden layers of the model nets (paper: 1)");
@@ -59,14 +63,17 @@ void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
 
 void VisitTrainDef(TrainDef& d, FieldVisitor& v) {
   v.Field("episodes", d.episodes, 1, 2000000000, "episode budget of the run");
-  v.Field("eval_interval", d.eval_interval, 0, 2000000000, "episodes between evaluations (0 = at the end)");
-  v.Field("eval_episodes", d.eval_episodes, 1, 100000, "evaluation episodes on the fixed evaluation seeds");
+  v.Field("eval_interval", d.eval_interval, 0, 2000000000,
+          "episodes between evaluations (0 = at the end)");
+  v.Field("eval_episodes", d.eval_episodes, 1, 100000,
+          "evaluation episodes on the fixed evaluation seeds");
   v.Field("checkpoint_interval", d.checkpoint_interval, 0, 2000000000,
           "episodes between checkpoints (0 = at the end only)");
   v.Field("checkpoint_keep", d.checkpoint_keep, 1, 1000, "newest checkpoints kept on disk");
   v.Field("checkpoint_replay", d.checkpoint_replay, "store the replay buffer in checkpoints");
   v.Field("moving_average", d.moving_average, 1, 1000000, "episodes in the reward moving average");
-  v.Field("progress_seconds", d.progress_seconds, 0.0, 86400.0, "seconds between progress lines (0 = every episode batch)");
+  v.Field("progress_seconds", d.progress_seconds, 0.0, 86400.0,
+          "seconds between progress lines (0 = every episode batch)");
 }
 
 void ValidateLearnerDef(const LearnerDef& d) {

@@ -19,19 +19,19 @@ struct LearnerDef {
   // --- Q-network (paper Fig. 8: 30 -> 64 -> |A|), shared by the three robots ---
   // 30 -> 64 -> 64 -> |A|: the paper's width with a second hidden layer, which gets robots
   // round boxes and obstacles that one layer of 64 or 128 did not (docs/LEARNING.md).
-  int q_hidden = 64;                  // neurons per hidden layer (paper: 64)
-  int q_layers = 2;                   // hidden layers (paper: 1)
-  double learning_rate = 0.001;       // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
+  int q_hidden = 64;             // neurons per hidden layer (paper: 64)
+  int q_layers = 2;              // hidden layers (paper: 1)
+  double learning_rate = 0.001;  // Adam step size of the Q-network (paper: 0.01; docs/LEARNING.md)
   // Linear decay of the Q-network's step size, by episodes (0 = constant). The default steadies
   // the late evaluations; over 15,000 episodes it ends after Deep Dyna-Q has learned the
   // formation and before DQN has (docs/LEARNING.md, "The decay's length").
   double learning_rate_end = 0.0001;  // step size once the decay is over
   int learning_rate_decay_episodes = 15000;
-  double discount = 0.9;              // gamma (paper's best: 0.9)
-  int batch_size = 128;               // transitions per Q update (steadier than 64: docs/LEARNING.md)
-  int replay_capacity = 100000;       // real transitions kept (each robot's step is one)
-  int learning_starts = 2000;         // real transitions before the first update
-  int updates_per_step = 1;           // direct Q updates per environment step (of all arenas)
+  double discount = 0.9;         // gamma (paper's best: 0.9)
+  int batch_size = 128;          // transitions per Q update (steadier than 64: docs/LEARNING.md)
+  int replay_capacity = 100000;  // real transitions kept (each robot's step is one)
+  int learning_starts = 2000;    // real transitions before the first update
+  int updates_per_step = 1;      // direct Q updates per environment step (of all arenas)
   int target_update_interval = 250;   // Q updates between hard target-network copies
   bool double_dqn = true;             // select a' with the online net, evaluate with the target
   double huber_delta = 1.0;           // TD-error where the Huber loss turns linear
@@ -40,8 +40,8 @@ struct LearnerDef {
   double epsilon_end = 0.05;          // exploration after the decay
   int epsilon_decay_episodes = 4000;  // linear decay length, in episodes
   // --- Deep Dyna-Q (Peng et al. 2018; paper Fig. 7) ---
-  int planning_steps = 4;              // K planning updates per environment step; 0 = DQN exactly
-  int rollout_horizon = 1;             // imagined steps per rollout from a real start state
+  int planning_steps = 4;   // K planning updates per environment step; 0 = DQN exactly
+  int rollout_horizon = 1;  // imagined steps per rollout from a real start state
   // Share of a planning batch that is imagined (the rest is real). Half-real batches reach the
   // same formation at a third less compute than all-imagined ones (docs/LEARNING.md).
   double imagined_fraction = 0.5;

@@ -7,7 +7,8 @@ void VisitOracleDef(OracleDef& d, FieldVisitor& v) {
   v.Field("clearance", d.clearance, 0.0, 0.5, "metres between a robot's edge and static bodies");
   v.Field("lookahead", d.lookahead, 0.01, 5.0, "metres along the planned path to aim at");
   v.Field("braking", d.braking, 0.01, 50.0, "metres/second^2 assumed when slowing for a target");
-  v.Field("approach_gain", d.approach_gain, 0.05, 2.0, "fraction of the remaining distance to cover in one decision");
+  v.Field("approach_gain", d.approach_gain, 0.05, 2.0,
+          "fraction of the remaining distance to cover in one decision");
   v.Field("avoid_radius", d.avoid_radius, 0.0, 5.0, "metres; closer robots repel each other");
 }
 

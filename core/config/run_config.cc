@@ -7,7 +7,8 @@ namespace ddq {
 void VisitRunDef(RunDef& d, FieldVisitor& v) {
   v.Field("seed", d.seed, "base seed; arena i's episode e uses MixSeed(seed, i, e)");
   v.Field("arenas", d.arenas, 1, 4096, "arenas stepped side by side in one process");
-  v.Field("threads", d.threads, 1, 256, "worker threads for the arenas (results do not depend on it)");
+  v.Field("threads", d.threads, 1, 256,
+          "worker threads for the arenas (results do not depend on it)");
 }
 
 ConfigSchema MakeSchema(DdqConfig& cfg) {
@@ -53,13 +54,13 @@ DdqConfig LoadConfigText(const std::string& yaml, const std::string& origin,
 
 const std::vector<LaterKey>& LaterConfigKeys() {
   static const std::vector<LaterKey> keys = {
-      {"arena.hold_bonus", "0"},       // no bonus before it
-      {"arena.penalty_scale", "1"},    // the paper's unscaled penalties
-      {"learner.learning_rate_end", nullptr},  // unused without a decay
+      {"arena.hold_bonus", "0"},                      // no bonus before it
+      {"arena.penalty_scale", "1"},                   // the paper's unscaled penalties
+      {"learner.learning_rate_end", nullptr},         // unused without a decay
       {"learner.learning_rate_decay_episodes", "0"},  // a constant step size
       {"arena.proximity_penalty", "0"},
       {"arena.proximity_margin", nullptr},  // unused without the penalty
-      {"learner.q_layers", "1"},  // the only Q-network shape before it
+      {"learner.q_layers", "1"},            // the only Q-network shape before it
       {"arena.box_proximity_penalty", "0"},
       {"arena.box_proximity_margin", nullptr},
   };

@@ -61,8 +61,8 @@ struct LaterKey {
                             // did; nullptr when today's default already does
 };
 // Every such key outside the deployment sections (dds, service), in the order they came. A
-// new key that changes what a run does goes here as well; Config.EveryLaterKeySaysWhatItsAbsenceMeant
-// fails until it does.
+// new key that changes what a run does goes here as well;
+// Config.EveryLaterKeySaysWhatItsAbsenceMeant fails until it does.
 const std::vector<LaterKey>& LaterConfigKeys();
 
 // A config this program stored with its results (a snapshot's or a checkpoint's). Such files

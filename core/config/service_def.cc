@@ -10,7 +10,7 @@ const char* Name(EpsilonSchedule e) { return e == EpsilonSchedule::kApex ? "apex
 void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
   v.Field("domain", d.domain, 0, 231, "DDS domain of the training topics (not ROS 2's 0)");
   v.Enum("profile", d.profile, {{"local", DdsProfile::kLocal}, {"cluster", DdsProfile::kCluster}},
-          "local: shared memory + loopback only; cluster: discovery server at discovery_server");
+         "local: shared memory + loopback only; cluster: discovery server at discovery_server");
   v.Field("discovery_server", d.discovery_server, {}, "host:port of `fastdds discovery` (cluster)");
   v.Field("discovery_server_id", d.discovery_server_id, 0, 255,
           "the discovery server's id (`fastdds discovery -i`)");
@@ -66,9 +66,10 @@ void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("actors", d.actors, 0, 1024, "actor processes `ddq train` starts (0 = one per core)");
   v.Field("batch_steps", d.batch_steps, 1, 1000,
           "decision steps of all an actor's arenas per transition batch");
-  v.Enum("epsilon", d.epsilon, {{"linear", EpsilonSchedule::kLinear}, {"apex", EpsilonSchedule::kApex}},
-          "per-actor exploration: linear = the learner's schedule to the power 1+alpha*i/(N-1); "
-          "apex = epsilon_base to that power");
+  v.Enum("epsilon", d.epsilon,
+         {{"linear", EpsilonSchedule::kLinear}, {"apex", EpsilonSchedule::kApex}},
+         "per-actor exploration: linear = the learner's schedule to the power 1+alpha*i/(N-1); "
+         "apex = epsilon_base to that power");
   v.Field("epsilon_base", d.epsilon_base, 0.0, 1.0, "Ape-X base exploration rate (apex mode)");
   v.Field("epsilon_alpha", d.epsilon_alpha, 0.0, 100.0, "per-actor exponent spread alpha");
   v.Field("weights_wait_seconds", d.weights_wait_seconds, 0.0, 86400.0,
@@ -85,7 +86,8 @@ void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
           "transition batches buffered per writer and reader (flow control)");
   v.Field("checkpoint_seconds", d.checkpoint_seconds, 0.0, 1e7,
           "wall seconds between learner checkpoints (0 = only at exit)");
-  v.Field("status_seconds", d.status_seconds, 0.01, 3600.0, "seconds between learner status samples");
+  v.Field("status_seconds", d.status_seconds, 0.01, 3600.0,
+          "seconds between learner status samples");
   v.Field("learner_probe_seconds", d.learner_probe_seconds, 0.0, 60.0,
           "a starting learner listens this long for another learner on its DDS domain and refuses "
           "to start if it hears one (0 = do not check)");

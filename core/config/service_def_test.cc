@@ -25,17 +25,20 @@ TEST(ServiceConfig, BadValuesNameTheirKey) {
   EXPECT_NE(error_of("dds.profile=wan").find("dds.profile"), std::string::npos);
   EXPECT_NE(error_of("dds.domain=300").find("dds.domain"), std::string::npos);
   EXPECT_NE(error_of("dds.interfaces=10.0.0.300").find("dds.interfaces"), std::string::npos);
-  EXPECT_NE(error_of("dds.discovery_server=localhost").find("dds.discovery_server"), std::string::npos);
+  EXPECT_NE(error_of("dds.discovery_server=localhost").find("dds.discovery_server"),
+            std::string::npos);
   EXPECT_NE(error_of("dds.discovery_server=10.1.2.3:99999").find("dds.discovery_server"),
             std::string::npos);
   EXPECT_NE(error_of("service.epsilon=greedy").find("service.epsilon"), std::string::npos);
-  EXPECT_NE(error_of("service.publish_interval=0").find("service.publish_interval"), std::string::npos);
+  EXPECT_NE(error_of("service.publish_interval=0").find("service.publish_interval"),
+            std::string::npos);
 }
 
 TEST(ServiceConfig, ParsesAddressLists) {
   EXPECT_EQ(ParseInterfaces("198.51.100.1, 198.51.100.2"),
             (std::vector<std::string>{"198.51.100.1", "198.51.100.2"}));
-  EXPECT_EQ(ParseHostPort("198.51.100.1:11811"), (std::pair<std::string, int>{"198.51.100.1", 11811}));
+  EXPECT_EQ(ParseHostPort("198.51.100.1:11811"),
+            (std::pair<std::string, int>{"198.51.100.1", 11811}));
 }
 
 TEST(ServiceConfig, SameRunIgnoresDeploymentButNotLearning) {

@@ -32,7 +32,8 @@ void DecodeBatch(const wire::TransitionBatch& in, ExperienceBatch* out) {
   const size_t layouts = in.rects().size() / (per_layout * kRectFloats);
   out->layouts.resize(layouts);
   for (size_t l = 0; l < layouts; ++l)
-    for (size_t r = 0; r < per_layout; ++r) out->layouts[l][r] = RectAt(in.rects(), l * per_layout + r);
+    for (size_t r = 0; r < per_layout; ++r)
+      out->layouts[l][r] = RectAt(in.rects(), l * per_layout + r);
   out->layout.assign(in.layout().begin(), in.layout().end());
 }
 

@@ -1,17 +1,16 @@
 #include "core/dds/dds.h"
 
-#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <arpa/inet.h>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
-
-#include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <random>
 
 namespace ddq::dds {
@@ -27,7 +26,7 @@ namespace {
 constexpr uint32_t kLoopbackPeers = 64;
 
 fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name,
-                                             int participant_id) {
+                                              int participant_id) {
   fdds::DomainParticipantQos q;
   q.name(name);
   q.wire_protocol().participant_id = participant_id;
@@ -47,7 +46,8 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
   // transitions stop holding up the writers.
   b.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(4, 0);
   // Announcing every 250 ms lets a restarted peer be found well within a second.
-  b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 250000000);
+  b.discovery_config.leaseDuration_announcementperiod =
+      eprosima::fastrtps::Duration_t(0, 250000000);
   if (def.profile == DdsProfile::kLocal) {
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
     frtps::Locator_t peer;
@@ -64,7 +64,8 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
     eprosima::fastdds::rtps::RemoteServerAttributes server;
     if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
                                                                        server.guidPrefix))
-      throw std::runtime_error("dds.discovery_server_id " + std::to_string(def.discovery_server_id) +
+      throw std::runtime_error("dds.discovery_server_id " +
+                               std::to_string(def.discovery_server_id) +
                                " has no default GUID prefix");
     frtps::Locator_t loc;
     frtps::IPLocator::setIPv4(loc, host);
@@ -128,7 +129,8 @@ void ApplyChannel(Qos& q, Channel c, int depth) {
   // carries them between processes on one host.
   q.data_sharing().off();
   // Large samples are not copied into a fixed pool sized from the type's bound.
-  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  q.endpoint().history_memory_policy =
+      eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
 }
 
 }  // namespace
@@ -182,7 +184,8 @@ Participant::Participant(const DdsDef& def, const std::string& name) {
   }
   if (!participant_)
     throw std::runtime_error("Fast DDS refused the participant '" + name + "' on domain " +
-                             std::to_string(def.domain) + " (profile " + std::string(Name(def.profile)) + ")");
+                             std::to_string(def.domain) + " (profile " +
+                             std::string(Name(def.profile)) + ")");
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) {

@@ -15,7 +15,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -106,7 +105,8 @@ class Reader {
   // Takes the next valid data sample into `out`; false when there is none.
   bool Take(T* out) {
     eprosima::fastdds::dds::SampleInfo info;
-    while (reader_->take_next_sample(out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+    while (reader_->take_next_sample(out, &info) ==
+           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
       if (info.valid_data) return true;
     return false;
   }

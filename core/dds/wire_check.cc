@@ -39,9 +39,11 @@ std::string Join(const std::vector<int64_t>& v) {
 std::string CheckTransitionBatch(const wire::TransitionBatch& b, int num_actions) {
   const size_t n = b.count();
   if (n == 0 || n > kMaxBatchTransitions)
-    return "count " + std::to_string(n) + " is not in [1, " + std::to_string(kMaxBatchTransitions) + "]";
+    return "count " + std::to_string(n) + " is not in [1, " + std::to_string(kMaxBatchTransitions) +
+           "]";
   if (b.obs().size() != n * kObsDim) return Count("obs", b.obs().size(), n * kObsDim);
-  if (b.next_obs().size() != n * kObsDim) return Count("next_obs", b.next_obs().size(), n * kObsDim);
+  if (b.next_obs().size() != n * kObsDim)
+    return Count("next_obs", b.next_obs().size(), n * kObsDim);
   if (b.action().size() != n) return Count("action", b.action().size(), n);
   if (b.reward().size() != n) return Count("reward", b.reward().size(), n);
   if (b.terminal().size() != n) return Count("terminal", b.terminal().size(), n);
@@ -53,16 +55,21 @@ std::string CheckTransitionBatch(const wire::TransitionBatch& b, int num_actions
            std::to_string(per_layout);
   const size_t layouts = floats / per_layout;
   if (!AllFinite(b.obs(), kObsBound)) return "obs holds a non-finite or out-of-range value";
-  if (!AllFinite(b.next_obs(), kObsBound)) return "next_obs holds a non-finite or out-of-range value";
-  if (!AllFinite(b.reward(), kRewardBound)) return "reward holds a non-finite or out-of-range value";
-  if (!AllFinite(b.rects(), kGeometryBound)) return "rects holds a non-finite or out-of-range value";
+  if (!AllFinite(b.next_obs(), kObsBound))
+    return "next_obs holds a non-finite or out-of-range value";
+  if (!AllFinite(b.reward(), kRewardBound))
+    return "reward holds a non-finite or out-of-range value";
+  if (!AllFinite(b.rects(), kGeometryBound))
+    return "rects holds a non-finite or out-of-range value";
   for (size_t r = 0; r < floats; r += kRectFloats)
-    if (b.rects()[r + 2] <= 0 || b.rects()[r + 3] <= 0) return "a rectangle has a non-positive half extent";
+    if (b.rects()[r + 2] <= 0 || b.rects()[r + 3] <= 0)
+      return "a rectangle has a non-positive half extent";
   for (size_t k = 0; k < n; ++k) {
     if (b.action()[k] < 0 || b.action()[k] >= num_actions)
       return "action " + std::to_string(b.action()[k]) + " is not in [0, " +
              std::to_string(num_actions) + ")";
-    if (b.terminal()[k] > 1) return "terminal flag " + std::to_string(b.terminal()[k]) + " is not 0 or 1";
+    if (b.terminal()[k] > 1)
+      return "terminal flag " + std::to_string(b.terminal()[k]) + " is not 0 or 1";
     if (b.layout()[k] >= layouts)
       return "layout index " + std::to_string(b.layout()[k]) + " is past the " +
              std::to_string(layouts) + " layouts sent";
@@ -82,10 +89,14 @@ std::string CheckEpisodeStats(const wire::EpisodeStats& e) {
 
 const char* LearnerStateName(wire::LearnerState s) {
   switch (s) {
-    case wire::LEARNER_WARMUP: return "warmup";
-    case wire::LEARNER_TRAINING: return "training";
-    case wire::LEARNER_FINISHED: return "finished";
-    case wire::LEARNER_STOPPING: return "stopping";
+    case wire::LEARNER_WARMUP:
+      return "warmup";
+    case wire::LEARNER_TRAINING:
+      return "training";
+    case wire::LEARNER_FINISHED:
+      return "finished";
+    case wire::LEARNER_STOPPING:
+      return "stopping";
   }
   return "unknown";
 }

@@ -13,7 +13,7 @@
 
 namespace ddq {
 
-inline constexpr int kRectFloats = 5;          // cx, cy, half_x, half_y, angle
+inline constexpr int kRectFloats = 5;  // cx, cy, half_x, half_y, angle
 inline constexpr uint32_t kMaxBatchTransitions = 1u << 20;
 
 // "" when the batch is well-formed for `num_actions` actions, else why not.

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <limits>
 
-#include "core/config/arena_def.h"
 #include "core/base/rng.h"
+#include "core/config/arena_def.h"
 
 namespace ddq {
 namespace {
@@ -37,7 +37,9 @@ wire::TransitionBatch GoodBatch(uint32_t n = 6) {
   return b;
 }
 
-TEST(WireCheck, AcceptsAWellFormedBatch) { EXPECT_EQ(CheckTransitionBatch(GoodBatch(), kActions), ""); }
+TEST(WireCheck, AcceptsAWellFormedBatch) {
+  EXPECT_EQ(CheckTransitionBatch(GoodBatch(), kActions), "");
+}
 
 TEST(WireCheck, RefusesEachMalformedBatchField) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -67,7 +69,8 @@ TEST(WireCheck, RefusesEachMalformedBatchField) {
       {"negative action", [](wire::TransitionBatch& b) { b.action()[1] = -1; }, "action -1"},
       {"action past |A|", [](wire::TransitionBatch& b) { b.action()[1] = kActions; }, "action 17"},
       {"terminal 2", [](wire::TransitionBatch& b) { b.terminal()[0] = 2; }, "terminal flag 2"},
-      {"layout past rects", [](wire::TransitionBatch& b) { b.layout()[0] = 99; }, "layout index 99"},
+      {"layout past rects", [](wire::TransitionBatch& b) { b.layout()[0] = 99; },
+       "layout index 99"},
   };
   for (const Case& c : cases) {
     wire::TransitionBatch b = GoodBatch();

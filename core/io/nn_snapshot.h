@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "core/nn/nn.h"
 #include "core/io/snapshot_io.h"
+#include "core/nn/nn.h"
 #include "snapshot.pb.h"
 
 namespace ddq {

@@ -1,10 +1,11 @@
-// SHA-256 (FIPS 180-4), for the checksums of snapshot and checkpoint files. Written from the
-// standard's text; no external crypto library.
+// SHA-256, for the checksums of snapshot and checkpoint files and of weights samples: a thin
+// wrapper over OpenSSL's libcrypto (EVP), which Fast DDS already pulls in.
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -14,23 +15,22 @@ using Sha256Digest = std::array<uint8_t, 32>;
 
 // Incremental hashing: any number of Update calls, then Final. Final returns the digest of
 // everything passed since construction (or since the previous Final) and resets the hasher,
-// so one object can hash several messages in turn.
+// so one object can hash several messages in turn. Throws std::runtime_error if libcrypto
+// fails (out of memory).
 class Sha256Hasher {
  public:
   Sha256Hasher();
+  ~Sha256Hasher();
+  Sha256Hasher(const Sha256Hasher&) = delete;
+  Sha256Hasher& operator=(const Sha256Hasher&) = delete;
 
   void Update(const void* data, size_t n);
   void Update(std::string_view s) { Update(s.data(), s.size()); }
   Sha256Digest Final();
 
  private:
-  void Reset();
-  void Compress(const uint8_t* block);  // one 64-byte block into state_
-
-  std::array<uint32_t, 8> state_;
-  std::array<uint8_t, 64> buffer_;  // a partial block awaiting more input
-  size_t buffered_ = 0;             // bytes used in buffer_
-  uint64_t total_bytes_ = 0;        // message length so far (the padding needs it in bits)
+  struct Ctx;
+  std::unique_ptr<Ctx> ctx_;
 };
 
 // One-shot digest of n bytes at data.

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <string_view>
 #include <system_error>
 #include <unordered_map>
@@ -289,7 +290,8 @@ std::string ParseEnvelope(const std::string& bytes, const std::string& expected_
   return std::move(*f.mutable_payload());
 }
 
-void WriteEnvelope(const std::string& path, const std::string& kind, const std::string& payload) {
+Sha256Digest WriteEnvelope(const std::string& path, const std::string& kind,
+                           const std::string& payload) {
   if (kind.empty()) throw std::invalid_argument("WriteEnvelope: empty kind for '" + path + "'");
   if (payload.size() > kMaxEnvelopeBytes - 256) {
     throw SnapshotError(path, "payload of " + std::to_string(payload.size()) +
@@ -315,8 +317,10 @@ void WriteEnvelope(const std::string& path, const std::string& kind, const std::
       LenFieldHeader(3, digest.size()) +
       std::string(reinterpret_cast<const char*>(digest.data()), digest.size()) +
       LenFieldHeader(4, kind.size()) + kind;
+  Sha256Hasher whole;  // of the file as written: what `sha256sum` will print
   for (std::string_view part :
        {std::string_view(head), std::string_view(payload), std::string_view(tail)}) {
+    whole.Update(part);
     if (const int err = WriteAll(file.fd(), part))
       throw SnapshotError(path, "cannot write temporary file '" + tmp + "': " + ErrnoText(err));
   }
@@ -344,6 +348,7 @@ void WriteEnvelope(const std::string& path, const std::string& kind, const std::
     throw SnapshotError(path,
                         "written, but fsync of directory '" + dir + "' failed: " + ErrnoText(err));
   }
+  return whole.Final();
 }
 
 std::string ReadEnvelope(const std::string& path, const std::string& expected_kind) {
@@ -384,7 +389,18 @@ void WriteSnapshot(const std::string& path, const pb::Snapshot& snapshot) {
   std::string payload;
   if (!snapshot.SerializeToString(&payload))
     throw SnapshotError(path, "cannot serialize the snapshot (over 2 GiB?)");
-  WriteEnvelope(path, kSnapshotKind, payload);
+  const Sha256Digest file_digest = WriteEnvelope(path, kSnapshotKind, payload);
+  // "<hex>  <name>": `sha256sum -c <path>.sha256` checks the file, e.g. after a download.
+  const std::string line = ToHex(file_digest) + "  " + fs::path(path).filename().string() + "\n";
+  const std::string sidecar = path + ".sha256",
+                    tmp = sidecar + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << line;
+    if (!out.flush()) throw SnapshotError(sidecar, "cannot write the checksum file");
+  }
+  if (::rename(tmp.c_str(), sidecar.c_str()) != 0)
+    throw SnapshotError(sidecar, "cannot rename '" + tmp + "' into place: " + ErrnoText(errno));
 }
 
 namespace {

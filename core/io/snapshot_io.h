@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/io/sha256.h"
 #include "snapshot.pb.h"
 
 namespace ddq {
@@ -48,14 +49,18 @@ std::string ParseEnvelope(const std::string& bytes, const std::string& expected_
 
 // Writes the envelope to `path` atomically: to a temporary "<path>.tmp.<pid>.<n>" in the same
 // directory, fsync, rename over `path`, fsync of the directory. On failure throws SnapshotError
-// naming the path, removes the temporary, and leaves whatever was at `path` untouched.
-void WriteEnvelope(const std::string& path, const std::string& kind, const std::string& payload);
+// naming the path, removes the temporary, and leaves whatever was at `path` untouched. Returns
+// the SHA-256 of the whole file as written.
+Sha256Digest WriteEnvelope(const std::string& path, const std::string& kind,
+                           const std::string& payload);
 
 // Reads and verifies `path` (see ParseEnvelope); returns the payload.
 std::string ReadEnvelope(const std::string& path, const std::string& expected_kind);
 
 // --- Snapshots (kind "snapshot") ---
 
+// Writes the snapshot envelope atomically, then "<path>.sha256" in sha256sum's format (the
+// digest of the whole file), so `sha256sum -c <path>.sha256` checks a copy or a download.
 void WriteSnapshot(const std::string& path, const pb::Snapshot& snapshot);
 // Verifies the envelope and parses the payload. Tensor shapes are the caller's to check, with
 // CheckTensors, since only the caller knows the network it expects.

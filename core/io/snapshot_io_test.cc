@@ -102,6 +102,25 @@ TEST_F(SnapshotIoTest, WrittenFileHasExactlyTheBuiltEnvelopeBytes) {
   }
 }
 
+TEST_F(SnapshotIoTest, SnapshotHasAChecksumFileThatSha256sumAccepts) {
+  pb::Snapshot snap;
+  snap.set_algorithm("ddq");
+  snap.set_episodes(12);
+  WriteSnapshot(Path("s.ddq"), snap);
+  std::ifstream f(Path("s.ddq"), std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(f)), {});
+  std::ifstream side(Path("s.ddq.sha256"));
+  std::string line;
+  std::getline(side, line);
+  EXPECT_EQ(line, ToHex(Sha256(bytes)) + "  s.ddq");
+  // The real tool agrees, and refuses a changed file.
+  const std::string check =
+      "cd '" + dir_ + "' && sha256sum --quiet -c s.ddq.sha256 >/dev/null 2>&1";
+  EXPECT_EQ(std::system(check.c_str()), 0);
+  std::ofstream(Path("s.ddq"), std::ios::app) << "x";
+  EXPECT_NE(std::system(check.c_str()), 0);
+}
+
 TEST(SnapshotEnvelope, ParseEnvelopeRoundTripsInMemory) {
   const std::string payload = TestPayload(300);
   EXPECT_EQ(ParseEnvelope(BuildEnvelope("snapshot", payload), "snapshot", "http://x/1"), payload);

@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "core/nn/nn.h"
 #include "core/nn/gemm.h"
+#include "core/nn/nn.h"
 
 namespace ddq {
 namespace {

@@ -9,9 +9,9 @@ namespace {
 
 LoadedPolicy FromSnapshot(pb::Snapshot snapshot, const std::string& origin) {
   DdqConfig config = LoadStoredConfig(snapshot.config_yaml(), origin + " (embedded config)");
-  nn::Mlp q = MlpFromTensors(snapshot.q_network(),
-                             QLayerSizes(config.learner, config.arena.NumActions()), "q",
-                             origin + " q_network");
+  nn::Mlp q =
+      MlpFromTensors(snapshot.q_network(), QLayerSizes(config.learner, config.arena.NumActions()),
+                     "q", origin + " q_network");
   return {std::move(config), std::move(q), std::move(snapshot)};
 }
 

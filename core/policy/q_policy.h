@@ -2,8 +2,8 @@
 // Shared by the learner (evaluation) and the actors (which never include learner code).
 #pragma once
 
-#include "core/nn/nn.h"
 #include "core/base/rng.h"
+#include "core/nn/nn.h"
 
 namespace ddq {
 

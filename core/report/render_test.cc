@@ -33,7 +33,8 @@ TEST(Render, UnwritablePathIsAnError) {
   const ArenaDef d = DefaultArenaDef();
   Arena arena(d);
   arena.Reset(3);
-  EXPECT_THROW(RenderEpisodePng(d, arena.layout(), {}, "/nonexistent-dir/x.png"), std::runtime_error);
+  EXPECT_THROW(RenderEpisodePng(d, arena.layout(), {}, "/nonexistent-dir/x.png"),
+               std::runtime_error);
 }
 
 }  // namespace

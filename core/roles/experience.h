@@ -14,13 +14,13 @@ namespace ddq {
 
 struct ExperienceBatch {
   uint32_t actor_id = 0;
-  uint64_t sequence = 0;        // per actor, from 0; a gap is a batch that never arrived
-  uint64_t policy_version = 0;  // of the weights the actor acted with (one per batch)
-  std::vector<float> obs;       // count x kObsDim
-  std::vector<float> next_obs;  // count x kObsDim
-  std::vector<int32_t> action;  // count
-  std::vector<float> reward;    // count: the learning signal
-  std::vector<uint8_t> terminal;  // count; 0: episodes end by the time limit, so bootstrap
+  uint64_t sequence = 0;               // per actor, from 0; a gap is a batch that never arrived
+  uint64_t policy_version = 0;         // of the weights the actor acted with (one per batch)
+  std::vector<float> obs;              // count x kObsDim
+  std::vector<float> next_obs;         // count x kObsDim
+  std::vector<int32_t> action;         // count
+  std::vector<float> reward;           // count: the learning signal
+  std::vector<uint8_t> terminal;       // count; 0: episodes end by the time limit, so bootstrap
   std::vector<StaticRectSet> layouts;  // each episode's static rectangles, once per batch
   std::vector<uint16_t> layout;        // count: each transition's entry in `layouts`
 

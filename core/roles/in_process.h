@@ -19,7 +19,9 @@ class LiveWeights : public WeightSource {
   bool Update() override;
   const nn::Mlp* weights() const override { return &net_; }
   uint64_t version() const override { return version_; }
-  LearnerProgress progress() const override { return progress_fn_ ? progress_fn_() : LearnerProgress{}; }
+  LearnerProgress progress() const override {
+    return progress_fn_ ? progress_fn_() : LearnerProgress{};
+  }
 
  private:
   const nn::Mlp& net_;

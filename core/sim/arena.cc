@@ -117,8 +117,8 @@ bool Arena::Step(const int* actions, float* rewards) {
     // structured world model learns this term with the collision part.
     if (d.box_proximity_penalty > 0)
       for (const Obb& box : m.layout.boxes)
-        rewards[i] += BoxProximityReward(
-            d, PointObbDistance(pos[i], box) - 0.5f * float(d.robot_diameter));
+        rewards[i] +=
+            BoxProximityReward(d, PointObbDistance(pos[i], box) - 0.5f * float(d.robot_diameter));
   }
   ++m.step;
   m.stats.steps = m.step;

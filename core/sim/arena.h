@@ -8,11 +8,11 @@
 #include <memory>
 #include <vector>
 
-#include "core/config/arena_def.h"
 #include "core/base/assignment.h"
-#include "core/sim/layout.h"
+#include "core/config/arena_def.h"
 #include "core/observation/actions.h"
 #include "core/observation/observation.h"
+#include "core/sim/layout.h"
 #include "core/task/episode.h"
 #include "core/task/reward.h"
 

@@ -98,7 +98,7 @@ TEST(Arena, AnalyticLidarAgreesWithBox2dOnRandomLayouts) {
 
 TEST(Arena, OneScriptedBumpIsOneCollision) {
   ArenaDef d = DefaultArenaDef();
-  d.penalty_scale = 1.0;  // the paper's -1 (PenaltyScale... checks the scaled signal)
+  d.penalty_scale = 1.0;        // the paper's -1 (PenaltyScale... checks the scaled signal)
   d.box_proximity_penalty = 0;  // its own test below; here only the contact
   Arena arena(d);
   // Robot 0 starts 0.3 m left of the box face and drives into it, then keeps pushing.
@@ -134,7 +134,7 @@ TEST(Arena, OneScriptedBumpIsOneCollision) {
 
 TEST(Arena, RobotRobotBumpCountsOnceAndChargesBoth) {
   ArenaDef d = DefaultArenaDef();
-  d.penalty_scale = 1.0;  // the paper's -1 to each robot
+  d.penalty_scale = 1.0;    // the paper's -1 to each robot
   d.proximity_penalty = 0;  // its own test below; here only the term under test
   Arena arena(d);
   arena.Reset(OpenLayout({Vec2{0.6f, 2.5f}, Vec2{1.0f, 2.5f}, Vec2{3.0f, 1.0f}}), 1);
@@ -173,7 +173,7 @@ TEST(Arena, PenaltyScaleChangesTheLearningSignalNotTheEpisodeTotal) {
     }
   }
   ASSERT_EQ(arena.stats().agent_collisions, 1);
-  EXPECT_NEAR(signal_penalty, 3.0 * 2.0, 1e-4);                      // both robots, scaled
+  EXPECT_NEAR(signal_penalty, 3.0 * 2.0, 1e-4);                     // both robots, scaled
   EXPECT_NEAR(arena.stats().total_reward, -distances - 2.0, 1e-3);  // the paper's -1 each
 }
 
@@ -215,18 +215,18 @@ TEST(Arena, ObservationLayoutAndNormalisation) {
     const float* o = obs + i * kObsDim;
     EXPECT_FLOAT_EQ(o[0], (at[i].x - 2.0f) / s);  // P relative to the field centre
     EXPECT_FLOAT_EQ(o[1], (at[i].y - 1.5f) / s);
-    for (int j = 0; j < kNumTargets; ++j) {      // G1-3
+    for (int j = 0; j < kNumTargets; ++j) {  // G1-3
       EXPECT_FLOAT_EQ(o[4 + 2 * j], (l.targets[j].x - at[i].x) / s);
       EXPECT_FLOAT_EQ(o[5 + 2 * j], (l.targets[j].y - at[i].y) / s);
     }
     int slot = 0;
-    for (int j = 0; j < kNumRobots; ++j) {        // R1-2: the others in index order
+    for (int j = 0; j < kNumRobots; ++j) {  // R1-2: the others in index order
       if (j == i) continue;
       EXPECT_FLOAT_EQ(o[10 + 2 * slot], (at[j].x - at[i].x) / s);
       EXPECT_FLOAT_EQ(o[11 + 2 * slot], (at[j].y - at[i].y) / s);
       ++slot;
     }
-    for (int k = 14; k < kObsDim; ++k) {          // L1-16 in [0, 1]
+    for (int k = 14; k < kObsDim; ++k) {  // L1-16 in [0, 1]
       EXPECT_GE(o[k], 0.0f);
       EXPECT_LE(o[k], 1.0f);
     }

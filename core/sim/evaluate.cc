@@ -104,8 +104,8 @@ void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& 
   if (!out) throw std::runtime_error("cannot write the episodes CSV " + path);
 }
 
-std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller, int episodes,
-                                             const StepObserver& observer) {
+std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller,
+                                             int episodes, const StepObserver& observer) {
   std::vector<uint64_t> seeds;
   for (int k = 0; k < episodes; ++k) seeds.push_back(EvalSeed(k));
   return RunEpisodes(def, controller, seeds, observer);

@@ -28,7 +28,7 @@ struct EvalMetrics {
   double object_collisions = 0;  // mean robot-box contacts begun per episode
   double obstacle_collisions = 0;
   double wall_collisions = 0;
-  double mean_reward = 0;        // mean total reward (3 robots x episode_steps)
+  double mean_reward = 0;  // mean total reward (3 robots x episode_steps)
   double mean_final_distance = 0;
 };
 
@@ -72,8 +72,8 @@ std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controlle
 void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& episodes);
 
 // One episode on each of EvalSeed(0..n-1), in order.
-std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller, int episodes,
-                                             const StepObserver& observer = {});
+std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller,
+                                             int episodes, const StepObserver& observer = {});
 
 // Where robot-robot contacts happen: one record per contact begun, taken at the end of the step
 // it began in. The pair is the closest pair of robots then (the one in contact, unless two
@@ -83,9 +83,9 @@ struct AgentContact {
   uint64_t seed = 0;
   int step = 0;  // decisions taken, 1..episode_steps
   int robot_a = 0, robot_b = 0;
-  float centre_distance = 0;                  // metres, end of step
+  float centre_distance = 0;                           // metres, end of step
   float target_distance_a = 0, target_distance_b = 0;  // metres to each one's assigned target
-  float speed_a = 0, speed_b = 0;             // commanded speeds, metres/second
+  float speed_a = 0, speed_b = 0;                      // commanded speeds, metres/second
 };
 
 class AgentContactLog {

@@ -20,9 +20,12 @@ constexpr float kCheckCell = 0.03f;
 
 Vec2 BoxSize(const ArenaDef& d, int size) {
   switch (size) {
-    case 0: return {float(d.box_small_length), float(d.box_small_width)};
-    case 1: return {float(d.box_medium_length), float(d.box_medium_width)};
-    default: return {float(d.box_big_length), float(d.box_big_width)};
+    case 0:
+      return {float(d.box_small_length), float(d.box_small_width)};
+    case 1:
+      return {float(d.box_medium_length), float(d.box_medium_width)};
+    default:
+      return {float(d.box_big_length), float(d.box_big_width)};
   }
 }
 
@@ -100,7 +103,8 @@ std::string CheckLayout(const ArenaDef& d, const Layout& l) {
   // One flood fill from start 0: every other start and every target must be in its region.
   const std::vector<uint8_t> region = grid.Reachable(l.starts[0]);
   for (int i = 1; i < kNumRobots; ++i)
-    if (!grid.InRegion(region, l.starts[i])) return "start " + std::to_string(i) + " is cut off from start 0";
+    if (!grid.InRegion(region, l.starts[i]))
+      return "start " + std::to_string(i) + " is cut off from start 0";
   for (int j = 0; j < kNumTargets; ++j)
     if (!grid.InRegion(region, l.targets[j]))
       return "target " + std::to_string(j) + " is unreachable from the starts";
@@ -135,7 +139,8 @@ Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
       l.obstacles[o].half = {float(d.obstacle_length) / 2, float(d.obstacle_width) / 2};
       l.obstacles[o].angle = gate_angle;
       ok = ok && InsideField(d, l.obstacles[o], clear);
-      for (int b = 0; b < kNumBoxes; ++b) ok = ok && !ObbsOverlap(l.obstacles[o], l.boxes[b], clear);
+      for (int b = 0; b < kNumBoxes; ++b)
+        ok = ok && !ObbsOverlap(l.obstacles[o], l.boxes[b], clear);
     }
     if (!ok) continue;
     const auto start_grasp = GraspPoints(d, l.boxes[0]);
@@ -164,11 +169,13 @@ FreeSpaceGrid::FreeSpaceGrid(const ArenaDef& d, const Layout& l, float cell, flo
       cell_(cell),
       free_(size_t(nx_) * ny_, 0) {
   for (int iy = 0; iy < ny_; ++iy)
-    for (int ix = 0; ix < nx_; ++ix) free_[size_t(iy) * nx_ + ix] = WallDistance(d, CenterOf(ix, iy)) >= inflate;
+    for (int ix = 0; ix < nx_; ++ix)
+      free_[size_t(iy) * nx_ + ix] = WallDistance(d, CenterOf(ix, iy)) >= inflate;
   // Block the cells within `inflate` of each rect, visiting only the rect's grown bounding box.
   for (const Obb& r : StaticRects(l)) {
     const float c = std::fabs(std::cos(r.angle)), s = std::fabs(std::sin(r.angle));
-    const float ex = c * r.half.x + s * r.half.y + inflate, ey = s * r.half.x + c * r.half.y + inflate;
+    const float ex = c * r.half.x + s * r.half.y + inflate,
+                ey = s * r.half.x + c * r.half.y + inflate;
     int x0, y0, x1, y1;
     CellOf({r.center.x - ex, r.center.y - ey}, &x0, &y0);
     CellOf({r.center.x + ex, r.center.y + ey}, &x1, &y1);

@@ -7,14 +7,14 @@
 #include <string>
 #include <vector>
 
-#include "core/config/arena_def.h"
 #include "core/base/geometry.h"
+#include "core/config/arena_def.h"
 
 namespace ddq {
 
 struct Layout {
-  std::array<Obb, kNumBoxes> boxes;          // [0] robots start here, [1] targets are here
-  std::array<int, kNumBoxes> box_size{};     // 0 small, 1 medium, 2 big
+  std::array<Obb, kNumBoxes> boxes;       // [0] robots start here, [1] targets are here
+  std::array<int, kNumBoxes> box_size{};  // 0 small, 1 medium, 2 big
   std::array<Obb, kNumObstacles> obstacles;
   std::array<Vec2, kNumRobots> starts;
   std::array<Vec2, kNumTargets> targets;

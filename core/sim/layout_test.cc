@@ -38,7 +38,8 @@ TEST(Layout, TenThousandRandomLayoutsAreValid) {
         ASSERT_GE(PointObbDistance(l.targets[i], rect), r - 1e-4f) << "layout " << k;
       }
     // The gate keeps exactly obstacle_gap of clear space between the obstacles.
-    const float gap = Distance(l.obstacles[0].center, l.obstacles[1].center) - float(d.obstacle_length);
+    const float gap =
+        Distance(l.obstacles[0].center, l.obstacles[1].center) - float(d.obstacle_length);
     ASSERT_NEAR(gap, d.obstacle_gap, 1e-4);
     const float box_gap = Distance(l.boxes[0].center, l.boxes[1].center);
     ASSERT_GE(box_gap, d.min_box_distance - 1e-4);
@@ -90,7 +91,8 @@ TEST(Layout, CheckLayoutRejectsBadLayouts) {
   walled.obstacles[0] = {{0.75f, 1.0f}, {0.05f, 0.14f}, 0};
   walled.obstacles[1] = {{1.25f, 1.0f}, {0.05f, 0.14f}, 0};
   walled.starts = {Vec2{3.0f, 2.0f}, Vec2{3.2f, 2.0f}, Vec2{3.4f, 2.0f}};
-  EXPECT_NE(CheckLayout(d, walled).find("unreachable"), std::string::npos) << CheckLayout(d, walled);
+  EXPECT_NE(CheckLayout(d, walled).find("unreachable"), std::string::npos)
+      << CheckLayout(d, walled);
 }
 
 TEST(Layout, DistanceFieldIsGeodesic) {

@@ -31,7 +31,8 @@ bool Oracle::StraightClear(const Arena& arena, Vec2 p, Vec2 goal) const {
   for (float t = 0; t < len - 0.03f; t += 0.01f) {
     const Vec2 q = p + (t / len) * (goal - p);
     for (const Obb& r : rects)
-      if (PointObbDistance(q, r) < need && PointObbDistance(q, r) < PointObbDistance(p, r)) return false;
+      if (PointObbDistance(q, r) < need && PointObbDistance(q, r) < PointObbDistance(p, r))
+        return false;
   }
   return true;
 }
@@ -45,7 +46,8 @@ Vec2 Oracle::DesiredVelocity(const Arena& arena, int i) const {
   int cx, cy;
   float remaining = Distance(p, goal);
   Vec2 aim = goal;
-  if (grid_->NearestFree(p, &cx, &cy) && (remaining > def_.lookahead || !StraightClear(arena, p, goal))) {
+  if (grid_->NearestFree(p, &cx, &cy) &&
+      (remaining > def_.lookahead || !StraightClear(arena, p, goal))) {
     // Walk down the distance field for `lookahead` metres and aim at where it ends.
     remaining = field[size_t(cy) * nx + cx];
     float walked = 0;

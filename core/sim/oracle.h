@@ -6,12 +6,11 @@
 #include <array>
 #include <vector>
 
-#include "core/sim/arena.h"
 #include "core/config/oracle_def.h"
+#include "core/sim/arena.h"
 #include "core/sim/evaluate.h"
 
 namespace ddq {
-
 
 class Oracle : public Controller {
  public:

@@ -9,7 +9,9 @@
 namespace ddq {
 
 VecArena::VecArena(const ArenaDef& def, int num_arenas, uint64_t seed, int threads)
-    : episode_(num_arenas, 0), obs_(size_t(num_arenas) * kNumRobots * kObsDim), seed_(seed),
+    : episode_(num_arenas, 0),
+      obs_(size_t(num_arenas) * kNumRobots * kObsDim),
+      seed_(seed),
       pool_(threads) {
   arenas_.reserve(num_arenas);
   for (int i = 0; i < num_arenas; ++i) arenas_.emplace_back(def);
@@ -55,7 +57,8 @@ void VecArena::Step(const int* actions, VecStep* out) {
 void VecArena::RestoreEpisodes(const std::vector<uint64_t>& episodes) {
   if (episodes.size() != arenas_.size())
     throw std::invalid_argument("RestoreEpisodes: " + std::to_string(episodes.size()) +
-                                " episode counters for " + std::to_string(arenas_.size()) + " arenas");
+                                " episode counters for " + std::to_string(arenas_.size()) +
+                                " arenas");
   for (int i = 0; i < size(); ++i) {
     episode_[i] = episodes[i];
     arenas_[i].Reset(EpisodeSeed(i, episode_[i]));

@@ -7,15 +7,15 @@
 #include <memory>
 #include <vector>
 
-#include "core/sim/arena.h"
 #include "core/base/parallel.h"
+#include "core/sim/arena.h"
 
 namespace ddq {
 
 struct VecStep {
-  std::vector<float> next_obs;   // M x kNumRobots x kObsDim, after the step, before any reset
-  std::vector<float> reward;     // M x kNumRobots
-  std::vector<uint8_t> done;     // M; the arena was reset after its final step
+  std::vector<float> next_obs;         // M x kNumRobots x kObsDim, after the step, before any reset
+  std::vector<float> reward;           // M x kNumRobots
+  std::vector<uint8_t> done;           // M; the arena was reset after its final step
   std::vector<EpisodeStats> finished;  // stats of the episodes that ended in this step
 };
 

@@ -9,7 +9,8 @@ namespace {
 
 // Runs `rounds` steps of M arenas with seeded random actions; returns the hash after each step
 // and the finished episodes' rewards.
-std::pair<std::vector<uint64_t>, std::vector<double>> RunArenas(int arenas, int threads, int rounds) {
+std::pair<std::vector<uint64_t>, std::vector<double>> RunArenas(int arenas, int threads,
+                                                                int rounds) {
   VecArena vec(DefaultArenaDef(), arenas, 2024, threads);
   Rng rng(5);
   std::vector<int> act(size_t(arenas) * kNumRobots);

@@ -78,10 +78,10 @@ void World::Build(const Layout& layout) {
   const float t = float(def.wall_thickness);
   b2BodyDef wall_def;
   b2Body* walls = m.world->CreateBody(&wall_def);
-  const b2Vec2 wall_centres[4] = {{W / 2, -t / 2}, {W / 2, H + t / 2}, {-t / 2, H / 2},
-                                  {W + t / 2, H / 2}};
-  const b2Vec2 wall_halves[4] = {{W / 2 + t, t / 2}, {W / 2 + t, t / 2}, {t / 2, H / 2 + t},
-                                 {t / 2, H / 2 + t}};
+  const b2Vec2 wall_centres[4] = {
+      {W / 2, -t / 2}, {W / 2, H + t / 2}, {-t / 2, H / 2}, {W + t / 2, H / 2}};
+  const b2Vec2 wall_halves[4] = {
+      {W / 2 + t, t / 2}, {W / 2 + t, t / 2}, {t / 2, H / 2 + t}, {t / 2, H / 2 + t}};
   for (int k = 0; k < 4; ++k) {
     b2PolygonShape shape;
     shape.SetAsBox(wall_halves[k].x, wall_halves[k].y, wall_centres[k], 0);

@@ -14,7 +14,7 @@ struct EpisodeStats {
   int object_collisions = 0;  // robot-box contacts begun
   int obstacle_collisions = 0;
   int wall_collisions = 0;
-  float final_distance = 0;   // metres, summed under the least-cost assignment at the end
+  float final_distance = 0;        // metres, summed under the least-cost assignment at the end
   float worst_final_distance = 0;  // metres, the farthest robot's under that assignment
 };
 

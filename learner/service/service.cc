@@ -10,11 +10,11 @@
 #include <set>
 #include <thread>
 
+#include "core/base/parallel.h"
 #include "core/dds/dds.h"
 #include "core/dds/roles_dds.h"
-#include "core/base/parallel.h"
-#include "core/io/snapshot_io.h"
 #include "core/dds/wire_check.h"
+#include "core/io/snapshot_io.h"
 #include "core/report/curves.h"
 #include "learner/trainer.h"
 #include "trainingPubSubTypes.h"
@@ -113,7 +113,8 @@ struct ServiceLearner::Impl {
     if (!fresh && b.sequence > it->second) batches_lost += b.sequence - it->second;
     it->second = b.sequence + 1;
     const auto v = published.find(b.policy_version);
-    if (v == published.end() || agent.q().updates() - v->second > uint64_t(cfg.service.max_policy_lag)) {
+    if (v == published.end() ||
+        agent.q().updates() - v->second > uint64_t(cfg.service.max_policy_lag)) {
       ++batches_stale;
       return;
     }
@@ -144,10 +145,12 @@ struct ServiceLearner::Impl {
     GreedyController greedy(agent.q().q());
     const EvalMetrics m = ddq::Evaluate(cfg.arena, greedy, cfg.train.eval_episodes);
     evals.push_back({episodes, m, WallSeconds()});
-    spdlog::info("learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
-                 episodes, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
-    const bool better = !best || m.achievement_rate > best->achievement_rate ||
-                        (m.achievement_rate == best->achievement_rate && m.mean_reward > best->mean_reward);
+    spdlog::info(
+        "learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
+        episodes, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
+    const bool better =
+        !best || m.achievement_rate > best->achievement_rate ||
+        (m.achievement_rate == best->achievement_rate && m.mean_reward > best->mean_reward);
     if (better) {
       best = m;
       fs::create_directories(out_dir);
@@ -183,7 +186,8 @@ struct ServiceLearner::Impl {
   void Restore(const pb::Checkpoint& c) {
     CheckCheckpointFits(c, kServiceCheckpointFormat, cfg);
     if (c.arena_episodes_size() != 0)
-      throw SnapshotError("checkpoint", "is a synchronous trainer's (ddq train-sync / study), not a learner's");
+      throw SnapshotError("checkpoint",
+                          "is a synchronous trainer's (ddq train-sync / study), not a learner's");
     RestoreAgentState(c, &agent);
     RestoreCurves(c, &history, &evals);
     episodes = c.episodes();
@@ -313,7 +317,8 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
       break;
     }
     bool busy = s.DrainEpisodes();
-    for (int taken = 0; taken < 64 && s.InsertAllowed() && s.experience.TakeBatch(&batch); ++taken) {
+    for (int taken = 0; taken < 64 && s.InsertAllowed() && s.experience.TakeBatch(&batch);
+         ++taken) {
       s.Ingest(batch);
       busy = true;
     }
@@ -358,7 +363,8 @@ void ServiceLearner::WriteResults() {
   WriteRunCurves(s.history, s.evals, s.cfg.train.moving_average, s.out_dir);
   const EvalMetrics* last = s.evals.empty() ? nullptr : &s.evals.back().metrics;
   WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
-  RenderPolicyTrajectory(s.cfg, s.agent.q().q(), std::string("service ") + Name(s.cfg.learner.algorithm),
+  RenderPolicyTrajectory(s.cfg, s.agent.q().q(),
+                         std::string("service ") + Name(s.cfg.learner.algorithm),
                          s.out_dir + "/trajectory.png");
 }
 
