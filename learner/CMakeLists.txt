@@ -7,6 +7,7 @@ add_library(ddq_learner STATIC
   world_model.cc
   dyna_q.cc
   agent_state.cc
+  checkpoint_dir.cc
   trainer.cc)
 target_include_directories(ddq_learner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_learner PUBLIC ddq_acting ddq_roles ddq_sim ddq_io ddq_policy ddq_nn

@@ -1,5 +1,7 @@
 #include "learner/agent_state.h"
 
+#include <stdexcept>
+
 #include "core/io/nn_snapshot.h"
 #include "core/io/snapshot_io.h"
 
@@ -23,27 +25,29 @@ void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) 
 
 }  // namespace
 
+namespace {
+// The pb::EvalMetrics field of each metric, by name (EvalMetricFields()).
+const google::protobuf::FieldDescriptor* ProtoField(const EvalMetricField& f) {
+  const auto* fd = pb::EvalMetrics::descriptor()->FindFieldByName(f.name);
+  if (!fd || fd->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE)
+    throw std::logic_error(std::string("pb::EvalMetrics has no double field ") + f.name);
+  return fd;
+}
+}  // namespace
+
 void EvalToProto(const EvalMetrics& e, pb::EvalMetrics* out) {
   out->set_episodes(e.episodes);
-  out->set_achievement_rate(e.achievement_rate);
-  out->set_agent_collisions(e.agent_collisions);
-  out->set_object_collisions(e.object_collisions);
-  out->set_mean_reward(e.mean_reward);
-  out->set_obstacle_collisions(e.obstacle_collisions);
-  out->set_wall_collisions(e.wall_collisions);
-  out->set_mean_final_distance(e.mean_final_distance);
+  const auto* refl = out->GetReflection();
+  for (const EvalMetricField& f : EvalMetricFields())
+    refl->SetDouble(out, ProtoField(f), e.*f.field);
 }
 
 EvalMetrics EvalFromProto(const pb::EvalMetrics& p) {
   EvalMetrics e;
   e.episodes = int(p.episodes());
-  e.achievement_rate = p.achievement_rate();
-  e.agent_collisions = p.agent_collisions();
-  e.object_collisions = p.object_collisions();
-  e.mean_reward = p.mean_reward();
-  e.obstacle_collisions = p.obstacle_collisions();
-  e.wall_collisions = p.wall_collisions();
-  e.mean_final_distance = p.mean_final_distance();
+  const auto* refl = p.GetReflection();
+  for (const EvalMetricField& f : EvalMetricFields())
+    e.*f.field = refl->GetDouble(p, ProtoField(f));
   return e;
 }
 

@@ -17,7 +17,7 @@ constexpr uint32_t kCheckpointFormat = 1;
 
 SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
     : cfg_(cfg),
-      checkpoint_dir_(std::move(checkpoint_dir)),
+      checkpoints_(std::move(checkpoint_dir), cfg.train.checkpoint_keep),
       agent_(cfg.arena, cfg.learner, cfg.run.seed),
       weights_(
           agent_.q().q(), [this] { return agent_.q().updates(); },
@@ -83,42 +83,17 @@ void SyncTrainer::RestoreCheckpoint(const pb::Checkpoint& c) {
   checkpoint_index_ = episodes_;
 }
 
-void SyncTrainer::SaveCheckpoint() {
-  if (checkpoint_dir_.empty()) return;
-  std::filesystem::create_directories(checkpoint_dir_);
-  WriteEnvelope(CheckpointPath(checkpoint_dir_, episodes_), "checkpoint",
-                MakeCheckpoint().SerializeAsString());
-  PruneCheckpoints(checkpoint_dir_, cfg_.train.checkpoint_keep);
-}
-
-namespace {
-
-// The newest good checkpoint of `dir`, parsed into *c (nullopt when there is none); `log` hears
-// of every newer file that was refused.
-std::optional<std::string> LoadNewestCheckpoint(const std::string& dir,
-                                                const std::function<void(const std::string&)>& log,
-                                                pb::Checkpoint* c) {
-  if (dir.empty() || !std::filesystem::exists(dir)) return std::nullopt;
-  auto loaded = LoadLatestGoodCheckpoint(dir, "checkpoint");
-  if (!loaded) return std::nullopt;
-  for (const std::string& s : loaded->skipped) log("skipped bad checkpoint " + s);
-  if (!c->ParseFromString(loaded->payload))
-    throw SnapshotError(loaded->path, "checkpoint payload does not parse");
-  return loaded->path;
-}
-
-}  // namespace
+void SyncTrainer::SaveCheckpoint() { checkpoints_.Save(MakeCheckpoint(), episodes_); }
 
 void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
   pb::Checkpoint c;
-  if (LoadNewestCheckpoint(
-          checkpoint_dir, [](const std::string&) {}, &c))
+  if (CheckpointDir(checkpoint_dir, 1).LoadNewest([](const std::string&) {}, &c))
     CheckCheckpointFits(c, kCheckpointFormat, cfg);
 }
 
 bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
   pb::Checkpoint c;
-  const auto path = LoadNewestCheckpoint(checkpoint_dir_, log, &c);
+  const auto path = checkpoints_.LoadNewest(log, &c);
   if (!path) return false;
   RestoreCheckpoint(c);
   log("resumed from " + *path + " at episode " + std::to_string(episodes_));

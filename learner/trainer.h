@@ -22,6 +22,7 @@
 #include "core/sim/greedy_controller.h"
 #include "core/sim/vec_arena.h"
 #include "learner/agent_state.h"
+#include "learner/checkpoint_dir.h"
 #include "learner/dyna_q.h"
 
 namespace ddq {
@@ -86,7 +87,7 @@ class SyncTrainer {
   const VecArena& vec() const { return actor_.arenas(); }
 
   DdqConfig cfg_;
-  std::string checkpoint_dir_;
+  CheckpointDir checkpoints_;
   DynaQAgent agent_;
   uint64_t episodes_ = 0, env_steps_ = 0, checkpoint_index_ = 0;
   LiveWeights weights_;

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "core/io/snapshot_io.h"
 #include "core/policy/policy.h"
@@ -144,6 +145,27 @@ TEST(Trainer, EvaluationPointsKeepEveryMetricThroughACheckpoint) {
   EXPECT_DOUBLE_EQ(back.wall_collisions, 0.02);
   EXPECT_DOUBLE_EQ(back.mean_reward, -53.5);
   EXPECT_DOUBLE_EQ(back.mean_final_distance, 0.126);
+}
+
+TEST(Trainer, EveryEvalMetricHasItsSnapshotFieldAndASummary) {
+  // One table (EvalMetricFields) maps every metric; each must have a pb::EvalMetrics double of
+  // its name, distinct members, and a summary that is the mean of its per-episode values.
+  std::set<std::string> names;
+  EpisodeStats a, b;
+  a.achieved = true, a.agent_collisions = 2, a.object_collisions = 1, a.obstacle_collisions = 3;
+  a.wall_collisions = 1, a.total_reward = -40, a.final_distance = 0.5f;
+  b.total_reward = -60, b.final_distance = 1.5f;
+  const EvalMetrics m = Summarise({a, b});
+  for (const EvalMetricField& f : EvalMetricFields()) {
+    EXPECT_TRUE(names.insert(f.name).second) << f.name;
+    const auto* fd = pb::EvalMetrics::descriptor()->FindFieldByName(f.name);
+    ASSERT_NE(fd, nullptr) << f.name << " has no pb::EvalMetrics field";
+    EXPECT_EQ(fd->cpp_type(), google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) << f.name;
+    EXPECT_DOUBLE_EQ(m.*f.field, (f.of_episode(a) + f.of_episode(b)) / 2) << f.name;
+  }
+  EXPECT_EQ(names.size(), 7u);
+  EXPECT_DOUBLE_EQ(m.achievement_rate, 0.5);
+  EXPECT_DOUBLE_EQ(m.mean_reward, -50.0);
 }
 
 TEST(Trainer, ResumeIsBitExact) {

@@ -1,5 +1,6 @@
 // ArenaDef: every number of the formation-change arena (DESIGN §4), with the paper's setup as
-// the defaults. YAML section `arena`; see DescribeArenaDef / `ddq config --doc`.
+// the defaults. YAML section `arena`. Each field's unit, range and meaning are written once, in
+// VisitArenaDef below; `ddq config --doc` prints them.
 #pragma once
 
 #include <string>
@@ -24,70 +25,53 @@ const char* Name(TargetOrder o);
 
 struct ArenaDef {
   // --- field and bodies (paper §2) ---
-  double field_width = 4.0;       // metres (x); the paper's area is 4 m x 3 m
-  double field_height = 3.0;      // metres (y)
-  double wall_thickness = 0.1;    // metres; walls sit outside the field
-  double robot_diameter = 0.08;   // metres; the paper's "robot point" of 80 mm
-  double target_diameter = 0.06;  // metres; drawn only, success uses reach_tolerance
-  double reach_tolerance = 0.08;  // metres; a target is held when a robot centre is this close
-  // Transport boxes (length x width, metres): small, medium, big (paper §2).
+  double field_width = 4.0;
+  double field_height = 3.0;
+  double wall_thickness = 0.1;
+  double robot_diameter = 0.08;
+  double target_diameter = 0.06;
+  double reach_tolerance = 0.08;
   double box_small_length = 0.58, box_small_width = 0.43;
   double box_medium_length = 0.85, box_medium_width = 0.43;
   double box_big_length = 0.87, box_big_width = 0.575;
-  double grasp_standoff = 0.03;    // metres between robot edge and box edge at a grasp point
-  double obstacle_length = 0.30;   // metres, along the gate axis
-  double obstacle_width = 0.15;    // metres
-  double obstacle_gap = 0.90;      // metres of clear gap between the two obstacles (paper §2)
-  double start_noise = 0.015;      // metres; uniform in a disc around each start grasp point
-  double layout_clearance = 0.12;  // metres kept free between static bodies and walls
-  double min_box_distance = 1.2;   // metres between box centres
-  double max_box_distance = 2.2;   // metres between box centres; bounds the travel per episode
+  double grasp_standoff = 0.03;
+  double obstacle_length = 0.30;
+  double obstacle_width = 0.15;
+  double obstacle_gap = 0.90;
+  double start_noise = 0.015;
+  double layout_clearance = 0.12;
+  double min_box_distance = 1.2;
+  double max_box_distance = 2.2;
 
   // --- dynamics (paper §3.1, §5.1) ---
-  int episode_steps = 35;              // decisions per episode (paper §4.2)
-  double decision_dt = 0.4;            // seconds per decision
-  int substeps = 5;                    // Box2D steps per decision; see tunnelling check
-  int velocity_iterations = 8;         // Box2D solver
-  int position_iterations = 3;         // Box2D solver
-  double max_speed = 0.3;              // metres per second; the paper's robots top out near 0.3
-  double acceleration = 0.3;           // metres per second^2 of every non-zero action
-  int action_directions = 8;           // non-zero actions, evenly spaced; action 0 is zero accel
-  int action_magnitudes = 2;           // rings of non-zero actions, at acceleration * k / rings
-  double damping = 0.5;                // 1/second; v <- v (1 - damping dt) + a dt before the clamp
-  double lowpass_time_constant = 0.2;  // seconds; first-order filter on the command (paper Pn)
+  int episode_steps = 35;
+  double decision_dt = 0.4;
+  int substeps = 5;
+  int velocity_iterations = 8;
+  int position_iterations = 3;
+  double max_speed = 0.3;
+  double acceleration = 0.3;
+  int action_directions = 8;
+  int action_magnitudes = 2;
+  double damping = 0.5;
+  double lowpass_time_constant = 0.2;
 
   // --- sensing and observation (paper Fig. 8-10) ---
-  double lidar_range = 1.0;                    // metres; rays report min(distance, range) / range
-  LidarMethod lidar = LidarMethod::kAnalytic;  // exact ray-rectangle, or Box2D ray casts
-  double position_scale = 2.0;                 // metres; positions and offsets are divided by this
-  // Order of G1-3: kAssigned puts the robot's own target under the least-cost assignment
-  // first (then the other two in index order); kIndex keeps the targets' fixed order.
+  double lidar_range = 1.0;
+  LidarMethod lidar = LidarMethod::kAnalytic;
+  double position_scale = 2.0;
   TargetOrder target_order = TargetOrder::kAssigned;
 
   // --- reward (paper §3.1) ---
-  double distance_weight = 1.0;             // reward per metre to the assigned target (negated)
-  double agent_collision_penalty = 1.0;     // per new robot-robot contact, to each robot in it
-  double object_collision_penalty = 1.0;    // per new robot-box contact
-  double obstacle_collision_penalty = 1.0;  // per new robot-obstacle contact (not in the paper)
-  double wall_collision_penalty = 0.0;      // per new robot-wall contact (not in the paper)
-  // Learning signal only (not in the paper): added to a robot's reward for every step it ends
-  // within reach_tolerance of its assigned target. Episode totals (EpisodeStats) stay the
-  // paper's reward, so curves remain comparable with Fig. 13.
+  double distance_weight = 1.0;
+  double agent_collision_penalty = 1.0;
+  double object_collision_penalty = 1.0;
+  double obstacle_collision_penalty = 1.0;
+  double wall_collision_penalty = 0.0;
   double hold_bonus = 1.0;
-  // Learning signal only (not in the paper): the collision penalties are multiplied by this in
-  // the reward the learner sees; episode totals keep the paper's unscaled penalties.
   double penalty_scale = 3.0;
-  // Learning signal only (not in the paper): a robot not holding its target loses
-  // proximity_penalty * (1 - gap / proximity_margin) per step for each other robot whose
-  // edge-to-edge gap is under proximity_margin metres. Unlike a contact, which is a single event,
-  // this ramp tells the learner it is getting close before it touches.
   double proximity_penalty = 3.0;
   double proximity_margin = 0.20;
-  // Learning signal only (not in the paper): the same ramp against the two boxes. A robot loses
-  // box_proximity_penalty * (1 - gap / box_proximity_margin) per step for each box whose
-  // edge-to-edge gap to it is under box_proximity_margin metres (0 = off). Keep the margin under
-  // grasp_standoff, so that a robot standing on its target costs nothing. The default 1 cuts the
-  // learned policy's robot-box contacts by a third (docs/LEARNING.md, "A proximity ramp").
   double box_proximity_penalty = 1.0;
   double box_proximity_margin = 0.02;
 
@@ -95,8 +79,100 @@ struct ArenaDef {
   double SubstepDt() const { return decision_dt / substeps; }
 };
 
+// The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
+// resolved-config dump and `ddq config --doc` all come from here.
+inline void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
+  v.Field("field_width", d.field_width, 1.0, 50.0, "metres (x) of the walled field (paper: 4 x 3)");
+  v.Field("field_height", d.field_height, 1.0, 50.0, "metres (y) of the walled field");
+  v.Field("wall_thickness", d.wall_thickness, 0.01, 1.0, "metres; walls sit outside the field");
+  v.Field("robot_diameter", d.robot_diameter, 0.01, 0.5, "metres; the paper's robot point is 0.08");
+  v.Field("target_diameter", d.target_diameter, 0.0, 0.5,
+          "metres; drawn only (success uses reach_tolerance)");
+  v.Field("reach_tolerance", d.reach_tolerance, 0.005, 0.5,
+          "metres; a target is held when a robot centre is within this distance");
+  // Transport boxes (length x width, metres): small, medium, big (paper §2).
+  v.Field("box_small_length", d.box_small_length, 0.05, 5.0, "metres");
+  v.Field("box_small_width", d.box_small_width, 0.05, 5.0, "metres");
+  v.Field("box_medium_length", d.box_medium_length, 0.05, 5.0, "metres");
+  v.Field("box_medium_width", d.box_medium_width, 0.05, 5.0, "metres");
+  v.Field("box_big_length", d.box_big_length, 0.05, 5.0, "metres");
+  v.Field("box_big_width", d.box_big_width, 0.05, 5.0, "metres");
+  v.Field("grasp_standoff", d.grasp_standoff, 0.0, 0.5,
+          "metres between robot edge and box edge at a grasp point");
+  v.Field("obstacle_length", d.obstacle_length, 0.01, 5.0, "metres, along the gate axis");
+  v.Field("obstacle_width", d.obstacle_width, 0.01, 5.0, "metres");
+  v.Field("obstacle_gap", d.obstacle_gap, 0.1, 5.0, "metres of clear gap between the obstacles");
+  v.Field("start_noise", d.start_noise, 0.0, 0.5,
+          "metres; start = grasp point + uniform disc noise");
+  v.Field("layout_clearance", d.layout_clearance, 0.0, 2.0,
+          "metres kept free between any two static bodies and the walls");
+  v.Field("min_box_distance", d.min_box_distance, 0.0, 50.0, "metres between box centres");
+  v.Field("max_box_distance", d.max_box_distance, 0.1, 50.0,
+          "metres between box centres; bounds the travel per episode");
+  v.Field("episode_steps", d.episode_steps, 1, 100000, "decisions per episode (paper: 35)");
+  v.Field("decision_dt", d.decision_dt, 0.01, 5.0, "seconds per decision");
+  v.Field("substeps", d.substeps, 1, 100,
+          "Box2D steps per decision (enough that robots at top speed cannot pass through each "
+          "other: checked on load)");
+  v.Field("velocity_iterations", d.velocity_iterations, 1, 100, "Box2D velocity iterations");
+  v.Field("position_iterations", d.position_iterations, 1, 100, "Box2D position iterations");
+  v.Field("max_speed", d.max_speed, 0.01, 10.0,
+          "metres/second clamp on the commanded velocity (the paper's robots top out near 0.3)");
+  v.Field("acceleration", d.acceleration, 0.01, 50.0, "metres/second^2 of every non-zero action");
+  v.Field("action_directions", d.action_directions, 1, 64,
+          "non-zero actions, evenly spaced from +x; action 0 is zero acceleration");
+  v.Field("action_magnitudes", d.action_magnitudes, 1, 8,
+          "rings of non-zero actions; ring k (1-based) accelerates at acceleration * k / rings");
+  v.Field("damping", d.damping, 0.0, 100.0,
+          "1/second; v <- v (1 - damping dt) + a dt, then clamp, then low-pass");
+  v.Field("lowpass_time_constant", d.lowpass_time_constant, 0.0, 10.0,
+          "seconds; first-order filter on the velocity command (0 = none)");
+  v.Field("lidar_range", d.lidar_range, 0.05, 50.0, "metres; rays report min(d, range)/range");
+  v.Enum("lidar", d.lidar, {{"analytic", LidarMethod::kAnalytic}, {"box2d", LidarMethod::kBox2d}},
+         "analytic ray-rectangle lidar, or Box2D world ray casts (same values)");
+  v.Field("position_scale", d.position_scale, 0.01, 100.0,
+          "metres; positions and relative offsets in the observation are divided by this");
+  v.Enum("target_order", d.target_order,
+         {{"assigned", TargetOrder::kAssigned}, {"index", TargetOrder::kIndex}},
+         "G1-3 order: own least-cost target first (assigned) or fixed target order (index)");
+  v.Field("distance_weight", d.distance_weight, 0.0, 100.0,
+          "reward per metre of distance to the assigned target (negated)");
+  v.Field("agent_collision_penalty", d.agent_collision_penalty, 0.0, 100.0,
+          "per new robot-robot contact, charged to each robot in it");
+  v.Field("object_collision_penalty", d.object_collision_penalty, 0.0, 100.0,
+          "per new robot-box contact");
+  v.Field("obstacle_collision_penalty", d.obstacle_collision_penalty, 0.0, 100.0,
+          "per new robot-obstacle contact (not in the paper)");
+  v.Field("wall_collision_penalty", d.wall_collision_penalty, 0.0, 100.0,
+          "per new robot-wall contact (not in the paper)");
+  // The learning-signal terms below are not in the paper. Episode totals (EpisodeStats) stay
+  // the paper's reward, so curves remain comparable with Fig. 13.
+  v.Field("hold_bonus", d.hold_bonus, 0.0, 100.0,
+          "learning-signal bonus per step a robot ends within reach_tolerance of its assigned "
+          "target (not in the paper; episode rewards reported stay the paper's)");
+  v.Field("penalty_scale", d.penalty_scale, 0.0, 100.0,
+          "learning-signal multiplier on the collision penalties (not in the paper; episode "
+          "rewards reported use the unscaled penalties)");
+  // Unlike a contact, which is a single event, the proximity ramp tells the learner it is
+  // getting close before it touches. A robot holding its target is exempt.
+  v.Field("proximity_penalty", d.proximity_penalty, 0.0, 100.0,
+          "learning-signal penalty per step and other robot, times (1 - gap / proximity_margin) "
+          "while the edge-to-edge gap is under proximity_margin (not in the paper)");
+  v.Field("proximity_margin", d.proximity_margin, 0.001, 1.0,
+          "metres of edge-to-edge gap between robots below which proximity_penalty applies");
+  // The same ramp against the boxes. The default 1 cuts the learned policy's robot-box contacts
+  // by a third (docs/LEARNING.md, "A proximity ramp"); a margin under grasp_standoff keeps a
+  // robot standing on its target free of it.
+  v.Field("box_proximity_penalty", d.box_proximity_penalty, 0.0, 100.0,
+          "learning-signal penalty per step and box, times (1 - gap / box_proximity_margin) while "
+          "a robot's edge-to-edge gap to the box is under box_proximity_margin (not in the paper; "
+          "0 = off)");
+  v.Field("box_proximity_margin", d.box_proximity_margin, 0.001, 1.0,
+          "metres of edge-to-edge gap between a robot and a box below which box_proximity_penalty "
+          "applies (keep it under grasp_standoff)");
+}
+
 ArenaDef DefaultArenaDef();
-void VisitArenaDef(ArenaDef& def, FieldVisitor& v);
 // Cross-field checks (e.g. the no-tunnelling bound); throws ConfigError naming the key.
 void ValidateArenaDef(const ArenaDef& def);
 

@@ -4,13 +4,6 @@
 
 namespace ddq {
 
-void VisitRunDef(RunDef& d, FieldVisitor& v) {
-  v.Field("seed", d.seed, "base seed; arena i's episode e uses MixSeed(seed, i, e)");
-  v.Field("arenas", d.arenas, 1, 4096, "arenas stepped side by side in one process");
-  v.Field("threads", d.threads, 1, 256,
-          "worker threads for the arenas (results do not depend on it)");
-}
-
 ConfigSchema MakeSchema(DdqConfig& cfg) {
   ConfigSchema schema;
   schema.Add({"run", [&cfg](FieldVisitor& v) { VisitRunDef(cfg.run, v); }, nullptr});

@@ -20,11 +20,19 @@
 namespace ddq {
 
 struct RunDef {
-  uint64_t seed = 1;  // base seed; arena i's episode e uses MixSeed(seed, i, e)
-  int arenas = 8;     // arenas stepped side by side in one process
-  int threads = 1;    // worker threads for the arenas (results do not depend on it)
+  uint64_t seed = 1;
+  int arenas = 8;
+  int threads = 1;
 };
-void VisitRunDef(RunDef& def, FieldVisitor& v);
+
+// The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
+// resolved-config dump and `ddq config --doc` all come from here.
+inline void VisitRunDef(RunDef& d, FieldVisitor& v) {
+  v.Field("seed", d.seed, "base seed; arena i's episode e uses MixSeed(seed, i, e)");
+  v.Field("arenas", d.arenas, 1, 4096, "arenas stepped side by side in one process");
+  v.Field("threads", d.threads, 1, 256,
+          "worker threads for the arenas (results do not depend on it)");
+}
 
 struct DdqConfig {
   RunDef run;

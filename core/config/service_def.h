@@ -16,20 +16,33 @@ const char* Name(DdsProfile p);
 const char* Name(EpsilonSchedule e);
 
 struct DdsDef {
-  // Training traffic stays off the robots' ROS 2 domain (0) by default.
   int domain = 42;
+  DdsProfile profile = DdsProfile::kLocal;
+  std::string discovery_server = "127.0.0.1:11811";
+  int discovery_server_id = 0;
+  std::string interfaces = "127.0.0.1";
+  bool shared_memory = true;
+};
+
+// The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
+// resolved-config dump and `ddq config --doc` all come from here.
+inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
+  // Training traffic stays off the robots' ROS 2 domain (0) by default.
+  v.Field("domain", d.domain, 0, 231, "DDS domain of the training topics (not ROS 2's 0)");
   // "local": shared memory + UDP on 127.0.0.1 only, peers found on loopback, nothing leaves
   // the machine. "cluster": discovery through a Fast DDS discovery server (`fastdds
   // discovery`) at `discovery_server`, UDP on `interfaces`.
-  DdsProfile profile = DdsProfile::kLocal;
-  std::string discovery_server = "127.0.0.1:11811";  // host:port of the discovery server
-  int discovery_server_id = 0;                       // the server's `fastdds discovery -i`
+  v.Enum("profile", d.profile, {{"local", DdsProfile::kLocal}, {"cluster", DdsProfile::kCluster}},
+         "local: shared memory + loopback only; cluster: discovery server at discovery_server");
+  v.Field("discovery_server", d.discovery_server, {}, "host:port of `fastdds discovery` (cluster)");
+  v.Field("discovery_server_id", d.discovery_server_id, 0, 255,
+          "the discovery server's id (`fastdds discovery -i`)");
   // Interface allow-list (comma-separated IPv4 addresses) for UDP in "cluster" (127.0.0.1 is
   // always added); "local" uses 127.0.0.1 only, whatever this says.
-  std::string interfaces = "127.0.0.1";
-  bool shared_memory = true;  // add the shared-memory transport (same-host peers)
-};
-void VisitDdsDef(DdsDef& def, FieldVisitor& v);
+  v.Field("interfaces", d.interfaces, {},
+          "comma-separated IPv4 allow-list for UDP (cluster; local uses 127.0.0.1)");
+  v.Field("shared_memory", d.shared_memory, "also use the shared-memory transport");
+}
 void ValidateDdsDef(const DdsDef& def);
 // "a.b.c.d,e.f.g.h" -> {"a.b.c.d", "e.f.g.h"}; throws ConfigError naming dds.interfaces.
 std::vector<std::string> ParseInterfaces(const std::string& list);
@@ -38,29 +51,59 @@ std::pair<std::string, int> ParseHostPort(const std::string& s);
 
 struct ServiceDef {
   // --- actors ---
-  int actors = 0;       // actors `ddq train` starts (0 = one per core)
-  int batch_steps = 4;  // decision steps of all arenas per transition batch
-  // kLinear: the learner's schedule, sharpened per actor as eps^(1 + alpha*i/(N-1));
-  // kApex: base^(1 + alpha*i/(N-1)).
+  int actors = 0;
+  int batch_steps = 4;
   EpsilonSchedule epsilon = EpsilonSchedule::kLinear;
-  double epsilon_base = 0.4;           // Ape-X's base rate (apex mode)
-  double epsilon_alpha = 1.0;          // spread exponent alpha (Ape-X used 7 with 360 actors)
-  double weights_wait_seconds = 10.0;  // an actor waits this long for its first weights
+  double epsilon_base = 0.4;
+  double epsilon_alpha = 1.0;
+  double weights_wait_seconds = 10.0;
   // --- learner ---
-  double samples_per_insert = 0;   // Q samples per inserted transition (0 = the synchronous
-                                   // trainer's: updates_per_step * batch / (3 * run.arenas))
-  int insert_slack = 1024;         // transitions inserts may run ahead of that ratio
-  int max_policy_lag = 2000;       // batches acted on weights older than this (updates) are dropped
-  int publish_interval = 25;       // Learn calls (1 direct + K planning Q updates each) between
-                                   // weight publications
-  int history_depth = 8;           // transition batches buffered per writer/reader (flow control)
-  double checkpoint_seconds = 60;  // wall seconds between learner checkpoints (0 = only at exit)
-  double status_seconds = 0.25;    // seconds between learner status samples
-  double learner_probe_seconds = 1.0;  // a starting learner listens this long for another
-                                       // learner's status on its domain, and refuses to start
-                                       // if it hears one (0 = do not check)
-  double idle_exit_seconds = 0;        // a learner with no data for this long exits (0 = never)
+  double samples_per_insert = 0;
+  int insert_slack = 1024;
+  int max_policy_lag = 2000;
+  int publish_interval = 25;
+  int history_depth = 8;
+  double checkpoint_seconds = 60;
+  double status_seconds = 0.25;
+  double learner_probe_seconds = 1.0;
+  double idle_exit_seconds = 0;
 };
-void VisitServiceDef(ServiceDef& def, FieldVisitor& v);
+
+// The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
+// resolved-config dump and `ddq config --doc` all come from here.
+inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
+  v.Field("actors", d.actors, 0, 1024, "actor processes `ddq train` starts (0 = one per core)");
+  v.Field("batch_steps", d.batch_steps, 1, 1000,
+          "decision steps of all an actor's arenas per transition batch");
+  v.Enum("epsilon", d.epsilon,
+         {{"linear", EpsilonSchedule::kLinear}, {"apex", EpsilonSchedule::kApex}},
+         "per-actor exploration: linear = the learner's schedule to the power 1+alpha*i/(N-1); "
+         "apex = epsilon_base to that power");
+  v.Field("epsilon_base", d.epsilon_base, 0.0, 1.0, "Ape-X base exploration rate (apex mode)");
+  v.Field("epsilon_alpha", d.epsilon_alpha, 0.0, 100.0,
+          "per-actor exponent spread alpha (Ape-X used 7 with 360 actors)");
+  v.Field("weights_wait_seconds", d.weights_wait_seconds, 0.0, 86400.0,
+          "seconds an actor waits for its first weights before giving up");
+  v.Field("samples_per_insert", d.samples_per_insert, 0.0, 1e6,
+          "Q samples per inserted transition (0 = the synchronous trainer's: updates_per_step * "
+          "batch_size / (3 * run.arenas))");
+  v.Field("insert_slack", d.insert_slack, 0, 100000000,
+          "transitions inserts may run ahead of the samples-per-insert ratio");
+  v.Field("max_policy_lag", d.max_policy_lag, 1, 2000000000,
+          "batches acted on weights older than this many updates are dropped");
+  v.Field("publish_interval", d.publish_interval, 1, 100000000,
+          "learner Learn calls (1 direct + K planning Q updates each) between weight publications");
+  v.Field("history_depth", d.history_depth, 1, 100000,
+          "transition batches buffered per writer and reader (flow control)");
+  v.Field("checkpoint_seconds", d.checkpoint_seconds, 0.0, 1e7,
+          "wall seconds between learner checkpoints (0 = only at exit)");
+  v.Field("status_seconds", d.status_seconds, 0.01, 3600.0,
+          "seconds between learner status samples");
+  v.Field("learner_probe_seconds", d.learner_probe_seconds, 0.0, 60.0,
+          "a starting learner listens this long for another learner on its DDS domain and refuses "
+          "to start if it hears one (0 = do not check)");
+  v.Field("idle_exit_seconds", d.idle_exit_seconds, 0.0, 1e7,
+          "a learner that receives nothing for this long exits (0 = never)");
+}
 
 }  // namespace ddq

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,9 @@
 #include "core/dds/wire_check.h"
 #include "core/io/snapshot_io.h"
 #include "core/report/curves.h"
+#include "learner/checkpoint_dir.h"
+#include "learner/service/evaluator.h"
+#include "learner/service/flow_control.h"
 #include "learner/trainer.h"
 #include "trainingPubSubTypes.h"
 
@@ -49,26 +53,10 @@ struct ServiceLearner::Impl {
         participant(c.dds, "ddq-learner"),
         experience(participant, c.arena.NumActions(), c.service.history_depth),
         weights_out(participant),
-        status_out(participant, dds::kStatusTopic, dds::Channel::kStatus) {
-    const LearnerDef& l = c.learner;
-    unit = double(std::max(1, l.updates_per_step) * l.batch_size);
-    spi = c.service.samples_per_insert > 0
-              ? c.service.samples_per_insert
-              : double(l.updates_per_step * l.batch_size) / double(kNumRobots * c.run.arenas);
-    if (spi <= 0) spi = unit / double(kNumRobots * c.run.arenas);
-  }
-
-  // --- flow control ---
-  // Transitions that count towards the samples-per-insert budget (learning starts later).
-  double Counted() const { return double(inserted) - double(cfg.learner.learning_starts); }
-  bool LearnAllowed() const {
-    return agent.replay().size() >= cfg.learner.learning_starts &&
-           double(learn_calls) * unit < spi * Counted();
-  }
-  bool InsertAllowed() const {
-    if (agent.replay().size() < cfg.learner.learning_starts) return true;
-    return Counted() - double(learn_calls) * unit / spi <= double(cfg.service.insert_slack);
-  }
+        status_out(participant, dds::kStatusTopic, dds::Channel::kStatus),
+        flow(c),
+        evaluator(c, out_dir),
+        checkpoints(out_dir + "/checkpoints", c.train.checkpoint_keep) {}
 
   // Two learners on one domain take each other's actors: each drops the other's batches as
   // stale, and an actor holding the newer learner's weights ignores the older one's, so a job
@@ -123,7 +111,7 @@ struct ServiceLearner::Impl {
     ++lag_count;
     lag_max = std::max(lag_max, lag);
     RememberBatch(b, &agent);
-    inserted += b.count();
+    flow.Inserted(b.count());
   }
 
   bool DrainEpisodes() {
@@ -142,45 +130,30 @@ struct ServiceLearner::Impl {
   }
 
   void RunEval() {
-    GreedyController greedy(agent.q().q());
-    const EvalMetrics m = ddq::Evaluate(cfg.arena, greedy, cfg.train.eval_episodes);
-    evals.push_back({episodes, m, WallSeconds()});
-    spdlog::info(
-        "learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
-        episodes, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
-    const bool better =
-        !best || m.achievement_rate > best->achievement_rate ||
-        (m.achievement_rate == best->achievement_rate && m.mean_reward > best->mean_reward);
-    if (better) {
-      best = m;
-      fs::create_directories(out_dir);
-      WriteSnapshot(out_dir + "/best.ddq", MakeSnapshot(&m));
-    }
+    evaluator.Run(agent.q().q(), episodes, WallSeconds(),
+                  [this](const EvalMetrics* m) { return MakeSnapshot(m); });
   }
 
   double WallSeconds() const { return wall_before + Seconds(segment_start, Clock::now()); }
 
   pb::Snapshot MakeSnapshot(const EvalMetrics* eval) const {
-    return AgentSnapshot(agent, cfg, version, inserted / kNumRobots, episodes, eval);
+    return AgentSnapshot(agent, cfg, version, flow.inserted() / kNumRobots, episodes, eval);
   }
 
   void SaveCheckpoint() {
     pb::Checkpoint c;
     c.set_format_version(kServiceCheckpointFormat);
+    const auto& evals = evaluator.points();
     *c.mutable_snapshot() = MakeSnapshot(evals.empty() ? nullptr : &evals.back().metrics);
     SaveAgentState(agent, cfg.train.checkpoint_replay, &c);
-    c.set_env_steps(inserted / kNumRobots);
+    c.set_env_steps(flow.inserted() / kNumRobots);
     c.set_episodes(episodes);
     SaveCurves(history, evals, &c);
     c.set_wall_seconds(WallSeconds());
-    c.set_learn_calls(learn_calls);
+    c.set_learn_calls(flow.learn_calls());
     c.set_policy_version(version);
-    c.set_transitions_inserted(inserted);
-    const std::string dir = out_dir + "/checkpoints";
-    fs::create_directories(dir);
-    ++checkpoints_written;
-    WriteEnvelope(CheckpointPath(dir, episodes), "checkpoint", c.SerializeAsString());
-    PruneCheckpoints(dir, cfg.train.checkpoint_keep);
+    c.set_transitions_inserted(flow.inserted());
+    checkpoints.Save(c, episodes);
   }
 
   void Restore(const pb::Checkpoint& c) {
@@ -189,14 +162,12 @@ struct ServiceLearner::Impl {
       throw SnapshotError("checkpoint",
                           "is a synchronous trainer's (ddq train-sync / study), not a learner's");
     RestoreAgentState(c, &agent);
-    RestoreCurves(c, &history, &evals);
+    RestoreCurves(c, &history, &evaluator.points());
+    evaluator.Restored();
     episodes = c.episodes();
     wall_before = c.wall_seconds();
-    learn_calls = c.learn_calls();
+    flow.Restore(c.transitions_inserted(), c.learn_calls());
     version = c.policy_version();
-    inserted = c.transitions_inserted();
-    for (const EvalPoint& e : evals)
-      if (!best || e.metrics.achievement_rate > best->achievement_rate) best = e.metrics;
   }
 
   wire::LearnerStatus MakeStatus(wire::LearnerState state) {
@@ -208,7 +179,7 @@ struct ServiceLearner::Impl {
     s.policy_version(version);
     s.episodes(episodes);
     s.episode_budget(uint64_t(cfg.train.episodes));
-    s.transitions_inserted(inserted);
+    s.transitions_inserted(flow.inserted());
     s.batches_received(experience.batches_received());
     s.batches_invalid(experience.batches_invalid());
     s.batches_stale(batches_stale);
@@ -216,9 +187,9 @@ struct ServiceLearner::Impl {
     s.q_updates(agent.q().updates());
     s.planning_updates(agent.planning_updates());
     s.model_updates(agent.model() ? agent.model()->updates() : 0);
-    s.inserts_per_second(double(inserted - last_status_inserted) / dt);
+    s.inserts_per_second(double(flow.inserted() - last_status_inserted) / dt);
     s.updates_per_second(double(agent.q().updates() - last_status_updates) / dt);
-    s.samples_per_insert(Counted() > 0 ? double(learn_calls) * unit / Counted() : 0.0);
+    s.samples_per_insert(flow.achieved_samples_per_insert());
     s.policy_lag_mean(lag_count ? lag_sum / double(lag_count) : 0.0);
     s.policy_lag_max(lag_max);
     s.q_loss(agent.stats().q_loss);
@@ -227,8 +198,8 @@ struct ServiceLearner::Impl {
     RecentAverages(history, cfg.train.moving_average, &mr, &ar);
     s.mean_reward(mr);
     s.achievement_rate(ar);
-    if (!evals.empty()) {
-      const EvalPoint& e = evals.back();
+    if (!evaluator.points().empty()) {
+      const EvalPoint& e = evaluator.points().back();
       s.eval_episode(e.episode);
       s.eval_achievement_rate(float(e.metrics.achievement_rate));
       s.eval_agent_collisions(float(e.metrics.agent_collisions));
@@ -241,7 +212,7 @@ struct ServiceLearner::Impl {
     s.learn_calls(agent.learn_calls());
     s.thread_cpu_seconds(ThisThreadCpuSeconds());
     last_status_time = now;
-    last_status_inserted = inserted;
+    last_status_inserted = flow.inserted();
     last_status_updates = agent.q().updates();
     return s;
   }
@@ -254,17 +225,18 @@ struct ServiceLearner::Impl {
   DdsWeightPublisher weights_out;
   dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> status_out;
 
-  double unit = 64, spi = 1;
-  uint64_t learn_calls = 0, version = 0, inserted = 0, episodes = 0;
-  uint64_t batches_stale = 0, batches_lost = 0, checkpoints_written = 0;
+  FlowControl flow;
+  Evaluator evaluator;
+  CheckpointDir checkpoints;
+  std::atomic<bool> stop_requested{false};
+  uint64_t version = 0, episodes = 0;
+  uint64_t batches_stale = 0, batches_lost = 0;
   double lag_sum = 0;
   uint64_t lag_count = 0, lag_max = 0;
   std::map<uint64_t, uint64_t> published;  // version -> Q updates behind it
   std::map<uint32_t, uint64_t> next_sequence;
   std::set<uint32_t> actors;
   std::vector<EpisodeRecord> history;
-  std::vector<EvalPoint> evals;
-  std::optional<EvalMetrics> best;
   bool finished = false;
   double wall_before = 0;
   Clock::time_point segment_start = Clock::now(), last_status_time = Clock::now();
@@ -278,19 +250,16 @@ ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir)
 ServiceLearner::~ServiceLearner() = default;
 
 bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) {
-  const std::string dir = impl_->out_dir + "/checkpoints";
-  if (!fs::exists(dir)) return false;
-  auto loaded = LoadLatestGoodCheckpoint(dir, "checkpoint");
-  if (!loaded) return false;
-  for (const std::string& s : loaded->skipped) log("skipped bad checkpoint " + s);
   pb::Checkpoint c;
-  if (!c.ParseFromString(loaded->payload))
-    throw SnapshotError(loaded->path, "checkpoint payload does not parse");
+  const auto path = impl_->checkpoints.LoadNewest(log, &c);
+  if (!path) return false;
   impl_->Restore(c);
-  log("resumed from " + loaded->path + " at episode " + std::to_string(impl_->episodes) + ", " +
+  log("resumed from " + *path + " at episode " + std::to_string(impl_->episodes) + ", " +
       std::to_string(impl_->agent.q().updates()) + " Q updates");
   return true;
 }
+
+void ServiceLearner::Stop() { impl_->stop_requested = true; }
 
 void ServiceLearner::Run(const std::atomic<bool>* stop,
                          const std::function<void(const wire::LearnerStatus&)>& status) {
@@ -298,7 +267,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   const ServiceDef& sv = s.cfg.service;
   s.segment_start = Clock::now();
   s.last_status_time = s.segment_start;
-  s.last_status_inserted = s.inserted;
+  s.last_status_inserted = s.flow.inserted();
   s.last_status_updates = s.agent.q().updates();
   s.RefuseIfAnotherLearner();
   fs::create_directories(s.out_dir);
@@ -311,21 +280,23 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
     if (status) status(s.last_status);
   };
   ExperienceBatch batch;
-  while (!(stop && stop->load())) {
+  const auto stopping = [&] { return (stop && stop->load()) || s.stop_requested.load(); };
+  while (!stopping()) {
     if (s.episodes >= uint64_t(s.cfg.train.episodes)) {
       s.finished = true;
       break;
     }
     bool busy = s.DrainEpisodes();
-    for (int taken = 0; taken < 64 && s.InsertAllowed() && s.experience.TakeBatch(&batch);
+    for (int taken = 0; taken < 64 && s.flow.InsertAllowed(s.agent.replay().size()) &&
+                        s.experience.TakeBatch(&batch);
          ++taken) {
       s.Ingest(batch);
       busy = true;
     }
-    if (s.LearnAllowed()) {
+    if (s.flow.LearnAllowed(s.agent.replay().size())) {
       s.agent.LearnAfter(uint64_t(s.episodes));
-      ++s.learn_calls;
-      if (s.learn_calls % uint64_t(sv.publish_interval) == 0) s.Publish();
+      s.flow.Learned();
+      if (s.flow.learn_calls() % uint64_t(sv.publish_interval) == 0) s.Publish();
       busy = true;
     }
     const auto now = Clock::now();
@@ -348,7 +319,8 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
       s.SaveCheckpoint();
     }
   }
-  if (s.finished && (s.evals.empty() || s.evals.back().episode != s.episodes)) s.RunEval();
+  const auto& evals = s.evaluator.points();
+  if (s.finished && (evals.empty() || evals.back().episode != s.episodes)) s.RunEval();
   s.Publish();
   s.SaveCheckpoint();
   // Say how it ended a few times, so every actor hears it before this participant goes.
@@ -360,8 +332,9 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
 
 void ServiceLearner::WriteResults() {
   Impl& s = *impl_;
-  WriteRunCurves(s.history, s.evals, s.cfg.train.moving_average, s.out_dir);
-  const EvalMetrics* last = s.evals.empty() ? nullptr : &s.evals.back().metrics;
+  const auto& evals = s.evaluator.points();
+  WriteRunCurves(s.history, evals, s.cfg.train.moving_average, s.out_dir);
+  const EvalMetrics* last = evals.empty() ? nullptr : &evals.back().metrics;
   WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
   RenderPolicyTrajectory(s.cfg, s.agent.q().q(),
                          std::string("service ") + Name(s.cfg.learner.algorithm),
@@ -370,11 +343,10 @@ void ServiceLearner::WriteResults() {
 
 bool ServiceLearner::finished() const { return impl_->finished; }
 const std::vector<EpisodeRecord>& ServiceLearner::history() const { return impl_->history; }
-const std::vector<EvalPoint>& ServiceLearner::evals() const { return impl_->evals; }
+const std::vector<EvalPoint>& ServiceLearner::evals() const { return impl_->evaluator.points(); }
 const wire::LearnerStatus& ServiceLearner::last_status() const { return impl_->last_status; }
 EvalMetrics ServiceLearner::Evaluate(int episodes) const {
-  GreedyController greedy(impl_->agent.q().q());
-  return ddq::Evaluate(impl_->cfg.arena, greedy, episodes);
+  return impl_->evaluator.Measure(impl_->agent.q().q(), episodes);
 }
 
 }  // namespace ddq

@@ -1,15 +1,14 @@
-// The distributed learner (DESIGN §2, §6): ingests actors' transitions from ddq/transitions
+// The distributed learner's node (DESIGN §2, §6): ingests actors' transitions from ddq/transitions
 // into the replay, trains with the learning core (DynaQAgent: DQN or Deep Dyna-Q with
 // planning; no second copy of the algorithms), publishes Q weights on ddq/weights, counts the
 // actors' episodes from ddq/episodes, evaluates, checkpoints and reports on
 // ddq/learner_status.
 //
-// Flow control: a Learn call (one direct update of batch_size, the model update, K planning
-// updates) is allowed once per `batch_size * updates_per_step / samples_per_insert` inserted
-// transitions. Transitions are taken off the wire only while inserts are at most
-// `insert_slack` ahead of that ratio; otherwise they wait in the reliable KEEP_ALL buffers,
-// which fill and hold the actors' writes back (backpressure). Batches acted on weights more
-// than `max_policy_lag` updates old are dropped and counted.
+// It owns its participant and endpoints (the DDS role implementations of core/dds/roles_dds.h
+// and the status writer) and calls the pieces that are not transport: FlowControl
+// (flow_control.h: samples per insert and backpressure), Evaluator (evaluator.h: eval points and
+// best.ddq) and CheckpointDir (learner/checkpoint_dir.h). Batches acted on weights more than
+// `max_policy_lag` updates old are dropped and counted.
 #pragma once
 
 #include <atomic>
@@ -38,6 +37,8 @@ class ServiceLearner {
   // checkpoint periodically and at the end. `status` hears every status sample published.
   void Run(const std::atomic<bool>* stop,
            const std::function<void(const wire::LearnerStatus&)>& status = {});
+  // Ends Run at its next turn, from another thread (as a set `stop` flag does).
+  void Stop();
   // curve.csv, eval.csv, final.ddq, trajectory.png into out_dir (and best.ddq, written as
   // evaluations come in).
   void WriteResults();

@@ -1,0 +1,46 @@
+#include "learner/service/evaluator.h"
+
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+
+#include "core/io/snapshot_io.h"
+#include "core/sim/greedy_controller.h"
+
+namespace ddq {
+
+bool BetterEval(const EvalMetrics& a, const EvalMetrics& b) {
+  return a.achievement_rate > b.achievement_rate ||
+         (a.achievement_rate == b.achievement_rate && a.mean_reward > b.mean_reward);
+}
+
+Evaluator::Evaluator(const DdqConfig& cfg, std::string out_dir)
+    : cfg_(cfg), out_dir_(std::move(out_dir)) {}
+
+EvalMetrics Evaluator::Measure(const nn::Mlp& q, int episodes) const {
+  GreedyController greedy(q);
+  return ddq::Evaluate(cfg_.arena, greedy, episodes);
+}
+
+const EvalPoint& Evaluator::Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,
+                                const std::function<pb::Snapshot(const EvalMetrics*)>& snapshot) {
+  const EvalMetrics m = Measure(q, cfg_.train.eval_episodes);
+  points_.push_back({episode, m, wall_seconds});
+  spdlog::info(
+      "learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
+      episode, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
+  if (!best_ || BetterEval(m, *best_)) {
+    best_ = m;
+    std::filesystem::create_directories(out_dir_);
+    WriteSnapshot(out_dir_ + "/best.ddq", snapshot(&m));
+  }
+  return points_.back();
+}
+
+void Evaluator::Restored() {
+  best_.reset();
+  for (const EvalPoint& e : points_)
+    if (!best_ || BetterEval(e.metrics, *best_)) best_ = e.metrics;
+}
+
+}  // namespace ddq

@@ -1,0 +1,45 @@
+// The service learner's evaluations: the greedy policy on the fixed evaluation layouts at each
+// eval point, the list of points, and best.ddq rewritten whenever one beats every earlier one
+// (higher achievement, then higher mean reward).
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/config/run_config.h"
+#include "core/nn/nn.h"
+#include "core/sim/evaluate.h"
+#include "snapshot.pb.h"
+
+namespace ddq {
+
+// True when `a` is a better policy than `b` by the rule above.
+bool BetterEval(const EvalMetrics& a, const EvalMetrics& b);
+
+class Evaluator {
+ public:
+  // best.ddq goes to out_dir.
+  Evaluator(const DdqConfig& cfg, std::string out_dir);
+
+  // Evaluates `q` (cfg.train.eval_episodes episodes) at `episode`; when it is the best so far,
+  // writes out_dir/best.ddq from `snapshot(&metrics)`.
+  const EvalPoint& Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,
+                       const std::function<pb::Snapshot(const EvalMetrics*)>& snapshot);
+  // The metrics alone (no point recorded, nothing written).
+  EvalMetrics Measure(const nn::Mlp& q, int episodes) const;
+
+  const std::vector<EvalPoint>& points() const { return points_; }
+  std::vector<EvalPoint>& points() { return points_; }
+  // After a resume: the best is recomputed from the restored points.
+  void Restored();
+
+ private:
+  DdqConfig cfg_;
+  std::string out_dir_;
+  std::vector<EvalPoint> points_;
+  std::optional<EvalMetrics> best_;
+};
+
+}  // namespace ddq
