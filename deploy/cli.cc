@@ -14,14 +14,9 @@ void AddConfigOptions(CLI::App* app, ConfigOptions* o) {
 DdqConfig Load(const ConfigOptions& o) { return LoadConfig(o.config_file, o.sets); }
 
 nlohmann::json ToJson(const EvalMetrics& m) {
-  return {{"episodes", m.episodes},
-          {"achievement_rate", m.achievement_rate},
-          {"agent_collisions", m.agent_collisions},
-          {"object_collisions", m.object_collisions},
-          {"obstacle_collisions", m.obstacle_collisions},
-          {"wall_collisions", m.wall_collisions},
-          {"mean_reward", m.mean_reward},
-          {"mean_final_distance", m.mean_final_distance}};
+  nlohmann::json j = {{"episodes", m.episodes}};
+  for (const EvalMetricField& f : EvalMetricFields()) j[f.name] = m.*f.field;
+  return j;
 }
 
 void PrintMetrics(const nlohmann::json& j, bool json) {

@@ -1,271 +1,35 @@
-// ddq bench arena: decision steps per second per core, against a raw Box2D loop of the same
-// scene measured in the same run (docs/BENCHMARKS.md).
-#include <box2d/box2d.h>
-#include <spdlog/spdlog.h>
-
-#include <chrono>
+// ddq bench arena | learner: the single-core figures (docs/BENCHMARKS.md); the measurements are
+// in deploy/bench/.
 #include <memory>
 
-#include "core/base/rng.h"
-#include "core/nn/gemm.h"
-#include "core/sim/vec_arena.h"
+#include "deploy/bench/arena_bench.h"
+#include "deploy/bench/learner_bench.h"
 #include "deploy/cli.h"
-#include "learner/dyna_q.h"
 
 namespace ddq::cli {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-// The floor: the same bodies, substeps and 48 Box2D ray casts per decision, and nothing else
-// (no observation, reward, contact bookkeeping or resets).
-class RawScene {
- public:
-  RawScene(const ArenaDef& d, const Layout& l) : def_(d), world_(b2Vec2(0, 0)) {
-    world_.SetAllowSleeping(false);
-    const float W = float(d.field_width), H = float(d.field_height), t = float(d.wall_thickness);
-    b2BodyDef wd;
-    b2Body* walls = world_.CreateBody(&wd);
-    const b2Vec2 c[4] = {{W / 2, -t / 2}, {W / 2, H + t / 2}, {-t / 2, H / 2}, {W + t / 2, H / 2}};
-    const b2Vec2 h[4] = {
-        {W / 2 + t, t / 2}, {W / 2 + t, t / 2}, {t / 2, H / 2 + t}, {t / 2, H / 2 + t}};
-    for (int k = 0; k < 4; ++k) {
-      b2PolygonShape s;
-      s.SetAsBox(h[k].x, h[k].y, c[k], 0);
-      walls->CreateFixture(&s, 0);
-    }
-    for (const Obb& r : StaticRects(l)) {
-      b2BodyDef bd;
-      bd.position.Set(r.center.x, r.center.y);
-      bd.angle = r.angle;
-      b2PolygonShape s;
-      s.SetAsBox(r.half.x, r.half.y);
-      world_.CreateBody(&bd)->CreateFixture(&s, 0);
-    }
-    for (int i = 0; i < kNumRobots; ++i) {
-      b2BodyDef bd;
-      bd.type = b2_dynamicBody;
-      bd.fixedRotation = true;
-      bd.position.Set(l.starts[i].x, l.starts[i].y);
-      robots_[i] = world_.CreateBody(&bd);
-      b2CircleShape s;
-      s.m_radius = float(d.robot_diameter) / 2;
-      robots_[i]->CreateFixture(&s, 1.0f);
-    }
-  }
-  float Decide(const int* actions) {
-    for (int s = 0; s < def_.substeps; ++s) {
-      for (int i = 0; i < kNumRobots; ++i) {
-        const Vec2 a = ActionAcceleration(def_, actions[i]);
-        robots_[i]->SetLinearVelocity(b2Vec2(0.3f * a.x, 0.3f * a.y));
-      }
-      world_.Step(float(def_.SubstepDt()), def_.velocity_iterations, def_.position_iterations);
-    }
-    float sum = 0;
-    for (int i = 0; i < kNumRobots; ++i) {
-      const b2Vec2 p = robots_[i]->GetPosition();
-      for (int k = 0; k < kNumLidarRays; ++k) {
-        const float th = 6.2831853f * k / kNumLidarRays;
-        Hit hit;
-        world_.RayCast(&hit, p, p + float(def_.lidar_range) * b2Vec2(std::cos(th), std::sin(th)));
-        sum += hit.fraction;
-      }
-    }
-    return sum;
-  }
-
- private:
-  struct Hit : b2RayCastCallback {
-    float fraction = 1;
-    float ReportFixture(b2Fixture* f, const b2Vec2&, const b2Vec2&, float fr) override {
-      if (f->GetBody()->GetType() == b2_dynamicBody) return -1;
-      fraction = fr;
-      return fr;
-    }
-  };
-  ArenaDef def_;
-  b2World world_;
-  b2Body* robots_[kNumRobots];
-};
-
-std::vector<int> RandomActions(const ArenaDef& d, size_t n, uint64_t seed) {
-  Rng rng(seed);
-  std::vector<int> a(n);
-  for (auto& x : a) x = int(rng.Below(d.NumActions()));
-  return a;
-}
-
-// Decision steps per second of a VecArena with `m` arenas on one thread.
-double ArenaRate(const ArenaDef& d, int m, int rounds, uint64_t seed) {
-  VecArena vec(d, m, seed, 1);
-  const auto actions = RandomActions(d, size_t(m) * kNumRobots * 64, seed);
-  VecStep out;
-  const auto t0 = Clock::now();
-  for (int r = 0; r < rounds; ++r) vec.Step(&actions[size_t(r % 64) * m * kNumRobots], &out);
-  const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
-  return double(rounds) * m / secs;
-}
-
-double RawRate(const ArenaDef& d, int m, int rounds, uint64_t seed) {
-  std::vector<std::unique_ptr<RawScene>> scenes;
-  std::vector<uint64_t> episode(m, 0);
-  for (int i = 0; i < m; ++i)
-    scenes.push_back(std::make_unique<RawScene>(d, GenerateLayout(d, MixSeed(seed, i, 0))));
-  const auto actions = RandomActions(d, size_t(m) * kNumRobots * 64, seed);
-  volatile float sink = 0;
-  const auto t0 = Clock::now();
-  for (int r = 0; r < rounds; ++r)
-    for (int i = 0; i < m; ++i)
-      sink = sink + scenes[i]->Decide(&actions[(size_t(r % 64) * m + i) * kNumRobots]);
-  const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
-  return double(rounds) * m / secs;
-}
-
-// Nanoseconds for one decision's worth of lidar (3 robots x 16 rays) by each method.
-std::pair<double, double> LidarCost(const ArenaDef& d, int reps) {
-  Arena arena(d);
-  arena.Reset(MixSeed(7, 7, 7));
-  float out[kNumLidarRays];
-  float sink = 0;
-  auto time = [&](bool box2d) {
-    const auto t0 = Clock::now();
-    for (int r = 0; r < reps; ++r)
-      for (int i = 0; i < kNumRobots; ++i) {
-        box2d ? arena.LidarBox2d(arena.position(i), out)
-              : arena.LidarAnalytic(arena.position(i), out);
-        sink += out[r % kNumLidarRays];
-      }
-    return std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / reps;
-  };
-  const double analytic = time(false), box2d = time(true);
-  if (sink == -1) spdlog::info("unreachable");
-  return {analytic, box2d};
-}
-
-void RegisterBenchArena(CLI::App* bench) {
+void RegisterBenchArena(CLI::App* parent) {
   auto* cmd =
-      bench->add_subcommand("arena", "arena decision steps/s on one core vs a raw Box2D loop");
+      parent->add_subcommand("arena", "arena decision steps/s on one core vs a raw Box2D loop");
   auto opts = std::make_shared<ConfigOptions>();
-  auto arenas = std::make_shared<int>(16);
-  auto decisions = std::make_shared<int>(200000);
+  auto b = std::make_shared<bench::ArenaBenchOptions>();
   AddConfigOptions(cmd, opts.get());
-  cmd->add_option("--arenas", *arenas, "arenas in the one thread")->check(CLI::Range(1, 4096));
-  cmd->add_option("--decisions", *decisions, "decision steps per measurement")
+  cmd->add_option("--arenas", b->arenas, "arenas in the one thread")->check(CLI::Range(1, 4096));
+  cmd->add_option("--decisions", b->decisions, "decision steps per measurement")
       ->check(CLI::Range(1000, 100000000));
-  cmd->callback([opts, arenas, decisions] {
-    DdqConfig cfg = Load(*opts);
-    const int m = *arenas, rounds = std::max(1, *decisions / m);
-    ArenaDef analytic = cfg.arena, box2d = cfg.arena;
-    analytic.lidar = LidarMethod::kAnalytic;
-    box2d.lidar = LidarMethod::kBox2d;
-    spdlog::info("bench arena: {} arenas, {} rounds, {} substeps", m, rounds, cfg.arena.substeps);
-    // Warm up caches and the allocator once, then measure each loop.
-    ArenaRate(cfg.arena, m, std::max(1, rounds / 10), cfg.run.seed);
-    const double raw = RawRate(cfg.arena, m, rounds, cfg.run.seed);
-    const double fast = ArenaRate(analytic, m, rounds, cfg.run.seed);
-    const double slow = ArenaRate(box2d, m, rounds, cfg.run.seed);
-    const auto [lidar_analytic_ns, lidar_box2d_ns] = LidarCost(cfg.arena, 20000);
-    const bool is_analytic = cfg.arena.lidar == LidarMethod::kAnalytic;
-    nlohmann::json j = {
-        {"arenas", m},
-        {"decisions", int64_t(rounds) * m},
-        {"substeps", cfg.arena.substeps},
-        {"lidar", Name(cfg.arena.lidar)},
-        {"steps_per_second", is_analytic ? fast : slow},
-        {"raw_steps_per_second", raw},
-        {"cost_ratio", raw / (is_analytic ? fast : slow)},
-        {"steps_per_second_analytic_lidar", fast},
-        {"steps_per_second_box2d_lidar", slow},
-        {"cost_ratio_box2d_lidar", raw / slow},
-        {"lidar_ns_per_decision_analytic", lidar_analytic_ns},
-        {"lidar_ns_per_decision_box2d", lidar_box2d_ns},
-        {"lidar_speedup", lidar_box2d_ns / lidar_analytic_ns},
-    };
-    PrintMetrics(j, opts->json);
-  });
+  cmd->callback([opts, b] { PrintMetrics(bench::RunArenaBench(Load(*opts), *b), opts->json); });
 }
 
-// Fills a replay buffer with `n` transitions of random play.
-void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed) {
-  VecArena vec(d, 8, seed, 1);
-  Rng rng(seed);
-  std::vector<int> act(8 * kNumRobots);
-  VecStep out;
-  while (agent.replay().size() < n) {
-    const std::vector<float> obs = vec.observations();
-    std::vector<StaticRectSet> rects(8);
-    for (int i = 0; i < 8; ++i) rects[i] = StaticRects(vec.arena(i).layout());
-    for (int& a : act) a = int(rng.Below(d.NumActions()));
-    vec.Step(act.data(), &out);
-    for (int k = 0; k < 8 * kNumRobots; ++k)
-      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k],
-                     &out.next_obs[size_t(k) * kObsDim], false, rects[k / kNumRobots]);
-  }
-}
-
-template <class Fn>
-double Rate(double seconds, Fn&& fn) {
-  int64_t n = 0;
-  const auto t0 = Clock::now();
-  double elapsed = 0;
-  while (elapsed < seconds) {
-    for (int k = 0; k < 16; ++k) fn();
-    n += 16;
-    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-  }
-  return double(n) / elapsed;
-}
-
-void RegisterBenchLearner(CLI::App* bench) {
-  auto* cmd = bench->add_subcommand(
+void RegisterBenchLearner(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
       "learner", "learner update rates on one thread, and this core's GEMM limit");
   auto opts = std::make_shared<ConfigOptions>();
-  auto seconds = std::make_shared<double>(2.0);
+  auto b = std::make_shared<bench::LearnerBenchOptions>();
   AddConfigOptions(cmd, opts.get());
-  cmd->add_option("--seconds", *seconds, "seconds per measurement")->check(CLI::Range(0.05, 600.0));
-  cmd->callback([opts, seconds] {
-    DdqConfig cfg = Load(*opts);
-    cfg.learner.algorithm = Algorithm::kDdq;
-    DynaQAgent agent(cfg.arena, cfg.learner, cfg.run.seed);
-    FillReplay(cfg.arena, agent, 20000, cfg.run.seed);
-    Rng rng(3);
-    Batch b64, b256, mb;
-    // Q updates: sample excluded, so the figure is the update itself (the configured Q-network,
-    // target network, double DQN, Huber, clip, Adam). The reference update is
-    // 30 -> 64 -> 9: --set learner.q_layers=1 arena.action_magnitudes=1.
-    agent.replay().Sample(64, rng, &b64);
-    agent.replay().Sample(256, rng, &b256);
-    agent.replay().Sample(cfg.learner.model_batch_size, rng, &mb);
-    const double q64 = Rate(*seconds, [&] { agent.q().Update(b64); });
-    const double q256 = Rate(*seconds, [&] { agent.q().Update(b256); });
-    const double model = Rate(*seconds, [&] { agent.model()->Update(mb); });
-    // Imagined transitions: policy action + world-model step (incl. the lidar recompute).
-    std::vector<float> starts, next(size_t(64) * kObsDim), rew(64);
-    std::vector<StaticRectSet> rects;
-    std::vector<int> act(64);
-    agent.replay().SampleStates(64, rng, &starts, &rects);
-    const double imagine = 64 * Rate(*seconds, [&] {
-                             agent.q().EpsilonGreedy(starts.data(), 64, 0.1, rng, act.data());
-                             agent.model()->Predict(starts.data(), act.data(), rects.data(), 64,
-                                                    rng, next.data(), rew.data());
-                           });
-    const double gflops = MeasureGemmGflops(256, *seconds);
-    // One Q update at batch 64 does about 6 multiply-adds per weight per sample: forward of
-    // online and target (and online for double DQN) on s', forward on s, backward (2x).
-    const double q_params = double(agent.q().q().NumParams());
-    const double q_gflops = q64 * 64.0 * q_params * 2.0 * 5.0 / 1e9;
-    nlohmann::json j = {{"q_updates_per_second_b64", q64},
-                        {"q_updates_per_second_b256", q256},
-                        {"model_updates_per_second", model},
-                        {"imagined_per_second", imagine},
-                        {"gemm_gflops", gflops},
-                        {"q_update_gflops_b64", q_gflops},
-                        {"q_update_fraction_of_gemm", q_gflops / gflops},
-                        {"q_layer_sizes", agent.q().q().sizes()},
-                        {"model_batch_size", cfg.learner.model_batch_size},
-                        {"model", cfg.learner.model}};
-    PrintMetrics(j, opts->json);
-  });
+  cmd->add_option("--seconds", b->seconds, "seconds per measurement")
+      ->check(CLI::Range(0.05, 600.0));
+  cmd->callback([opts, b] { PrintMetrics(bench::RunLearnerBench(Load(*opts), *b), opts->json); });
 }
 
 }  // namespace

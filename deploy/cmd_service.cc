@@ -1,14 +1,10 @@
 // ddq learner | actor | train: the distributed actor-learner service (DESIGN §2, §6).
 // `train` is the main job: it starts one learner and N actors on this machine as child
 // processes of this same binary, shows one progress line, and stops them all cleanly.
-#include <fcntl.h>
 #include <spdlog/spdlog.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
-#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -17,7 +13,7 @@
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
 #include "deploy/cli.h"
-#include "deploy/process.h"
+#include "deploy/launcher.h"
 #include "deploy/signals.h"
 #include "learner/service/service.h"
 #include "trainingPubSubTypes.h"
@@ -48,13 +44,22 @@ nlohmann::json StatusJson(const wire::LearnerStatus& s) {
                       {"achievement_rate", s.achievement_rate()},
                       {"wall_seconds", s.wall_seconds()},
                       {"actors_seen", s.actors_seen()}};
-  if (s.eval_episode() > 0)
-    j["eval"] = {{"episode", s.eval_episode()},
-                 {"achievement_rate", s.eval_achievement_rate()},
-                 {"agent_collisions", s.eval_agent_collisions()},
-                 {"object_collisions", s.eval_object_collisions()},
-                 {"mean_reward", s.eval_mean_reward()}};
+  if (s.eval_episode() > 0) {
+    nlohmann::json eval = {{"episode", s.eval_episode()}};
+    const auto& fields = EvalMetricFields();
+    for (size_t k = 0; k < std::min(fields.size(), s.eval_metrics().size()); ++k)
+      eval[fields[k].name] = s.eval_metrics()[k];
+    j["eval"] = eval;
+  }
   return j;
+}
+
+// One metric of the status's newest evaluation, by name (0 when the sample does not carry it).
+double StatusEvalMetric(const wire::LearnerStatus& s, const std::string& name) {
+  const auto& fields = EvalMetricFields();
+  for (size_t k = 0; k < std::min(fields.size(), s.eval_metrics().size()); ++k)
+    if (name == fields[k].name) return s.eval_metrics()[k];
+  return 0.0;
 }
 
 std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t episodes_at_start) {
@@ -68,7 +73,8 @@ std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t 
       s.updates_per_second(), s.inserts_per_second(), s.samples_per_insert(), s.policy_lag_mean(),
       s.actors_seen(), eta);
   if (s.eval_episode() > 0)
-    line += fmt::format("  eval@{} {:.2f}", s.eval_episode(), s.eval_achievement_rate());
+    line +=
+        fmt::format("  eval@{} {:.2f}", s.eval_episode(), StatusEvalMetric(s, "achievement_rate"));
   return line;
 }
 
@@ -137,53 +143,6 @@ void RegisterActor(CLI::App& app) {
   });
 }
 
-// --- the launcher ---
-
-struct Child {
-  std::string name;
-  pid_t pid = -1;
-  bool running = false;
-  int status = 0;
-};
-
-std::string Describe(int status) {
-  if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status))
-    return std::string("was killed by signal ") + strsignal(WTERMSIG(status));
-  return "ended";
-}
-
-// Reaps children that ended; returns the first newly ended one, or nullptr.
-Child* Reap(std::vector<Child>& children) {
-  for (Child& c : children) {
-    if (!c.running) continue;
-    int st = 0;
-    if (waitpid(c.pid, &st, WNOHANG) == c.pid) {
-      c.running = false;
-      c.status = st;
-      return &c;
-    }
-  }
-  return nullptr;
-}
-
-// SIGTERM to every running child, SIGKILL after `grace` seconds.
-void StopAll(std::vector<Child>& children, double grace) {
-  for (Child& c : children)
-    if (c.running) kill(c.pid, SIGTERM);
-  const auto t0 = Clock::now();
-  while (std::any_of(children.begin(), children.end(), [](const Child& c) { return c.running; })) {
-    if (std::chrono::duration<double>(Clock::now() - t0).count() > grace) {
-      for (Child& c : children)
-        if (c.running) {
-          spdlog::warn("train: {} did not stop in {:.0f} s; killing it", c.name, grace);
-          kill(c.pid, SIGKILL);
-        }
-    }
-    if (!Reap(children)) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-}
-
 void RegisterTrain(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "train", "the main job: one learner and N actors on this machine, over DDS (local profile)");
@@ -213,20 +172,17 @@ void RegisterTrain(CLI::App& app) {
     const std::string launch = *out + "/launch.yaml";
     std::ofstream(launch) << ConfigToYaml(cfg);
     fs::create_directories(*out + "/logs");
-    std::vector<Child> children;
-    children.push_back(
-        {"learner",
-         SpawnSelf({"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
-                   *out + "/logs/learner.json"),
-         true});
+    Launcher launcher("train", 30.0);  // seconds from SIGTERM to SIGKILL
+    const pid_t learner_pid = launcher.Start(
+        "learner", {"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
+        *out + "/logs/learner.json");
     for (int i = 0; i < n; ++i)
-      children.push_back({"actor " + std::to_string(i),
-                          SpawnSelf({"ddq", "actor", "--config", launch, "--id", std::to_string(i),
-                                     "--actors", std::to_string(n), "--json"},
-                                    *out + "/logs/actor" + std::to_string(i) + ".json"),
-                          true});
+      launcher.Start("actor " + std::to_string(i),
+                     {"ddq", "actor", "--config", launch, "--id", std::to_string(i), "--actors",
+                      std::to_string(n), "--json"},
+                     *out + "/logs/actor" + std::to_string(i) + ".json");
     spdlog::info("train: learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
-                 children[0].pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
+                 learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
     dds::Participant participant(cfg.dds, "ddq-train");
     dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
         participant, dds::kStatusTopic, dds::Channel::kStatus);
@@ -249,7 +205,7 @@ void RegisterTrain(CLI::App& app) {
     while (true) {
       if (stop->load()) break;
       if (status.Wait(0.1)) take_statuses();
-      if (Child* c = Reap(children)) {
+      if (const Launcher::Child* c = launcher.Reap()) {
         const bool clean = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
         // An actor ends cleanly when it hears that the learner has finished; the learner is
         // still writing its results then.
@@ -257,7 +213,7 @@ void RegisterTrain(CLI::App& app) {
         if (clean) {
           learner_done = true;
         } else {
-          failure = c->name + " (pid " + std::to_string(c->pid) + ") " + Describe(c->status);
+          failure = c->name + " (pid " + std::to_string(c->pid) + ") " + DescribeExit(c->status);
         }
         break;
       }
@@ -276,14 +232,14 @@ void RegisterTrain(CLI::App& app) {
                    ProgressLine(last, std::chrono::duration<double>(Clock::now() - t0).count(),
                                 episodes_at_start));
     // The learner writes its final checkpoint when it gets SIGTERM; actors just stop.
-    StopAll(children, 30.0);
+    launcher.Stop();
     // The learner's last words (finished or stopping, with its final counts) arrive while it
     // shuts down; the summary reports them rather than the last status before the stop.
     take_statuses();
-    for (const Child& c : children)
+    for (const Launcher::Child& c : launcher.children())
       if (failure.empty() && c.name == "learner" && !learner_done && !stop->load() &&
           !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))
-        failure = "learner (pid " + std::to_string(c.pid) + ") " + Describe(c.status);
+        failure = "learner (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
     nlohmann::json j = have_status ? StatusJson(last) : nlohmann::json::object();
     j["out"] = *out;
     j["actors"] = n;

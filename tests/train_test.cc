@@ -73,6 +73,14 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   EXPECT_EQ(j["batches_invalid"], 0);
   EXPECT_GT(j["q_updates"].get<uint64_t>(), 0u);
   EXPECT_EQ(j["eval"]["episode"], 120);
+  // The status carries every evaluation metric, by the names ddq eval --json uses.
+  for (const char* m :
+       {"achievement_rate", "agent_collisions", "object_collisions", "obstacle_collisions",
+        "wall_collisions", "mean_reward", "mean_final_distance"})
+    EXPECT_TRUE(j["eval"].contains(m)) << m;
+  // Every snapshot has a sha256sum file beside it.
+  for (const char* f : {"final.ddq.sha256", "best.ddq.sha256"})
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   for (const char* f :
        {"config.yaml", "curve.csv", "eval.csv", "final.ddq", "best.ddq", "trajectory.png"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;

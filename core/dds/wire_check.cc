@@ -109,6 +109,8 @@ std::string CheckLearnerStatus(const wire::LearnerStatus& s) {
                    s.learn_cpu_seconds(), s.thread_cpu_seconds()})
     if (!std::isfinite(v)) return "a rate or average is non-finite";
   if (s.learn_cpu_seconds() < 0 || s.thread_cpu_seconds() < 0) return "a CPU time is negative";
+  for (double v : s.eval_metrics())
+    if (!std::isfinite(v)) return "an evaluation metric is non-finite";
   return "";
 }
 

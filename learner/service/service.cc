@@ -201,10 +201,8 @@ struct ServiceLearner::Impl {
     if (!evaluator.points().empty()) {
       const EvalPoint& e = evaluator.points().back();
       s.eval_episode(e.episode);
-      s.eval_achievement_rate(float(e.metrics.achievement_rate));
-      s.eval_agent_collisions(float(e.metrics.agent_collisions));
-      s.eval_object_collisions(float(e.metrics.object_collisions));
-      s.eval_mean_reward(float(e.metrics.mean_reward));
+      for (const EvalMetricField& f : EvalMetricFields())
+        s.eval_metrics().push_back(e.metrics.*f.field);
     }
     s.wall_seconds(WallSeconds());
     s.actors_seen(uint32_t(actors.size()));

@@ -1,0 +1,90 @@
+#include "deploy/bench/learner_bench.h"
+
+#include <chrono>
+
+#include "core/base/rng.h"
+#include "core/nn/gemm.h"
+#include "core/sim/vec_arena.h"
+#include "learner/dyna_q.h"
+
+namespace ddq::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Fills a replay buffer with `n` transitions of random play.
+void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed) {
+  VecArena vec(d, 8, seed, 1);
+  Rng rng(seed);
+  std::vector<int> act(8 * kNumRobots);
+  VecStep out;
+  while (agent.replay().size() < n) {
+    const std::vector<float> obs = vec.observations();
+    std::vector<StaticRectSet> rects(8);
+    for (int i = 0; i < 8; ++i) rects[i] = StaticRects(vec.arena(i).layout());
+    for (int& a : act) a = int(rng.Below(d.NumActions()));
+    vec.Step(act.data(), &out);
+    for (int k = 0; k < 8 * kNumRobots; ++k)
+      agent.Remember(&obs[size_t(k) * kObsDim], act[k], out.reward[k],
+                     &out.next_obs[size_t(k) * kObsDim], false, rects[k / kNumRobots]);
+  }
+}
+
+template <class Fn>
+double Rate(double seconds, Fn&& fn) {
+  int64_t n = 0;
+  const auto t0 = Clock::now();
+  double elapsed = 0;
+  while (elapsed < seconds) {
+    for (int k = 0; k < 16; ++k) fn();
+    n += 16;
+    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  return double(n) / elapsed;
+}
+
+}  // namespace
+
+nlohmann::json RunLearnerBench(DdqConfig cfg, const LearnerBenchOptions& opts) {
+  cfg.learner.algorithm = Algorithm::kDdq;
+  DynaQAgent agent(cfg.arena, cfg.learner, cfg.run.seed);
+  FillReplay(cfg.arena, agent, 20000, cfg.run.seed);
+  Rng rng(3);
+  Batch b64, b256, mb;
+  // Q updates: sample excluded, so the figure is the update itself (the configured Q-network,
+  // target network, double DQN, Huber, clip, Adam). The reference update is
+  // 30 -> 64 -> 9: --set learner.q_layers=1 arena.action_magnitudes=1.
+  agent.replay().Sample(64, rng, &b64);
+  agent.replay().Sample(256, rng, &b256);
+  agent.replay().Sample(cfg.learner.model_batch_size, rng, &mb);
+  const double q64 = Rate(opts.seconds, [&] { agent.q().Update(b64); });
+  const double q256 = Rate(opts.seconds, [&] { agent.q().Update(b256); });
+  const double model = Rate(opts.seconds, [&] { agent.model()->Update(mb); });
+  // Imagined transitions: policy action + world-model step (incl. the lidar recompute).
+  std::vector<float> starts, next(size_t(64) * kObsDim), rew(64);
+  std::vector<StaticRectSet> rects;
+  std::vector<int> act(64);
+  agent.replay().SampleStates(64, rng, &starts, &rects);
+  const double imagine = 64 * Rate(opts.seconds, [&] {
+                           agent.q().EpsilonGreedy(starts.data(), 64, 0.1, rng, act.data());
+                           agent.model()->Predict(starts.data(), act.data(), rects.data(), 64, rng,
+                                                  next.data(), rew.data());
+                         });
+  const double gflops = MeasureGemmGflops(256, opts.seconds);
+  // One Q update at batch 64 does about 6 multiply-adds per weight per sample: forward of
+  // online and target (and online for double DQN) on s', forward on s, backward (2x).
+  const double q_params = double(agent.q().q().NumParams());
+  const double q_gflops = q64 * 64.0 * q_params * 2.0 * 5.0 / 1e9;
+  return {{"q_updates_per_second_b64", q64},
+          {"q_updates_per_second_b256", q256},
+          {"model_updates_per_second", model},
+          {"imagined_per_second", imagine},
+          {"gemm_gflops", gflops},
+          {"q_update_gflops_b64", q_gflops},
+          {"q_update_fraction_of_gemm", q_gflops / gflops},
+          {"q_layer_sizes", agent.q().q().sizes()},
+          {"model_batch_size", cfg.learner.model_batch_size},
+          {"model", cfg.learner.model}};
+}
+
+}  // namespace ddq::bench

@@ -1,0 +1,105 @@
+#include "deploy/launcher.h"
+
+#include <fcntl.h>
+#include <spdlog/spdlog.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+namespace ddq::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+void Redirect(const std::string& path, int fd) {
+  if (path.empty()) return;
+  const int f = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (f >= 0) dup2(f, fd), close(f);
+}
+
+pid_t SpawnSelf(const std::vector<std::string>& args, const std::string& stdout_path,
+                const std::string& stderr_path) {
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(std::string("fork failed: ") + strerror(errno));
+  if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(1);  // the parent died before prctl took effect
+    setpgid(0, 0);
+    Redirect(stdout_path, STDOUT_FILENO);
+    Redirect(stderr_path, STDERR_FILENO);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv("/proc/self/exe", argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+}  // namespace
+
+std::string DescribeExit(int status) {
+  if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status))
+    return std::string("was killed by signal ") + strsignal(WTERMSIG(status));
+  return "ended";
+}
+
+Launcher::Launcher(std::string tag, double grace_seconds)
+    : tag_(std::move(tag)), grace_seconds_(grace_seconds) {}
+
+Launcher::~Launcher() { Stop(); }
+
+pid_t Launcher::Start(std::string name, const std::vector<std::string>& args,
+                      const std::string& stdout_path, const std::string& stderr_path) {
+  const pid_t pid = SpawnSelf(args, stdout_path, stderr_path);
+  children_.push_back({std::move(name), pid, true, 0});
+  return pid;
+}
+
+const Launcher::Child* Launcher::Reap() {
+  for (Child& c : children_) {
+    if (!c.running) continue;
+    int st = 0;
+    if (waitpid(c.pid, &st, WNOHANG) == c.pid) {
+      c.running = false;
+      c.status = st;
+      return &c;
+    }
+  }
+  return nullptr;
+}
+
+bool Launcher::AnyRunning() const {
+  return std::any_of(children_.begin(), children_.end(), [](const Child& c) { return c.running; });
+}
+
+void Launcher::Stop() {
+  for (Child& c : children_)
+    if (c.running) kill(c.pid, SIGTERM);
+  const auto t0 = Clock::now();
+  bool killed = false;
+  while (AnyRunning()) {
+    if (!killed && std::chrono::duration<double>(Clock::now() - t0).count() > grace_seconds_) {
+      killed = true;
+      for (const Child& c : children_)
+        if (c.running) {
+          spdlog::warn("{}: {} (pid {}) did not stop in {:.0f} s; killing it", tag_, c.name, c.pid,
+                       grace_seconds_);
+          kill(c.pid, SIGKILL);
+        }
+    }
+    if (!Reap()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+}  // namespace ddq::cli
