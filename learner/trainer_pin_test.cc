@@ -33,17 +33,26 @@ DdqConfig PinConfig() {
            "train.checkpoint_interval=0", "train.episodes=48"});
 }
 
-// Eigen picks its kernels by instruction set (-march=native), and another set sums in another
-// order, so the expected hashes are recorded per vector ISA. A build for a set with no recorded
-// value prints its hashes and skips: record them from a build of the code before a change.
+// The expected hashes depend on the build: Eigen picks its kernels by instruction set
+// (-march=native), and the sanitizer build (-O2 with ASan and UBSan) rounds differently from
+// the -O3 Release build. Each pair was recorded from a build of the code before the split
+// (3f2c496); a build with no recorded pair prints its hashes and skips.
 struct Pinned {
   bool known;
   uint64_t curve, weights;
 };
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitizerBuild = true;
+#else
+constexpr bool kSanitizerBuild = false;
+#endif
 #if defined(__x86_64__) && defined(__AVX512F__)
 constexpr Pinned kPinned = {false, 0, 0};  // no AVX-512 machine to record on since the split
 #elif defined(__x86_64__) && defined(__AVX2__) && defined(__FMA__)
-constexpr Pinned kPinned = {true, 0x092147b0d873e93dull, 0x637054a98f1e3137ull};  // AMD EPYC
+// AMD EPYC, AVX2 + FMA.
+constexpr Pinned kPinned = kSanitizerBuild
+                               ? Pinned{true, 0xb2e201b96d398ee2ull, 0x9df8d3337a09ec40ull}
+                               : Pinned{true, 0x092147b0d873e93dull, 0x637054a98f1e3137ull};
 #else
 constexpr Pinned kPinned = {false, 0, 0};
 #endif
