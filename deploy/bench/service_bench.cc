@@ -19,6 +19,7 @@
 #include "core/dds/wire_check.h"
 #include "deploy/bench/bench_util.h"
 #include "deploy/launcher.h"
+#include "learner/service/flow_control.h"
 #include "learner/trainer.h"
 #include "trainingPubSubTypes.h"
 
@@ -340,7 +341,6 @@ std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchO
         {"actor_us_per_step", r.actor_us_per_step},
         {"seconds", r.seconds}};
   };
-  const LearnerDef& l = cfg.learner;
   return nlohmann::json{
       {"sync_steps_per_second", sync.steps_per_second},
       {"service_steps_per_second_1_actor", one.steps_per_second},
@@ -362,10 +362,7 @@ std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchO
       {"sync_learn_ms_per_call", sync.learn_ms_per_call},
       {"sync_learn_us_per_step", sync.learn_us_per_step},
       {"sync_other_us_per_step", sync.other_us_per_step},
-      {"configured_samples_per_insert",
-       cfg.service.samples_per_insert > 0
-           ? cfg.service.samples_per_insert
-           : double(l.updates_per_step * l.batch_size) / double(kNumRobots * cfg.run.arenas)},
+      {"configured_samples_per_insert", FlowControl(cfg).target_samples_per_insert()},
       {"service_1_actor", run_json(one)},
       {"service_2_actors", run_json(two)},
       {"arenas_per_actor", cfg.run.arenas},
