@@ -46,8 +46,7 @@ ExperienceSink::Result SyncTrainer::LearnerSink::Send(const ExperienceBatch& b) 
 void SyncTrainer::Step() { actor_.Step(); }
 
 EvalMetrics SyncTrainer::Evaluate(int episodes) const {
-  GreedyController greedy(agent_.q().q());
-  return ddq::Evaluate(cfg_.arena, greedy, episodes);
+  return EvaluateGreedy(cfg_.arena, agent_.q().q(), episodes);
 }
 
 pb::Snapshot SyncTrainer::MakeSnapshot() const {

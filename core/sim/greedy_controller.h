@@ -18,4 +18,10 @@ class GreedyController : public Controller {
   const nn::Mlp& q_;
 };
 
+// The greedy policy `q` on EvalSeed(0..episodes-1), summarised: what every trainer reports.
+inline EvalMetrics EvaluateGreedy(const ArenaDef& def, const nn::Mlp& q, int episodes) {
+  GreedyController greedy(q);
+  return Evaluate(def, greedy, episodes);
+}
+
 }  // namespace ddq

@@ -18,8 +18,7 @@ Evaluator::Evaluator(const DdqConfig& cfg, std::string out_dir)
     : cfg_(cfg), out_dir_(std::move(out_dir)) {}
 
 EvalMetrics Evaluator::Measure(const nn::Mlp& q, int episodes) const {
-  GreedyController greedy(q);
-  return ddq::Evaluate(cfg_.arena, greedy, episodes);
+  return EvaluateGreedy(cfg_.arena, q, episodes);
 }
 
 const EvalPoint& Evaluator::Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,
