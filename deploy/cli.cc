@@ -2,6 +2,9 @@
 
 #include <iostream>
 
+#include "model_server/client.h"
+#include "model_server/store.h"
+
 namespace ddq::cli {
 
 void AddConfigOptions(CLI::App* app, ConfigOptions* o) {
@@ -12,6 +15,18 @@ void AddConfigOptions(CLI::App* app, ConfigOptions* o) {
 }
 
 DdqConfig Load(const ConfigOptions& o) { return LoadConfig(o.config_file, o.sets); }
+
+LoadedPolicy LoadPolicyArg(const std::string& file_or_url, const std::string& token_file) {
+  if (!IsServerUrl(file_or_url)) return LoadPolicy(file_or_url);
+  const auto [server, id] = SplitSnapshotUrl(file_or_url);
+  if (!ValidSnapshotId(id))
+    throw ConfigError("'" + file_or_url +
+                      "': the snapshot id must be latest, best, a store id or a sha256");
+  ClientOptions o;
+  if (!token_file.empty()) o.token = ReadTokenFile(token_file);
+  ModelClient client(server, o);
+  return ParsePolicy(client.Fetch(id), server + "/v1/snapshots/" + id);
+}
 
 nlohmann::json ToJson(const EvalMetrics& m) {
   nlohmann::json j = {{"episodes", m.episodes}};

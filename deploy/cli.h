@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/config/run_config.h"
+#include "core/policy/policy.h"
 #include "core/sim/evaluate.h"
 
 namespace ddq::cli {
@@ -30,6 +31,16 @@ void RegisterBenchCommands(CLI::App& app);           // bench arena, bench learn
 void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
 void RegisterLearnCommands(CLI::App& app);           // study, eval
 void RegisterServiceCommands(CLI::App& app);         // learner, actor, train
+void RegisterExportCommands(CLI::App& app);          // export
+void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull
+
+// The bearer token in `path` (one line; trailing newline ignored). Throws ConfigError when the
+// file is empty or holds more than one token; warns when others may read it.
+std::string ReadTokenFile(const std::string& path);
+
+// A snapshot file, or a model server URL (SERVER for its latest, SERVER/v1/snapshots/ID), as a
+// verified policy; `token_file` (may be empty) holds the server's bearer token.
+LoadedPolicy LoadPolicyArg(const std::string& file_or_url, const std::string& token_file = "");
 
 // Thrown by a command that stopped early on SIGINT/SIGTERM after a clean shutdown: exit 130.
 struct StoppedBySignal {};

@@ -70,7 +70,7 @@ void RegisterRender(CLI::App& app) {
     std::optional<LoadedPolicy> policy;
     std::string label = args->policy;
     if (!args->snapshot.empty()) {
-      policy = LoadPolicy(args->snapshot);
+      policy = LoadPolicyArg(args->snapshot);
       cfg.arena = policy->config.arena;
       ctl = std::make_unique<GreedyController>(policy->q);
       label = "greedy (" + std::filesystem::path(args->snapshot).filename().string() + ")";

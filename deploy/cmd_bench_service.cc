@@ -10,6 +10,7 @@
 
 #include "deploy/bench/broadcast_bench.h"
 #include "deploy/bench/ingest_bench.h"
+#include "deploy/bench/serve_bench.h"
 #include "deploy/bench/service_bench.h"
 #include "deploy/cli.h"
 #include "deploy/signals.h"
@@ -88,7 +89,28 @@ void RegisterBenchService(CLI::App* parent) {
 
 }  // namespace
 
+void RegisterBenchServe(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
+      "serve", "model server downloads/s and latency, 16 keep-alive clients on loopback");
+  auto b = std::make_shared<bench::ServeBenchOptions>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--clients", b->clients, "concurrent keep-alive clients (default 16)")
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--seconds", b->seconds, "seconds per phase (default 3)")
+      ->check(CLI::Range(0.2, 60.0));
+  cmd->add_option("--max-requests", b->max_requests, "requests per phase at most")
+      ->check(CLI::Range(uint64_t(1), uint64_t(100000000)));
+  cmd->add_option("--snapshot", b->snapshot,
+                  "serve this file (default: a default-config snapshot)");
+  cmd->add_option("--threads", b->threads, "the server's connection threads (default 32)")
+      ->check(CLI::Range(2, 1024));
+  cmd->add_flag("--json", *json, "print one JSON object on stdout");
+  cmd->callback(
+      [b, json] { PrintUnlessStopped(bench::RunServeBench(*b, InstallStopSignals()), *json); });
+}
+
 void RegisterServiceBenchCommands(CLI::App* bench) {
+  RegisterBenchServe(bench);
   RegisterBenchIngest(bench);
   RegisterBenchBroadcast(bench);
   RegisterBenchService(bench);

@@ -90,7 +90,12 @@ void RegisterEval(CLI::App& app) {
   auto json = std::make_shared<bool>(false);
   auto csv = std::make_shared<std::string>();
   auto contacts_csv = std::make_shared<std::string>();
-  cmd->add_option("--snapshot", *snapshot, "snapshot file (.ddq)")->required();
+  auto token_file = std::make_shared<std::string>();
+  cmd->add_option("--snapshot", *snapshot,
+                  "snapshot file (.ddq), or a model server URL: http://HOST:PORT (its latest) or "
+                  "http://HOST:PORT/v1/snapshots/ID")
+      ->required();
+  cmd->add_option("--token-file", *token_file, "the model server's bearer token, if it needs one");
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->add_option("--episodes-csv", *csv,
@@ -100,8 +105,8 @@ void RegisterEval(CLI::App& app) {
       "--contacts-csv", *contacts_csv,
       "also write one row per robot-robot contact (episode, seed, step, the pair, their "
       "distances to their targets and speeds) to this CSV file");
-  cmd->callback([snapshot, episodes, json, csv, contacts_csv] {
-    const LoadedPolicy p = LoadPolicy(*snapshot);
+  cmd->callback([snapshot, episodes, json, csv, contacts_csv, token_file] {
+    const LoadedPolicy p = LoadPolicyArg(*snapshot, *token_file);
     GreedyController greedy(p.q);
     AgentContactLog contacts;
     const std::vector<EpisodeStats> eps =

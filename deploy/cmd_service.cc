@@ -12,6 +12,7 @@
 #include "actors/dds_actor.h"
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
+#include "core/io/files.h"
 #include "deploy/cli.h"
 #include "deploy/launcher.h"
 #include "deploy/signals.h"
@@ -78,6 +79,73 @@ std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t 
   return line;
 }
 
+// The run's model server: a child `ddq serve` on loopback with the run's store (out/store) and a
+// push token only the learner holds (out/model_server.token, mode 0600); reads need no token
+// on loopback. If it dies it is started again on the same port.
+struct RunModelServer {
+  static constexpr const char* kName = "model server";
+  static constexpr int kMaxRestarts = 20;
+  std::string url, token_file;
+  std::vector<std::string> args;
+  std::string log;
+  int restarts = 0;
+
+  // False (with a warning) when it does not come up: training goes on without it.
+  bool Start(Launcher& launcher, const std::string& out, const std::string& listen) {
+    token_file = out + "/model_server.token";
+    if (!fs::exists(token_file)) {
+      std::ifstream random("/dev/urandom", std::ios::binary);
+      unsigned char bytes[24];
+      random.read(reinterpret_cast<char*>(bytes), sizeof(bytes));
+      std::string hex;
+      for (unsigned char b : bytes) hex += fmt::format("{:02x}", b);
+      WriteFileAtomic(token_file, {hex + "\n"}, 0600);
+    }
+    const std::string address = out + "/model_server.json";
+    fs::remove(address);
+    log = out + "/logs/model_server.log";
+    args = {"ddq",
+            "serve",
+            "--store",
+            out + "/store",
+            "--listen",
+            listen,
+            "--push-token-file",
+            token_file,
+            "--address-file",
+            address};
+    launcher.Start(kName, args, "", log);
+    for (int k = 0; k < 200 && url.empty(); ++k) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      try {
+        url = nlohmann::json::parse(ReadFileBounded(address, 4096)).at("url").get<std::string>();
+      } catch (const std::exception&) {
+      }
+      const auto& kids = launcher.children();
+      if (url.empty() && !kids.empty() && kids.back().name == kName && !kids.back().running) break;
+      launcher.Reap();
+    }
+    if (url.empty()) {
+      spdlog::warn("train: the model server did not start (see {}); training without it", log);
+      return false;
+    }
+    // Restarts keep the port, so the learner's URL stays good.
+    args[5] = url.substr(url.find("://") + 3);
+    return true;
+  }
+
+  void Restart(Launcher& launcher, const std::string& how) {
+    if (++restarts > kMaxRestarts) {
+      spdlog::error("train: the model server {} ({} restarts); training goes on without it", how,
+                    kMaxRestarts);
+      return;
+    }
+    spdlog::warn("train: the model server {}; starting it again (log: {}.{})", how, log, restarts);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    launcher.Start(kName, args, "", log + "." + std::to_string(restarts));
+  }
+};
+
 void RegisterLearner(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "learner", "the learner: ingest transitions over DDS, train, publish weights");
@@ -87,10 +155,17 @@ void RegisterLearner(CLI::App& app) {
   AddConfigOptions(cmd, opts.get());
   cmd->add_option("--out", *out, "directory for checkpoints and results")->required();
   cmd->add_flag("--resume", *resume, "continue from the newest good checkpoint in --out");
-  cmd->callback([opts, out, resume] {
+  auto server = std::make_shared<std::string>();
+  auto server_token = std::make_shared<std::string>();
+  cmd->add_option("--model-server", *server,
+                  "push every snapshot to this model server (http://HOST:PORT)");
+  cmd->add_option("--model-server-token-file", *server_token, "the server's push token");
+  cmd->callback([opts, out, resume, server, server_token] {
     const DdqConfig cfg = Load(*opts);
     const auto* stop = InstallStopSignals();
     ServiceLearner learner(cfg, *out);
+    if (!server->empty())
+      learner.PublishTo(*server, server_token->empty() ? "" : ReadTokenFile(*server_token));
     if (*resume && !learner.Resume([](const std::string& m) { spdlog::info("learner: {}", m); }))
       spdlog::info("learner: no checkpoint in {}/checkpoints; starting fresh", *out);
     spdlog::info("learner: DDS domain {} ({}), {} episodes, algorithm {}", cfg.dds.domain,
@@ -159,7 +234,13 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_option("--episodes", *episodes, "episode budget (overrides train.episodes)")
       ->check(CLI::Range(1, 2000000000));
   cmd->add_flag("--fresh", *fresh, "start over: ignore (and delete) checkpoints in --out");
-  cmd->callback([opts, out, actors, episodes, fresh] {
+  auto no_server = std::make_shared<bool>(false);
+  auto server_listen = std::make_shared<std::string>("127.0.0.1:0");
+  cmd->add_flag("--no-model-server", *no_server,
+                "do not start a model server for the run's snapshots");
+  cmd->add_option("--model-server-listen", *server_listen,
+                  "where the run's model server listens (default 127.0.0.1:0, any free port)");
+  cmd->callback([opts, out, actors, episodes, fresh, no_server, server_listen] {
     if (*episodes > 0) opts->sets.push_back("train.episodes=" + std::to_string(*episodes));
     DdqConfig cfg = Load(*opts);
     int n = *actors > 0 ? *actors : cfg.service.actors;
@@ -173,9 +254,14 @@ void RegisterTrain(CLI::App& app) {
     std::ofstream(launch) << ConfigToYaml(cfg);
     fs::create_directories(*out + "/logs");
     Launcher launcher("train", 30.0);  // seconds from SIGTERM to SIGKILL
-    const pid_t learner_pid = launcher.Start(
-        "learner", {"ddq", "learner", "--config", launch, "--out", *out, "--resume", "--json"},
-        *out + "/logs/learner.json");
+    RunModelServer server;
+    std::vector<std::string> learner_args = {"ddq",   "learner", "--config", launch,
+                                             "--out", *out,      "--resume", "--json"};
+    if (!*no_server && server.Start(launcher, *out, *server_listen)) {
+      learner_args.insert(learner_args.end(), {"--model-server", server.url,
+                                               "--model-server-token-file", server.token_file});
+    }
+    const pid_t learner_pid = launcher.Start("learner", learner_args, *out + "/logs/learner.json");
     for (int i = 0; i < n; ++i)
       launcher.Start("actor " + std::to_string(i),
                      {"ddq", "actor", "--config", launch, "--id", std::to_string(i), "--actors",
@@ -183,6 +269,9 @@ void RegisterTrain(CLI::App& app) {
                      *out + "/logs/actor" + std::to_string(i) + ".json");
     spdlog::info("train: learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
                  learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
+    if (!server.url.empty())
+      spdlog::info("train: snapshots at {}/v1/snapshots while it trains (store in {}/store)",
+                   server.url, *out);
     dds::Participant participant(cfg.dds, "ddq-train");
     dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
         participant, dds::kStatusTopic, dds::Channel::kStatus);
@@ -206,6 +295,12 @@ void RegisterTrain(CLI::App& app) {
       if (stop->load()) break;
       if (status.Wait(0.1)) take_statuses();
       if (const Launcher::Child* c = launcher.Reap()) {
+        // The learner goes on without its model server; the server is started again, and the
+        // learner's publisher pushes what it missed.
+        if (c->name == RunModelServer::kName) {
+          server.Restart(launcher, DescribeExit(c->status));
+          continue;
+        }
         const bool clean = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
         // An actor ends cleanly when it hears that the learner has finished; the learner is
         // still writing its results then.
@@ -245,6 +340,7 @@ void RegisterTrain(CLI::App& app) {
     j["actors"] = n;
     j["wall_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
     j["stopped"] = stop->load();
+    if (!server.url.empty()) j["model_server"] = server.url;
     if (!failure.empty()) {
       j["failed"] = failure;
       PrintMetrics(j, opts->json);

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterLearnCommands(app);
   ddq::cli::RegisterBenchCommands(app);
   ddq::cli::RegisterServiceCommands(app);
+  ddq::cli::RegisterModelServerCommands(app);
+  ddq::cli::RegisterExportCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,5 +1,6 @@
 #include "learner/agent_state.h"
 
+#include <chrono>
 #include <stdexcept>
 
 #include "core/io/nn_snapshot.h"
@@ -24,32 +25,6 @@ void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) 
 }
 
 }  // namespace
-
-namespace {
-// The pb::EvalMetrics field of each metric, by name (EvalMetricFields()).
-const google::protobuf::FieldDescriptor* ProtoField(const EvalMetricField& f) {
-  const auto* fd = pb::EvalMetrics::descriptor()->FindFieldByName(f.name);
-  if (!fd || fd->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE)
-    throw std::logic_error(std::string("pb::EvalMetrics has no double field ") + f.name);
-  return fd;
-}
-}  // namespace
-
-void EvalToProto(const EvalMetrics& e, pb::EvalMetrics* out) {
-  out->set_episodes(e.episodes);
-  const auto* refl = out->GetReflection();
-  for (const EvalMetricField& f : EvalMetricFields())
-    refl->SetDouble(out, ProtoField(f), e.*f.field);
-}
-
-EvalMetrics EvalFromProto(const pb::EvalMetrics& p) {
-  EvalMetrics e;
-  e.episodes = int(p.episodes());
-  const auto* refl = p.GetReflection();
-  for (const EvalMetricField& f : EvalMetricFields())
-    e.*f.field = refl->GetDouble(p, ProtoField(f));
-  return e;
-}
 
 void SaveAgentState(const DynaQAgent& a, bool with_replay, pb::Checkpoint* c) {
   SaveNet(a.q().q(), &a.q().optimizer(), c->mutable_q());
@@ -128,6 +103,9 @@ pb::Snapshot AgentSnapshot(const DynaQAgent& a, const DdqConfig& cfg, uint64_t v
   s.set_episodes(episodes);
   s.set_config_yaml(ConfigToYaml(cfg));
   s.set_algorithm(Name(cfg.learner.algorithm));
+  s.set_created_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count());
   MlpToTensors(a.q().q(), "q", s.mutable_q_network());
   if (const WorldModel* m = a.model()) {
     MlpToTensors(m->transition(), "transition", s.mutable_transition_network());

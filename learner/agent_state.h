@@ -12,9 +12,6 @@
 
 namespace ddq {
 
-void EvalToProto(const EvalMetrics& e, pb::EvalMetrics* out);
-EvalMetrics EvalFromProto(const pb::EvalMetrics& p);
-
 // The agent's learning state: networks, Adam states, RNG streams, update counters and (when
 // `with_replay`) the replay buffer.
 void SaveAgentState(const DynaQAgent& agent, bool with_replay, pb::Checkpoint* out);

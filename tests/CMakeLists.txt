@@ -7,6 +7,10 @@ ddq_add_test(fault_tests SOURCES fault_test.cc LIBS ddq_dds nlohmann_json::nlohm
 add_dependencies(fault_tests ddq)
 ddq_add_test(train_tests SOURCES train_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(train_tests ddq)
+ddq_add_test(model_server_tests SOURCES model_server_test.cc
+             LIBS ddq_io ddq_config ddq_policy ddq_proto PkgConfig::HTTPLIB
+                  nlohmann_json::nlohmann_json)
+add_dependencies(model_server_tests ddq)
 
 # The libraries' dependency rules (docs/ARCHITECTURE.md): a program built against just the
 # observation and policy libraries, and checks that it and the roles keep their distance.

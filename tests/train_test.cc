@@ -3,8 +3,10 @@
 // failing child makes it exit non-zero naming the child. Domains 136-139 are this file's.
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "proc_util.h"
 
@@ -85,6 +87,21 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
        {"config.yaml", "curve.csv", "eval.csv", "final.ddq", "best.ddq", "trajectory.png"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   EXPECT_FALSE(fs::is_empty(out + "/checkpoints"));
+  // Each eval point's policy is kept, and the run's model server stored each one with the run's
+  // id (docs/MODEL_SERVER.md).
+  EXPECT_TRUE(fs::exists(out + "/snapshots/episode-000000060.ddq"));
+  EXPECT_TRUE(fs::exists(out + "/snapshots/episode-000000120.ddq"));
+  EXPECT_TRUE(j.contains("model_server")) << j.dump();
+  const auto index = nlohmann::json::parse(testing::ReadFile(out + "/store/index.json"));
+  ASSERT_EQ(index["snapshots"].size(), 2u) << index.dump();
+  std::set<uint64_t> stored_episodes;
+  for (const auto& e : index["snapshots"]) {
+    stored_episodes.insert(e["episode"].get<uint64_t>());
+    EXPECT_EQ(e["run_id"], index["snapshots"][0]["run_id"]);
+    EXPECT_FALSE(e["run_id"].get<std::string>().empty());
+    EXPECT_TRUE(e.contains("eval"));
+  }
+  EXPECT_EQ(stored_episodes, (std::set<uint64_t>{60, 120}));
   // One progress line format, from the launcher.
   EXPECT_NE(train.err().find("train: episode "), std::string::npos) << train.err();
   // The curve has every counted episode; the eval CSV both evaluations.
@@ -157,6 +174,39 @@ TEST(Train, CtrlCStopsEveryChildWithAFinalCheckpoint) {
   EXPECT_TRUE(summary["stopped"].get<bool>());
   EXPECT_EQ(summary["state"], "stopping")
       << "the summary should carry the learner's final (stopping) status";
+  fs::remove_all(d);
+}
+
+// The run's model server dies mid-run: training goes on, the launcher starts it again on the
+// same port, and the learner pushes what the store missed.
+TEST(Train, TheModelServerCanDieMidRunAndTheStoreCatchesUp) {
+  const std::string d = TempDir("server_down");
+  const std::string out = d + "/run";
+  Proc train(TrainCmd(out, 139, {"train.episodes=240", "train.eval_interval=40"}), d + "/t.out",
+             d + "/t.err");
+  const std::string index_path = out + "/store/index.json";
+  auto stored = [&]() -> size_t {
+    try {
+      return nlohmann::json::parse(testing::ReadFile(index_path))["snapshots"].size();
+    } catch (const std::exception&) {
+      return 0;
+    }
+  };
+  for (int k = 0; k < 1200 && stored() < 1; ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_GE(stored(), 1u) << train.err();
+  const auto address = nlohmann::json::parse(testing::ReadFile(out + "/model_server.json"));
+  ASSERT_EQ(kill(address["pid"].get<pid_t>(), SIGKILL), 0);
+  ASSERT_TRUE(train.Wait(300));
+  ASSERT_EQ(train.exit_code(), 0) << train.err();
+  EXPECT_NE(train.err().find("starting it again"), std::string::npos) << train.err();
+  // Every eval point is in the store, once.
+  const auto index = nlohmann::json::parse(testing::ReadFile(index_path));
+  std::set<uint64_t> episodes;
+  for (const auto& e : index["snapshots"]) episodes.insert(e["episode"].get<uint64_t>());
+  EXPECT_EQ(episodes, (std::set<uint64_t>{40, 80, 120, 160, 200, 240})) << index.dump();
+  EXPECT_EQ(index["snapshots"].size(), 6u);
+  EXPECT_EQ(ProcessesMentioning(out), 0);
   fs::remove_all(d);
 }
 

@@ -1,23 +1,18 @@
 #include "core/io/snapshot_io.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <string_view>
 #include <system_error>
 #include <unordered_map>
 #include <utility>
 
+#include "core/io/files.h"
 #include "core/io/sha256.h"
 
 namespace ddq {
@@ -27,8 +22,6 @@ namespace fs = std::filesystem;
 
 // protobuf refuses messages of 2 GiB or more.
 constexpr size_t kMaxEnvelopeBytes = INT_MAX;
-
-std::string ErrnoText(int err) { return std::error_code(err, std::generic_category()).message(); }
 
 // A short, printable rendering of untrusted text for an error message.
 std::string Quote(std::string_view s) {
@@ -146,43 +139,6 @@ WireScan ScanWire(std::string_view b) {
   return {};
 }
 
-// Closes a descriptor and, unless released, removes the temporary file it was writing.
-class TempFile {
- public:
-  TempFile(std::string path, int fd) : path_(std::move(path)), fd_(fd) {}
-  TempFile(const TempFile&) = delete;
-  TempFile& operator=(const TempFile&) = delete;
-  ~TempFile() {
-    if (fd_ >= 0) ::close(fd_);
-    if (!path_.empty()) ::unlink(path_.c_str());
-  }
-  int fd() const { return fd_; }
-  // Closes the descriptor; returns 0 or an errno.
-  int Close() {
-    const int rc = ::close(fd_);
-    fd_ = -1;
-    return rc == 0 ? 0 : errno;
-  }
-  void Release() { path_.clear(); }  // renamed into place: nothing to clean up
-
- private:
-  std::string path_;
-  int fd_;
-};
-
-// Writes all of `data`; returns 0 or an errno.
-int WriteAll(int fd, std::string_view data) {
-  while (!data.empty()) {
-    const ssize_t n = ::write(fd, data.data(), data.size());
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return errno;
-    }
-    data.remove_prefix(size_t(n));
-  }
-  return 0;
-}
-
 std::string ShapeText(const google::protobuf::RepeatedField<int64_t>& shape) {
   std::string s = "[";
   for (int i = 0; i < shape.size(); ++i) s += (i ? "," : "") + std::to_string(shape[i]);
@@ -298,17 +254,7 @@ Sha256Digest WriteEnvelope(const std::string& path, const std::string& kind,
                                   " bytes exceeds protobuf's 2 GiB limit");
   }
   // The same bytes as BuildEnvelope (fields in number order, as protobuf writes them), streamed
-  // so a large checkpoint payload is not copied. The sequence number keeps two threads writing
-  // the same path from sharing a temporary. No O_EXCL: a leftover with our name is from a dead
-  // process that had our pid (containers reuse small pids), and must not block the write.
-  static std::atomic<uint64_t> sequence{0};
-  const std::string tmp =
-      path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(sequence++);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    throw SnapshotError(path, "cannot create temporary file '" + tmp + "': " + ErrnoText(errno));
-  }
-  TempFile file(tmp, fd);
+  // so a large checkpoint payload is not copied.
   const Sha256Digest digest = Sha256(payload);
   // proto3 leaves an empty field out.
   const std::string head =
@@ -317,70 +263,12 @@ Sha256Digest WriteEnvelope(const std::string& path, const std::string& kind,
       LenFieldHeader(3, digest.size()) +
       std::string(reinterpret_cast<const char*>(digest.data()), digest.size()) +
       LenFieldHeader(4, kind.size()) + kind;
-  Sha256Hasher whole;  // of the file as written: what `sha256sum` will print
-  for (std::string_view part :
-       {std::string_view(head), std::string_view(payload), std::string_view(tail)}) {
-    whole.Update(part);
-    if (const int err = WriteAll(file.fd(), part))
-      throw SnapshotError(path, "cannot write temporary file '" + tmp + "': " + ErrnoText(err));
-  }
-  if (::fsync(file.fd()) != 0)
-    throw SnapshotError(path, "cannot fsync temporary file '" + tmp + "': " + ErrnoText(errno));
-  if (const int err = file.Close())
-    throw SnapshotError(path, "cannot close temporary file '" + tmp + "': " + ErrnoText(err));
-  if (::rename(tmp.c_str(), path.c_str()) != 0)
-    throw SnapshotError(path, "cannot rename '" + tmp + "' into place: " + ErrnoText(errno));
-  file.Release();
-
-  // The rename is durable only once the directory entry is.
-  std::string dir = fs::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd < 0) {
-    throw SnapshotError(
-        path, "written, but cannot open directory '" + dir + "' to fsync it: " + ErrnoText(errno));
-  }
-  const int rc = ::fsync(dfd);
-  const int err = errno;
-  ::close(dfd);
-  // Some file systems cannot fsync a directory (EINVAL); there is nothing more to do there.
-  if (rc != 0 && err != EINVAL) {
-    throw SnapshotError(path,
-                        "written, but fsync of directory '" + dir + "' failed: " + ErrnoText(err));
-  }
-  return whole.Final();
+  // The whole file's digest: what `sha256sum` will print.
+  return WriteFileAtomic(path, {head, payload, tail});
 }
 
 std::string ReadEnvelope(const std::string& path, const std::string& expected_kind) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw SnapshotError(path, "cannot open: " + ErrnoText(errno));
-  struct FdCloser {
-    int fd;
-    ~FdCloser() { ::close(fd); }
-  } closer{fd};
-  struct stat st;
-  if (::fstat(fd, &st) != 0) throw SnapshotError(path, "cannot stat: " + ErrnoText(errno));
-  if (!S_ISREG(st.st_mode)) throw SnapshotError(path, "not a regular file");
-  if (uint64_t(st.st_size) > kMaxEnvelopeBytes) {
-    throw SnapshotError(path,
-                        "too large for a ddq snapshot (" + std::to_string(st.st_size) + " bytes)");
-  }
-  std::string bytes;
-  bytes.resize(size_t(st.st_size));
-  size_t got = 0;
-  while (true) {
-    if (got == bytes.size()) bytes.resize(bytes.size() + 4096);  // the file may have grown
-    const ssize_t n = ::read(fd, bytes.data() + got, bytes.size() - got);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw SnapshotError(path, "cannot read: " + ErrnoText(errno));
-    }
-    if (n == 0) break;
-    got += size_t(n);
-    if (got > kMaxEnvelopeBytes) throw SnapshotError(path, "too large for a ddq snapshot");
-  }
-  bytes.resize(got);
-  return ParseEnvelope(bytes, expected_kind, path);
+  return ParseEnvelope(ReadFileBounded(path, kMaxEnvelopeBytes), expected_kind, path);
 }
 
 // --- Snapshots ---
@@ -392,15 +280,7 @@ void WriteSnapshot(const std::string& path, const pb::Snapshot& snapshot) {
   const Sha256Digest file_digest = WriteEnvelope(path, kSnapshotKind, payload);
   // "<hex>  <name>": `sha256sum -c <path>.sha256` checks the file, e.g. after a download.
   const std::string line = ToHex(file_digest) + "  " + fs::path(path).filename().string() + "\n";
-  const std::string sidecar = path + ".sha256",
-                    tmp = sidecar + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << line;
-    if (!out.flush()) throw SnapshotError(sidecar, "cannot write the checksum file");
-  }
-  if (::rename(tmp.c_str(), sidecar.c_str()) != 0)
-    throw SnapshotError(sidecar, "cannot rename '" + tmp + "' into place: " + ErrnoText(errno));
+  WriteFileAtomic(path + ".sha256", {line});
 }
 
 namespace {

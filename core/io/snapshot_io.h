@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/io/files.h"
 #include "core/io/sha256.h"
 #include "snapshot.pb.h"
 
@@ -19,21 +20,6 @@ namespace ddq {
 inline constexpr char kSnapshotMagic[] = "ddq-snapshot";
 inline constexpr char kSnapshotKind[] = "snapshot";
 inline constexpr char kCheckpointKind[] = "checkpoint";
-
-// Any refused or failed read or write. what() is "<origin>: <reason>", where origin is the file
-// path (or whatever the caller named the bytes, e.g. a URL).
-class SnapshotError : public std::runtime_error {
- public:
-  SnapshotError(const std::string& origin, const std::string& reason)
-      : std::runtime_error(origin + ": " + reason), origin_(origin), reason_(reason) {}
-
-  const std::string& origin() const { return origin_; }
-  const std::string& reason() const { return reason_; }
-
- private:
-  std::string origin_;
-  std::string reason_;
-};
 
 // --- The envelope ---
 

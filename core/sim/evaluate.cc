@@ -10,33 +10,6 @@ namespace ddq {
 
 uint64_t EvalSeed(int k) { return MixSeed(0x45564C5345454453ull /* "EVLSEEDS" */, uint64_t(k)); }
 
-const std::vector<EvalMetricField>& EvalMetricFields() {
-  static const std::vector<EvalMetricField> fields = {
-      {"achievement_rate", &EvalMetrics::achievement_rate,
-       [](const EpisodeStats& e) { return e.achieved ? 1.0 : 0.0; },
-       "fraction of episodes with every target held by a distinct robot at the end"},
-      {"agent_collisions", &EvalMetrics::agent_collisions,
-       [](const EpisodeStats& e) { return double(e.agent_collisions); },
-       "robot-robot contacts begun per episode"},
-      {"object_collisions", &EvalMetrics::object_collisions,
-       [](const EpisodeStats& e) { return double(e.object_collisions); },
-       "robot-box contacts begun per episode"},
-      {"obstacle_collisions", &EvalMetrics::obstacle_collisions,
-       [](const EpisodeStats& e) { return double(e.obstacle_collisions); },
-       "robot-obstacle contacts begun per episode"},
-      {"wall_collisions", &EvalMetrics::wall_collisions,
-       [](const EpisodeStats& e) { return double(e.wall_collisions); },
-       "robot-wall contacts begun per episode"},
-      {"mean_reward", &EvalMetrics::mean_reward,
-       [](const EpisodeStats& e) { return e.total_reward; },
-       "total reward per episode, 3 robots x episode_steps (the paper's Fig. 13 value)"},
-      {"mean_final_distance", &EvalMetrics::mean_final_distance,
-       [](const EpisodeStats& e) { return double(e.final_distance); },
-       "metres: the robots' summed distance to their targets at the end, least-cost assignment"},
-  };
-  return fields;
-}
-
 EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
   EvalMetrics m;
   m.episodes = int(eps.size());

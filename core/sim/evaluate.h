@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/sim/arena.h"
+#include "core/task/metrics.h"
 
 namespace ddq {
 
@@ -20,31 +21,6 @@ class Controller {
   // obs: kNumRobots x kObsDim for the arena's current state; writes kNumRobots actions.
   virtual void Act(const Arena& arena, const float* obs, int* actions) = 0;
 };
-
-// Means over evaluation episodes; EvalMetricFields() says what each one means.
-struct EvalMetrics {
-  int episodes = 0;
-  double achievement_rate = 0;
-  double agent_collisions = 0;
-  double object_collisions = 0;
-  double obstacle_collisions = 0;
-  double wall_collisions = 0;
-  double mean_reward = 0;
-  double mean_final_distance = 0;
-};
-
-// One evaluation metric, the mean over episodes of one thing an episode's stats say. Its name
-// is its key in the JSON, the snapshot's pb::EvalMetrics field and its place in the learner
-// status message's eval_metrics.
-struct EvalMetricField {
-  const char* name;
-  double EvalMetrics::*field;
-  double (*of_episode)(const EpisodeStats&);
-  const char* doc;
-};
-// Every metric, once, in a fixed order (the status message's). A new metric is a member of
-// EvalMetrics, an entry here and a field of the same name in pb::EvalMetrics (a test checks it).
-const std::vector<EvalMetricField>& EvalMetricFields();
 
 // One episode of a training curve, as a trainer records it.
 struct EpisodeRecord {

@@ -9,11 +9,6 @@
 
 namespace ddq {
 
-bool BetterEval(const EvalMetrics& a, const EvalMetrics& b) {
-  return a.achievement_rate > b.achievement_rate ||
-         (a.achievement_rate == b.achievement_rate && a.mean_reward > b.mean_reward);
-}
-
 Evaluator::Evaluator(const DdqConfig& cfg, std::string out_dir)
     : cfg_(cfg), out_dir_(std::move(out_dir)) {}
 
@@ -22,17 +17,22 @@ EvalMetrics Evaluator::Measure(const nn::Mlp& q, int episodes) const {
 }
 
 const EvalPoint& Evaluator::Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,
-                                const std::function<pb::Snapshot(const EvalMetrics*)>& snapshot) {
+                                const std::function<pb::Snapshot(const EvalMetrics*)>& snapshot,
+                                const std::function<void(const std::string&)>& written) {
   const EvalMetrics m = Measure(q, cfg_.train.eval_episodes);
   points_.push_back({episode, m, wall_seconds});
   spdlog::info(
       "learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward {:.1f}",
       episode, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
+  const pb::Snapshot snap = snapshot(&m);
+  std::filesystem::create_directories(out_dir_ + "/snapshots");
+  const std::string path = fmt::format("{}/snapshots/episode-{:09d}.ddq", out_dir_, episode);
+  WriteSnapshot(path, snap);
   if (!best_ || BetterEval(m, *best_)) {
     best_ = m;
-    std::filesystem::create_directories(out_dir_);
-    WriteSnapshot(out_dir_ + "/best.ddq", snapshot(&m));
+    WriteSnapshot(out_dir_ + "/best.ddq", snap);
   }
+  if (written) written(path);
   return points_.back();
 }
 

@@ -1,6 +1,6 @@
 // The service learner's evaluations: the greedy policy on the fixed evaluation layouts at each
-// eval point, the list of points, and best.ddq rewritten whenever one beats every earlier one
-// (higher achievement, then higher mean reward).
+// eval point, the list of points, each point's policy kept as snapshots/episode-<N>.ddq, and
+// best.ddq rewritten whenever one beats every earlier one (BetterEval).
 #pragma once
 
 #include <functional>
@@ -15,18 +15,18 @@
 
 namespace ddq {
 
-// True when `a` is a better policy than `b` by the rule above.
-bool BetterEval(const EvalMetrics& a, const EvalMetrics& b);
-
 class Evaluator {
  public:
   // best.ddq goes to out_dir.
   Evaluator(const DdqConfig& cfg, std::string out_dir);
 
-  // Evaluates `q` (cfg.train.eval_episodes episodes) at `episode`; when it is the best so far,
-  // writes out_dir/best.ddq from `snapshot(&metrics)`.
+  // Evaluates `q` (cfg.train.eval_episodes episodes) at `episode`; writes
+  // out_dir/snapshots/episode-<episode, 9 digits>.ddq from `snapshot(&metrics)`, and
+  // out_dir/best.ddq too when it is the best so far. `written` (when set) hears the snapshot's
+  // path.
   const EvalPoint& Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,
-                       const std::function<pb::Snapshot(const EvalMetrics*)>& snapshot);
+                       const std::function<pb::Snapshot(const EvalMetrics*)>& snapshot,
+                       const std::function<void(const std::string&)>& written = {});
   // The metrics alone (no point recorded, nothing written).
   EvalMetrics Measure(const nn::Mlp& q, int episodes) const;
 

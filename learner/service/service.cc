@@ -2,12 +2,15 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
+#include <random>
 #include <set>
 #include <thread>
 
@@ -20,6 +23,7 @@
 #include "learner/checkpoint_dir.h"
 #include "learner/service/evaluator.h"
 #include "learner/service/flow_control.h"
+#include "learner/service/snapshot_publisher.h"
 #include "learner/trainer.h"
 #include "trainingPubSubTypes.h"
 
@@ -37,6 +41,16 @@ uint64_t NowMillis() {
   return uint64_t(std::chrono::duration_cast<std::chrono::milliseconds>(
                       std::chrono::system_clock::now().time_since_epoch())
                       .count());
+}
+
+// "20261217-134836-3f9a1c": when the run began (UTC) and 24 random bits.
+std::string NewRunId() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char when[32];
+  std::strftime(when, sizeof(when), "%Y%m%d-%H%M%S", &tm);
+  return fmt::format("{}-{:06x}", when, std::random_device{}() & 0xffffff);
 }
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
@@ -130,14 +144,21 @@ struct ServiceLearner::Impl {
   }
 
   void RunEval() {
-    evaluator.Run(agent.q().q(), episodes, WallSeconds(),
-                  [this](const EvalMetrics* m) { return MakeSnapshot(m); });
+    evaluator.Run(
+        agent.q().q(), episodes, WallSeconds(),
+        [this](const EvalMetrics* m) { return MakeSnapshot(m); },
+        [this](const std::string& path) {
+          if (publisher) publisher->Publish(path);
+        });
   }
 
   double WallSeconds() const { return wall_before + Seconds(segment_start, Clock::now()); }
 
   pb::Snapshot MakeSnapshot(const EvalMetrics* eval) const {
-    return AgentSnapshot(agent, cfg, version, flow.inserted() / kNumRobots, episodes, eval);
+    pb::Snapshot s =
+        AgentSnapshot(agent, cfg, version, flow.inserted() / kNumRobots, episodes, eval);
+    s.set_run_id(run_id);
+    return s;
   }
 
   void SaveCheckpoint() {
@@ -168,6 +189,7 @@ struct ServiceLearner::Impl {
     wall_before = c.wall_seconds();
     flow.Restore(c.transitions_inserted(), c.learn_calls());
     version = c.policy_version();
+    if (!c.snapshot().run_id().empty()) run_id = c.snapshot().run_id();
   }
 
   wire::LearnerStatus MakeStatus(wire::LearnerState state) {
@@ -217,6 +239,9 @@ struct ServiceLearner::Impl {
 
   DdqConfig cfg;
   std::string out_dir;
+  // Names this run in every snapshot it writes; kept across resumes (it is in the checkpoint).
+  std::string run_id = NewRunId();
+  std::unique_ptr<SnapshotPublisher> publisher;  // when a model server was given
   DynaQAgent agent;
   dds::Participant participant;
   DdsExperienceSource experience;
@@ -246,6 +271,21 @@ ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir)
     : impl_(std::make_unique<Impl>(cfg, std::move(out_dir))) {}
 
 ServiceLearner::~ServiceLearner() = default;
+
+void ServiceLearner::PublishTo(const std::string& url, const std::string& token) {
+  Impl& s = *impl_;
+  s.publisher = std::make_unique<SnapshotPublisher>(url, token);
+  // Catch-up: whatever an earlier run of this folder wrote, in order; the server keeps one copy.
+  std::vector<std::string> existing;
+  std::error_code ec;
+  for (const auto& f : fs::directory_iterator(s.out_dir + "/snapshots", ec))
+    if (f.path().extension() == ".ddq") existing.push_back(f.path().string());
+  std::sort(existing.begin(), existing.end());
+  for (const std::string& p : existing) s.publisher->Publish(p);
+  spdlog::info(
+      "learner: publishing snapshots to the model server at {} ({} already in {}/snapshots)", url,
+      existing.size(), s.out_dir);
+}
 
 bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) {
   pb::Checkpoint c;
@@ -334,6 +374,12 @@ void ServiceLearner::WriteResults() {
   WriteRunCurves(s.history, evals, s.cfg.train.moving_average, s.out_dir);
   const EvalMetrics* last = evals.empty() ? nullptr : &evals.back().metrics;
   WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
+  if (s.publisher) {
+    // A run stopped between eval points has a policy no snapshots/ file holds.
+    if (evals.empty() || evals.back().episode != s.episodes)
+      s.publisher->Publish(s.out_dir + "/final.ddq");
+    s.publisher->Stop(10.0);
+  }
   RenderPolicyTrajectory(s.cfg, s.agent.q().q(),
                          std::string("service ") + Name(s.cfg.learner.algorithm),
                          s.out_dir + "/trajectory.png");

@@ -30,6 +30,9 @@ class ServiceLearner {
   ServiceLearner(const DdqConfig& cfg, std::string out_dir);
   ~ServiceLearner();
 
+  // Pushes every snapshot the run writes (and those already in out_dir/snapshots) to the model
+  // server at `url` with the push `token`, from a thread of its own (snapshot_publisher.h).
+  void PublishTo(const std::string& url, const std::string& token);
   // Loads the newest good checkpoint (falling back past bad ones, which `log` hears about).
   // False when there is none. Throws on a config mismatch.
   bool Resume(const std::function<void(const std::string&)>& log);
@@ -39,8 +42,9 @@ class ServiceLearner {
            const std::function<void(const wire::LearnerStatus&)>& status = {});
   // Ends Run at its next turn, from another thread (as a set `stop` flag does).
   void Stop();
-  // curve.csv, eval.csv, final.ddq, trajectory.png into out_dir (and best.ddq, written as
-  // evaluations come in).
+  // curve.csv, eval.csv, final.ddq, trajectory.png into out_dir (and best.ddq and
+  // snapshots/episode-N.ddq, written as evaluations come in); then gives the publisher up to 10 s
+  // to push what it has left.
   void WriteResults();
 
   bool finished() const;  // the episode budget was reached

@@ -1,0 +1,151 @@
+#include "deploy/bench/serve_bench.h"
+
+#include <spdlog/spdlog.h>
+
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "core/base/rng.h"
+#include "core/config/run_config.h"
+#include "core/io/files.h"
+#include "core/io/nn_snapshot.h"
+#include "core/io/sha256.h"
+#include "core/policy/q_policy.h"
+#include "deploy/bench/bench_util.h"
+#include "model_server/server.h"
+
+// After Eigen (see model_server/server.cc).
+#include <httplib.h>
+
+namespace ddq::bench {
+namespace {
+
+// The snapshot of a freshly initialised default-config Q-network: what a default run serves.
+std::string DefaultSnapshot() {
+  const DdqConfig cfg = LoadConfig("", {});
+  Rng rng(1);
+  const nn::Mlp q(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
+  pb::Snapshot s;
+  s.set_format_version(1);
+  s.set_version(1);
+  s.set_algorithm(Name(cfg.learner.algorithm));
+  s.set_config_yaml(ConfigToYaml(cfg));
+  s.set_run_id("bench");
+  MlpToTensors(q, "q", s.mutable_q_network());
+  std::string payload;
+  s.SerializeToString(&payload);
+  return BuildEnvelope(kSnapshotKind, payload);
+}
+
+struct Phase {
+  double seconds = 0;
+  uint64_t requests = 0;
+  std::vector<double> latencies_ms;
+};
+
+// `clients` threads, each on its own keep-alive connection, GET `path` until the time or the
+// count runs out; every response must be a 200 of `want_bytes` bytes (0 = any size).
+Phase RunPhase(const std::string& url, const std::string& path, const ServeBenchOptions& o,
+               size_t want_bytes, const std::atomic<bool>* stop) {
+  std::atomic<uint64_t> issued{0};
+  std::mutex mu;
+  Phase phase;
+  std::string failure;
+  const auto t0 = Clock::now();
+  const auto deadline =
+      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.seconds));
+  std::vector<std::thread> threads;
+  for (int c = 0; c < o.clients; ++c) {
+    threads.emplace_back([&] {
+      httplib::Client client(url);
+      client.set_keep_alive(true);
+      client.set_tcp_nodelay(true);
+      std::vector<double> lat;
+      while (Clock::now() < deadline && !(stop && stop->load()) && issued++ < o.max_requests) {
+        const auto a = Clock::now();
+        const httplib::Result r = client.Get(path);
+        const auto b = Clock::now();
+        if (!r || r->status != 200 || (want_bytes && r->body.size() != want_bytes)) {
+          std::lock_guard<std::mutex> lock(mu);
+          failure = path + ": " +
+                    (r ? "HTTP " + std::to_string(r->status) + ", " +
+                             std::to_string(r->body.size()) + " bytes"
+                       : httplib::to_string(r.error()));
+          return;
+        }
+        lat.push_back(Seconds(a, b) * 1e3);
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      phase.latencies_ms.insert(phase.latencies_ms.end(), lat.begin(), lat.end());
+    });
+  }
+  for (auto& t : threads) t.join();
+  if (!failure.empty()) throw std::runtime_error("bench serve: " + failure);
+  phase.seconds = Seconds(t0, Clock::now());
+  phase.requests = phase.latencies_ms.size();
+  return phase;
+}
+
+}  // namespace
+
+std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
+                                            const std::atomic<bool>* stop) {
+  const std::string bytes = o.snapshot.empty()
+                                ? DefaultSnapshot()
+                                : ReadFileBounded(o.snapshot, SnapshotStore::kMaxSnapshotBytes);
+  ScratchDir dir("serve_bench");
+  ModelServerOptions so;
+  so.store_dir = dir.path + "/store";
+  so.port = 0;
+  so.threads = o.threads;
+  ModelServer server(so);
+  server.store().Add(bytes, o.snapshot.empty() ? "default snapshot" : o.snapshot);
+  // A few entries for the listing to page through, as a run's store would have.
+  std::thread http([&] { server.Run(); });
+  struct Joiner {
+    ModelServer& s;
+    std::thread& t;
+    ~Joiner() {
+      s.Stop();
+      t.join();
+    }
+  } joiner{server, http};
+  for (int k = 0; k < 100; ++k) {
+    httplib::Client probe(server.url());
+    if (probe.Get("/healthz")) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+
+  spdlog::info("bench serve: {} clients, {:.0f} s per phase, a {} byte snapshot", o.clients,
+               o.seconds, bytes.size());
+  ServeBenchOptions warm = o;
+  warm.seconds = std::min(0.5, o.seconds);
+  RunPhase(server.url(), "/v1/snapshots/latest", warm, bytes.size(), stop);
+  const Phase health = RunPhase(server.url(), "/healthz", o, 0, stop);
+  const Phase dl = RunPhase(server.url(), "/v1/snapshots/latest", o, bytes.size(), stop);
+  const Phase list = RunPhase(server.url(), "/v1/snapshots", o, 0, stop);
+  if (stop && stop->load()) return std::nullopt;
+
+  auto rate = [](const Phase& p) { return double(p.requests) / std::max(1e-9, p.seconds); };
+  nlohmann::json j = {
+      {"clients", o.clients},
+      {"server_threads", o.threads},
+      {"snapshot_bytes", bytes.size()},
+      {"downloads", dl.requests},
+      {"downloads_per_second", rate(dl)},
+      {"download_megabytes_per_second", rate(dl) * double(bytes.size()) / 1e6},
+      {"p50_ms", Percentile(dl.latencies_ms, 0.50)},
+      {"p99_ms", Percentile(dl.latencies_ms, 0.99)},
+      {"max_ms", Percentile(dl.latencies_ms, 1.0)},
+      {"list_requests_per_second", rate(list)},
+      {"list_p99_ms", Percentile(list.latencies_ms, 0.99)},
+      {"healthz_requests_per_second", rate(health)},
+      {"healthz_p99_ms", Percentile(health.latencies_ms, 0.99)},
+      {"hardware_threads", std::thread::hardware_concurrency()},
+  };
+  return j;
+}
+
+}  // namespace ddq::bench

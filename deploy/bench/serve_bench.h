@@ -1,0 +1,26 @@
+// ddq bench serve: the model server and 16 keep-alive clients on loopback, in this process:
+// downloads of the latest snapshot per second with their latency, and listings per second,
+// beside /healthz (the HTTP floor) measured in the same run.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+namespace ddq::bench {
+
+struct ServeBenchOptions {
+  int clients = 16;                // concurrent keep-alive connections
+  double seconds = 3.0;            // per phase (healthz, downloads, listings), after a warm-up
+  uint64_t max_requests = 500000;  // per phase, whatever the time
+  std::string snapshot;            // file to serve; empty = a default-config snapshot
+  int threads = 32;                // the server's (ModelServerOptions::threads)
+};
+
+// Nullopt when `stop` was raised mid-run; throws std::runtime_error when a request fails.
+std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& opts,
+                                            const std::atomic<bool>* stop);
+
+}  // namespace ddq::bench

@@ -1,0 +1,61 @@
+// The model server (DESIGN §8, docs/MODEL_SERVER.md): the snapshot store over HTTP.
+//
+//   GET    /healthz                        liveness (never needs the token)
+//   GET    /metrics                        Prometheus text
+//   GET    /v1/snapshots?offset=&limit=    a page of the listing, newest first (JSON)
+//   GET    /v1/snapshots/{id}              the snapshot file; ETag, If-None-Match, Range
+//   GET    /v1/snapshots/{id}/meta         one listing entry (JSON)
+//   GET    /v1/snapshots/{id}/onnx         the Q-network as ONNX
+//   POST   /v1/snapshots[?pin=1]           add a snapshot (body: the file)
+//   POST   /v1/snapshots/{id}/pin          pin; DELETE the same path unpins
+//
+// {id} is "latest", "best", a store id or a SHA-256 (ValidSnapshotId). It binds 127.0.0.1 unless
+// told otherwise; a bearer token, when set, guards every route but /healthz, and a push token
+// guards the writes. Every refusal is a 4xx with a JSON {"error": "..."} that says why.
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <string>
+
+#include "model_server/store.h"
+
+namespace ddq {
+
+struct ModelServerOptions {
+  std::string store_dir;
+  std::string host = "127.0.0.1";
+  int port = 8470;            // 0: any free port (see ModelServer::port)
+  std::string token;          // empty: reads need no token
+  std::string push_token;     // empty: writes need `token` (or nothing, when that is empty too)
+  std::string tls_cert_file;  // both set: HTTPS with this certificate and key (PEM)
+  std::string tls_key_file;
+  int threads = 32;  // one per keep-alive connection being served; more connections wait
+  RetentionPolicy retention;
+  size_t max_header_bytes = 16 << 10;  // all request headers together; more is a 431
+};
+
+class ModelServer {
+ public:
+  // Opens the store and binds the socket; throws (SnapshotError, std::runtime_error) with the
+  // reason when either fails, e.g. the port is taken.
+  explicit ModelServer(ModelServerOptions options);
+  ~ModelServer();
+  ModelServer(const ModelServer&) = delete;
+  ModelServer& operator=(const ModelServer&) = delete;
+
+  int port() const;
+  // "http://127.0.0.1:8470" (or https://).
+  std::string url() const;
+  // Serves until Stop (from any thread).
+  void Run();
+  void Stop();
+
+  SnapshotStore& store();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ddq
