@@ -53,6 +53,7 @@ void RegisterServe(CLI::App& app) {
     int keep_last = 50;
     bool no_keep_best = false;
     int threads = 32;
+    uint64_t max_snapshot_bytes = SnapshotStore::kMaxSnapshotBytes;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--store", a->store, "the store's directory (created if missing)")->required();
@@ -70,6 +71,9 @@ void RegisterServe(CLI::App& app) {
                 "retention: do not also keep each run's best snapshot");
   cmd->add_option("--threads", a->threads, "connections served at once (default 32)")
       ->check(CLI::Range(2, 1024));
+  cmd->add_option("--max-snapshot-bytes", a->max_snapshot_bytes,
+                  "largest push accepted (default 256 MiB; larger is a 413)")
+      ->check(CLI::Range(uint64_t(1024), uint64_t(SnapshotStore::kMaxSnapshotBytes)));
   cmd->add_option("--address-file", a->address_file,
                   "write {\"url\": ...} here once listening (for --listen with port 0)");
   cmd->callback([a] {
@@ -81,6 +85,7 @@ void RegisterServe(CLI::App& app) {
     o.tls_cert_file = a->cert;
     o.tls_key_file = a->key;
     o.threads = a->threads;
+    o.max_body_bytes = a->max_snapshot_bytes;
     o.retention.keep_last = a->keep_last;
     o.retention.keep_best = !a->no_keep_best;
     const auto* stop = InstallStopSignals();

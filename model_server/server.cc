@@ -368,18 +368,21 @@ struct ModelServer::Impl {
            [this](const httplib::Request& q, httplib::Response& r) { Pin(q, r, true); });
     s.Delete(R"(/v1/snapshots/([^/]+)/pin)",
              [this](const httplib::Request& q, httplib::Response& r) { Pin(q, r, false); });
-    s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-      if (!res.body.empty()) return;  // a handler's own error
-      if (res.status == 404) {
-        Error(res, 404, "no route " + req.method + " " + req.path.substr(0, 80));
-      } else if (res.status == 416) {
-        Error(res, 416, "the Range header is malformed or outside the snapshot");
-      } else if (res.status == 413) {
-        Error(res, 413, "request body too large");
-      } else if (res.status >= 400) {
-        Error(res, res.status, "refused with HTTP " + std::to_string(res.status));
-      }
-    });
+    s.set_error_handler(
+        [max_body = o.max_body_bytes](const httplib::Request& req, httplib::Response& res) {
+          if (!res.body.empty()) return;  // a handler's own error
+          if (res.status == 404) {
+            Error(res, 404, "no route " + req.method + " " + req.path.substr(0, 80));
+          } else if (res.status == 416) {
+            Error(res, 416, "the Range header is malformed or outside the snapshot");
+          } else if (res.status == 413) {
+            Error(res, 413,
+                  "request body too large (the server takes snapshots of up to " +
+                      std::to_string(max_body) + " bytes)");
+          } else if (res.status >= 400) {
+            Error(res, res.status, "refused with HTTP " + std::to_string(res.status));
+          }
+        });
     s.set_exception_handler(
         [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
           try {
@@ -415,7 +418,8 @@ ModelServer::ModelServer(ModelServerOptions options)
   // Headers and body go out in separate writes: with Nagle's algorithm a small response waits
   // for the client's delayed ACK (40 ms on Linux) on every keep-alive request.
   m.http->set_tcp_nodelay(true);
-  m.http->set_payload_max_length(SnapshotStore::kMaxSnapshotBytes);
+  m.http->set_payload_max_length(
+      std::min(m.o.max_body_bytes, size_t(SnapshotStore::kMaxSnapshotBytes)));
   m.http->set_read_timeout(10, 0);
   m.http->set_write_timeout(10, 0);
   m.Routes();

@@ -33,6 +33,7 @@ struct ModelServerOptions {
   int threads = 32;  // one per keep-alive connection being served; more connections wait
   RetentionPolicy retention;
   size_t max_header_bytes = 16 << 10;  // all request headers together; more is a 431
+  size_t max_body_bytes = SnapshotStore::kMaxSnapshotBytes;  // a larger push is a 413
 };
 
 class ModelServer {

@@ -359,6 +359,59 @@ TEST(ModelServer, TheTokenGuardsEveryRouteButHealthz) {
   fs::remove_all(d);
 }
 
+TEST(ModelServer, RefusesAPushOverTheBodyLimitWith413) {
+  const std::string d = TempDir("limit");
+  Server server(d, {"--max-snapshot-bytes", "50000"});
+  ASSERT_NO_FATAL_FAILURE(server.Start());
+  auto c = server.Client();
+  auto r = Push(c, MakeSnapshot(1, 0.5));  // about 90 KB
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413);
+  auto health = server.Client().Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(json::parse(health->body)["snapshots"], 0);
+  fs::remove_all(d);
+}
+
+// HTTPS with a given certificate and key: `ddq pull` trusts the CA it is given, and refuses a
+// server it cannot verify.
+TEST(ModelServer, ServesHttpsWithAGivenCertificate) {
+  const std::string d = TempDir("tls");
+  ASSERT_EQ(testing::Sh("openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
+                        "-addext subjectAltName=IP:127.0.0.1 -keyout " +
+                        d + "/key.pem -out " + d + "/cert.pem >/dev/null 2>&1"),
+            0)
+      << "openssl is needed (scripts/setup installs it)";
+  Server server(d, {"--tls-cert", d + "/cert.pem", "--tls-key", d + "/key.pem"});
+  ASSERT_NO_FATAL_FAILURE(server.Start());
+  ASSERT_EQ(server.url().rfind("https://", 0), 0u) << server.url();
+  const std::string snap = MakeSnapshot(3, 0.5);
+  WriteBytes(d + "/s.ddq", snap);
+  Proc push({DdqBinary(), "push", "--server", server.url(), "--snapshot", d + "/s.ddq", "--ca-cert",
+             d + "/cert.pem"},
+            d + "/push.out", d + "/push.err");
+  ASSERT_TRUE(push.Wait(60));
+  ASSERT_EQ(push.exit_code(), 0) << push.err();
+  Proc pull({DdqBinary(), "pull", "--server", server.url(), "--out", d + "/got.ddq", "--ca-cert",
+             d + "/cert.pem"},
+            d + "/pull.out", d + "/pull.err");
+  ASSERT_TRUE(pull.Wait(60));
+  ASSERT_EQ(pull.exit_code(), 0) << pull.err();
+  EXPECT_TRUE(testing::ReadFile(d + "/got.ddq") == snap);
+  // Without the CA the certificate does not verify; over plain HTTP the server does not answer.
+  Proc untrusted({DdqBinary(), "pull", "--server", server.url(), "--out", d + "/u.ddq",
+                  "--retry-seconds", "0"},
+                 d + "/u.out", d + "/u.err");
+  ASSERT_TRUE(untrusted.Wait(60));
+  EXPECT_EQ(untrusted.exit_code(), 1);
+  EXPECT_FALSE(fs::exists(d + "/u.ddq"));
+  httplib::Client plain("http://127.0.0.1:" + std::to_string(server.port()));
+  plain.set_read_timeout(5, 0);
+  auto r = plain.Get("/healthz");
+  EXPECT_TRUE(!r || r->status >= 400);
+  fs::remove_all(d);
+}
+
 TEST(ModelServer, PullResumesAfterTheServerIsKilledMidDownload) {
   const std::string d = TempDir("resume");
   Server server(d);
