@@ -160,12 +160,15 @@ void RegisterLearner(CLI::App& app) {
   cmd->add_option("--model-server", *server,
                   "push every snapshot to this model server (http://HOST:PORT)");
   cmd->add_option("--model-server-token-file", *server_token, "the server's push token");
-  cmd->callback([opts, out, resume, server, server_token] {
+  auto server_ca = std::make_shared<std::string>();
+  cmd->add_option("--model-server-ca-cert", *server_ca, "for https: the CA to trust (PEM)");
+  cmd->callback([opts, out, resume, server, server_token, server_ca] {
     const DdqConfig cfg = Load(*opts);
     const auto* stop = InstallStopSignals();
     ServiceLearner learner(cfg, *out);
     if (!server->empty())
-      learner.PublishTo(*server, server_token->empty() ? "" : ReadTokenFile(*server_token));
+      learner.PublishTo(*server, server_token->empty() ? "" : ReadTokenFile(*server_token),
+                        *server_ca);
     if (*resume && !learner.Resume([](const std::string& m) { spdlog::info("learner: {}", m); }))
       spdlog::info("learner: no checkpoint in {}/checkpoints; starting fresh", *out);
     spdlog::info("learner: DDS domain {} ({}), {} episodes, algorithm {}", cfg.dds.domain,

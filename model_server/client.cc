@@ -32,6 +32,30 @@ std::string ServerReason(const httplib::Response& res) {
   return res.body.substr(0, 200);
 }
 
+// What went wrong when no response arrived, in words.
+std::string ErrorText(httplib::Error e) {
+  switch (e) {
+    case httplib::Error::Connection:
+      return "cannot connect (refused or unreachable)";
+    case httplib::Error::ConnectionTimeout:
+      return "timed out connecting";
+    case httplib::Error::Read:
+      return "the connection was lost while reading the reply";
+    case httplib::Error::Write:
+      return "the connection was lost while sending the request";
+    case httplib::Error::Canceled:
+      return "cancelled";
+    case httplib::Error::SSLConnection:
+      return "the TLS handshake failed (is it an https server?)";
+    case httplib::Error::SSLLoadingCerts:
+      return "cannot load the CA certificate";
+    case httplib::Error::SSLServerVerification:
+      return "the server's certificate did not verify (pass its CA with --ca-cert)";
+    default:
+      return httplib::to_string(e);
+  }
+}
+
 std::string Unquote(const std::string& etag) {
   if (etag.size() >= 2 && etag.front() == '"' && etag.back() == '"')
     return etag.substr(1, etag.size() - 2);
@@ -111,7 +135,7 @@ struct ModelClient::Impl {
 
   [[noreturn]] void Fail(const std::string& what, const httplib::Result& r) const {
     if (!r) {
-      throw ModelServerError(server.Text() + ": " + what + ": " + httplib::to_string(r.error()), 0);
+      throw ModelServerError(server.Text() + ": " + what + ": " + ErrorText(r.error()), 0);
     }
     throw ModelServerError(server.Text() + ": " + what + ": HTTP " + std::to_string(r->status) +
                                ": " + ServerReason(*r),
@@ -291,7 +315,7 @@ ModelClient::PullResult ModelClient::Pull(const std::string& id, const std::stri
                                  " bytes are kept in " + part + " for the next pull",
                              0);
     log(std::string("connection lost (") +
-        (r ? "HTTP " + std::to_string(r->status) : httplib::to_string(r.error())) + ") at byte " +
+        (r ? "HTTP " + std::to_string(r->status) : ErrorText(r.error())) + ") at byte " +
         std::to_string(have) + " of " + std::to_string(size) + "; retrying");
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     impl_ = std::make_unique<Impl>(url_, impl_->o);  // a fresh connection

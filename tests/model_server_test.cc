@@ -448,6 +448,40 @@ TEST(ModelServer, PullResumesAfterTheServerIsKilledMidDownload) {
   fs::remove_all(d);
 }
 
+// Retention drops a snapshot while it is being downloaded: the download completes and verifies,
+// and the file goes only when it has ended.
+TEST(ModelServer, ASnapshotIsNotDeletedWhileItIsBeingDownloaded) {
+  const std::string d = TempDir("lease");
+  Server server(d, {"--keep-last", "1", "--no-keep-best"});
+  ASSERT_NO_FATAL_FAILURE(server.Start());
+  auto c = server.Client();
+  const std::string big = MakeBigSnapshot();
+  ASSERT_EQ(Push(c, big)->status, 201);
+  const std::string blob = d + "/store/blobs/" + ToHex(Sha256(big)) + ".ddq";
+  Proc pull({DdqBinary(), "pull", "--server", server.url(), "--id", "1", "--out", d + "/got.ddq",
+             "--limit-rate", "8000000"},
+            d + "/p.out", d + "/p.err");
+  const std::string part = d + "/got.ddq.part";
+  for (int k = 0; k < 500 && (!fs::exists(part) || fs::file_size(part) < (2u << 20)); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(part)) << pull.err();
+  ASSERT_EQ(Push(c, MakeSnapshot(2, 0.5))->status, 201);  // keep-last 1: snapshot 1 is dropped
+  auto r = c.Get("/v1/snapshots");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(json::parse(r->body)["total"], 1);
+  EXPECT_TRUE(fs::exists(blob)) << "deleted mid-download";
+  r = c.Get("/metrics");
+  ASSERT_TRUE(r);
+  EXPECT_NE(r->body.find("ddq_model_server_pending_deletes 1"), std::string::npos);
+  ASSERT_TRUE(pull.Wait(60));
+  ASSERT_EQ(pull.exit_code(), 0) << pull.err();
+  EXPECT_TRUE(testing::ReadFile(d + "/got.ddq") == big);
+  for (int k = 0; k < 100 && fs::exists(blob); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_FALSE(fs::exists(blob)) << "kept after the download ended";
+  fs::remove_all(d);
+}
+
 // A server that lies about the snapshot: the pull must fail, naming the mismatch, and leave no
 // file under the name (nor a .part that cannot be right).
 TEST(ModelServer, PullRefusesAChecksumMismatchAndLeavesNoFile) {

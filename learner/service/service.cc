@@ -272,9 +272,10 @@ ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir)
 
 ServiceLearner::~ServiceLearner() = default;
 
-void ServiceLearner::PublishTo(const std::string& url, const std::string& token) {
+void ServiceLearner::PublishTo(const std::string& url, const std::string& token,
+                               const std::string& ca_cert_file) {
   Impl& s = *impl_;
-  s.publisher = std::make_unique<SnapshotPublisher>(url, token);
+  s.publisher = std::make_unique<SnapshotPublisher>(url, token, ca_cert_file);
   // Catch-up: whatever an earlier run of this folder wrote, in order; the server keeps one copy.
   std::vector<std::string> existing;
   std::error_code ec;
@@ -378,7 +379,9 @@ void ServiceLearner::WriteResults() {
     // A run stopped between eval points has a policy no snapshots/ file holds.
     if (evals.empty() || evals.back().episode != s.episodes)
       s.publisher->Publish(s.out_dir + "/final.ddq");
-    s.publisher->Stop(10.0);
+    // A stopped run is being shut down (often with its server): it does not wait long, and what
+    // is left is pushed at the next start.
+    s.publisher->Stop(s.finished ? 10.0 : 2.0);
   }
   RenderPolicyTrajectory(s.cfg, s.agent.q().q(),
                          std::string("service ") + Name(s.cfg.learner.algorithm),

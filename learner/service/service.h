@@ -31,8 +31,10 @@ class ServiceLearner {
   ~ServiceLearner();
 
   // Pushes every snapshot the run writes (and those already in out_dir/snapshots) to the model
-  // server at `url` with the push `token`, from a thread of its own (snapshot_publisher.h).
-  void PublishTo(const std::string& url, const std::string& token);
+  // server at `url` with the push `token`, from a thread of its own (snapshot_publisher.h);
+  // `ca_cert_file` is the CA to trust for https (empty: the system's).
+  void PublishTo(const std::string& url, const std::string& token,
+                 const std::string& ca_cert_file = "");
   // Loads the newest good checkpoint (falling back past bad ones, which `log` hears about).
   // False when there is none. Throws on a config mismatch.
   bool Resume(const std::function<void(const std::string&)>& log);
@@ -44,7 +46,7 @@ class ServiceLearner {
   void Stop();
   // curve.csv, eval.csv, final.ddq, trajectory.png into out_dir (and best.ddq and
   // snapshots/episode-N.ddq, written as evaluations come in); then gives the publisher up to 10 s
-  // to push what it has left.
+  // (2 s when stopped before the budget) to push what it has left.
   void WriteResults();
 
   bool finished() const;  // the episode budget was reached

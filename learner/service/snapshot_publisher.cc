@@ -15,8 +15,8 @@ constexpr double kMaxBackoffSeconds = 10;
 
 }  // namespace
 
-SnapshotPublisher::SnapshotPublisher(std::string url, std::string token)
-    : url_(std::move(url)), token_(std::move(token)) {
+SnapshotPublisher::SnapshotPublisher(std::string url, std::string token, std::string ca_cert_file)
+    : url_(std::move(url)), token_(std::move(token)), ca_cert_file_(std::move(ca_cert_file)) {
   ParseServerUrl(url_);  // a bad URL is the caller's error, now rather than at the first push
   thread_ = std::thread([this] { Loop(); });
 }
@@ -56,6 +56,7 @@ void SnapshotPublisher::Stop(double seconds) {
 void SnapshotPublisher::Loop() {
   ClientOptions options;
   options.token = token_;
+  options.ca_cert_file = ca_cert_file_;
   options.timeout_seconds = 5;
   double backoff = 0.5;
   bool outage_reported = false;

@@ -18,8 +18,9 @@ namespace ddq {
 
 class SnapshotPublisher {
  public:
-  // `url`: the server ("http://127.0.0.1:8470"); `token`: its push token (may be empty).
-  SnapshotPublisher(std::string url, std::string token);
+  // `url`: the server ("http://127.0.0.1:8470"); `token`: its push token (may be empty);
+  // `ca_cert_file`: for https, the CA to trust (empty: the system's).
+  SnapshotPublisher(std::string url, std::string token, std::string ca_cert_file = "");
   // Gives the queue up to `flush_seconds` (Stop) and joins the thread.
   ~SnapshotPublisher();
 
@@ -36,7 +37,7 @@ class SnapshotPublisher {
  private:
   void Loop();
 
-  std::string url_, token_;
+  std::string url_, token_, ca_cert_file_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::deque<std::string> queue_;
