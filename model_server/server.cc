@@ -1,7 +1,9 @@
 #include "model_server/server.h"
 
+#include <netinet/in.h>
 #include <openssl/crypto.h>
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
 
 #include <array>
 #include <atomic>
@@ -70,6 +72,26 @@ std::optional<size_t> ParseCount(const std::string& s) {
     v = v * 10 + size_t(c - '0');
   }
   return v;
+}
+
+// cpp-httplib's compiled library listens with a backlog of 5 (CPPHTTPLIB_LISTEN_BACKLOG), so a
+// burst of connections (a fleet pulling at once, the bench's 16 clients) loses SYNs and waits
+// for the kernel's 1 s retransmit. Linux lets listen() be called again on a listening socket to
+// change its backlog; the socket is found as this process's listening TCP socket on `port`.
+void RaiseListenBacklog(int port, int backlog) {
+  for (int fd = 0; fd < 4096; ++fd) {
+    int listening = 0;
+    socklen_t len = sizeof(listening);
+    if (::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening) continue;
+    sockaddr_storage addr{};
+    socklen_t alen = sizeof(addr);
+    if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &alen) != 0) continue;
+    int bound = -1;
+    if (addr.ss_family == AF_INET) bound = ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
+    if (addr.ss_family == AF_INET6)
+      bound = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
+    if (bound == port) ::listen(fd, backlog);
+  }
 }
 
 }  // namespace
@@ -431,6 +453,7 @@ ModelServer::ModelServer(ModelServerOptions options)
   if (m.port <= 0)
     throw std::runtime_error("cannot listen on " + m.o.host + ":" + std::to_string(m.o.port) +
                              " (address in use, or not an address of this host?)");
+  RaiseListenBacklog(m.port, 256);
 }
 
 ModelServer::~ModelServer() { Stop(); }
