@@ -1,1 +1,14 @@
-# bridge: see README.md
+# bridge: the digital twin's robot model (twin/) and, later, the bridge to the robots' ROS 2 Pis.
+
+# ddq_twin_control: omni-wheel kinematics, the wheel plant with model error, the factory PID and
+# the MEC (paper §5.1-5.2). Pure math: no Box2D, no DDS.
+add_library(ddq_twin_control STATIC twin/omni.cc twin/wheel.cc)
+target_include_directories(ddq_twin_control PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_twin_control PUBLIC ddq_base ddq_config Eigen3::Eigen PRIVATE ddq_flags)
+ddq_add_test(twin_control_tests SOURCES twin/twin_control_test.cc LIBS ddq_twin_control)
+
+# ddq_twin: the twin's robots in the Box2D field, and the paper's simulation-vs-robot comparison
+# (ddq twin-study).
+add_library(ddq_twin STATIC twin/twin_study.cc)
+target_include_directories(ddq_twin PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_twin PUBLIC ddq_twin_control ddq_sim ddq_nn PRIVATE ddq_task ddq_flags)

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterServiceCommands(app);
   ddq::cli::RegisterModelServerCommands(app);
   ddq::cli::RegisterExportCommands(app);
+  ddq::cli::RegisterTwinCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -16,6 +16,7 @@ ConfigSchema MakeSchema(DdqConfig& cfg) {
   schema.Add({"dds", [&cfg](FieldVisitor& v) { VisitDdsDef(cfg.dds, v); },
               [&cfg] { ValidateDdsDef(cfg.dds); }});
   schema.Add({"service", [&cfg](FieldVisitor& v) { VisitServiceDef(cfg.service, v); }, nullptr});
+  schema.Add({"twin", [&cfg](FieldVisitor& v) { VisitTwinDef(cfg.twin, v); }, nullptr});
   return schema;
 }
 
@@ -95,6 +96,7 @@ std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) 
   x.run.threads = b.run.threads;
   x.dds = b.dds;
   x.service = b.service;
+  x.twin = b.twin;
   // Both texts come from the same schema, so entry k of one is the same key as entry k of the
   // other.
   const auto ea = ConfigEntries(ConfigToYaml(x)), eb = ConfigEntries(ConfigToYaml(b));

@@ -4,6 +4,7 @@
 //   oracle: OracleDef (core/oracle.h)
 //   learner: LearnerDef, train: TrainDef (core/learner_def.h)
 //   dds, service: DdsDef, ServiceDef (core/service_def.h): the distributed service
+//   twin:   TwinDef (core/twin_def.h): the digital twin's robots (not part of a training run)
 #pragma once
 
 #include <cstdint>
@@ -16,6 +17,7 @@
 #include "core/config/learner_def.h"
 #include "core/config/oracle_def.h"
 #include "core/config/service_def.h"
+#include "core/config/twin_def.h"
 
 namespace ddq {
 
@@ -42,11 +44,12 @@ struct DdqConfig {
   TrainDef train;
   DdsDef dds;
   ServiceDef service;
+  TwinDef twin;
 };
 
 // True when `a` and `b` define the same training run: everything but the budget/cadence
-// (`train`) and the deployment (`run.threads`, `dds`, `service`) is equal. A checkpoint only
-// resumes under a config that is the same run.
+// (`train`), the deployment (`run.threads`, `dds`, `service`) and the twin is equal. A checkpoint
+// only resumes under a config that is the same run.
 bool SameRun(const DdqConfig& a, const DdqConfig& b);
 // The fields that make `a` and `b` different runs, each as "section.key: a's -> b's"
 // (empty exactly when SameRun).
@@ -68,7 +71,8 @@ struct LaterKey {
   const char* when_absent;  // the value that reproduces what a config written before the key
                             // did; nullptr when today's default already does
 };
-// Every such key outside the deployment sections (dds, service), in the order they came. A
+// Every such key outside the deployment sections (dds, service) and the twin (which is not part
+// of a training run), in the order they came. A
 // new key that changes what a run does goes here as well;
 // Config.EveryLaterKeySaysWhatItsAbsenceMeant fails until it does.
 const std::vector<LaterKey>& LaterConfigKeys();

@@ -2,6 +2,7 @@
 
 #include <cairo.h>
 
+#include <algorithm>
 #include <memory>
 #include <stdexcept>
 
@@ -32,9 +33,16 @@ void FillObb(cairo_t* cr, const Obb& r, Rgb fill) {
 void RenderEpisodePng(const ArenaDef& def, const Layout& layout,
                       const std::vector<std::array<Vec2, kNumRobots>>& trajectory,
                       const std::string& path, const RenderDef& render) {
+  RenderRunsPng(def, layout, {{"", trajectory}}, path, render);
+}
+
+void RenderRunsPng(const ArenaDef& def, const Layout& layout,
+                   const std::vector<LabelledTrajectory>& runs, const std::string& path,
+                   const RenderDef& render) {
   const double ppm = render.pixels_per_metre;
   const double margin = 0.15;  // metres around the field
-  const double title_h = render.title.empty() ? 0.0 : 0.15;
+  const bool legend = runs.size() > 1;
+  const double title_h = render.title.empty() && !legend ? 0.0 : 0.15;
   const int w = int((def.field_width + 2 * margin) * ppm);
   const int h = int((def.field_height + 2 * margin + title_h) * ppm);
   std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
@@ -44,12 +52,20 @@ void RenderEpisodePng(const ArenaDef& def, const Layout& layout,
   cairo_t* cr = ctx.get();
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
-  if (!render.title.empty()) {
+  std::string heading = render.title;
+  if (legend) {
+    // The line styles, in run order: solid, dashed, dotted.
+    static const char* kStyle[] = {"solid", "dashed", "dotted"};
+    for (size_t k = 0; k < runs.size(); ++k)
+      heading += std::string(heading.empty() ? "" : (k == 0 ? "   " : ", ")) + runs[k].label +
+                 " (" + kStyle[std::min<size_t>(k, 2)] + ")";
+  }
+  if (!heading.empty()) {
     cairo_set_source_rgb(cr, 0, 0, 0);
     cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     cairo_set_font_size(cr, 0.08 * ppm);
     cairo_move_to(cr, margin * ppm, 0.12 * ppm);
-    cairo_show_text(cr, render.title.c_str());
+    cairo_show_text(cr, heading.c_str());
   }
   // World frame: metres, y up.
   cairo_translate(cr, margin * ppm, h - margin * ppm);
@@ -84,31 +100,38 @@ void RenderEpisodePng(const ArenaDef& def, const Layout& layout,
     cairo_show_text(cr, std::to_string(j + 1).c_str());
     cairo_restore(cr);
   }
-  // Trajectories and start squares.
-  for (int i = 0; i < kNumRobots; ++i) {
-    const Rgb c = kRobotColour[i];
-    cairo_set_source_rgb(cr, c.r, c.g, c.b);
-    cairo_set_line_width(cr, 0.012);
-    cairo_new_path(cr);
-    for (size_t s = 0; s < trajectory.size(); ++s) {
-      const Vec2 p = trajectory[s][i];
-      if (s == 0) {
-        cairo_move_to(cr, p.x, p.y);
-      } else {
-        cairo_line_to(cr, p.x, p.y);
+  // Trajectories and start squares: run 0 solid, run 1 dashed, later runs dotted.
+  for (size_t k = 0; k < runs.size(); ++k) {
+    const auto& trajectory = runs[k].trajectory;
+    const double dashed[] = {0.04, 0.025}, dotted[] = {0.012, 0.02};
+    if (k == 1) cairo_set_dash(cr, dashed, 2, 0);
+    if (k >= 2) cairo_set_dash(cr, dotted, 2, 0);
+    for (int i = 0; i < kNumRobots; ++i) {
+      const Rgb c = kRobotColour[i];
+      cairo_set_source_rgb(cr, c.r, c.g, c.b);
+      cairo_set_line_width(cr, k == 0 ? 0.012 : 0.009);
+      cairo_new_path(cr);
+      for (size_t s = 0; s < trajectory.size(); ++s) {
+        const Vec2 p = trajectory[s][i];
+        if (s == 0) {
+          cairo_move_to(cr, p.x, p.y);
+        } else {
+          cairo_line_to(cr, p.x, p.y);
+        }
+      }
+      cairo_stroke(cr);
+      const Vec2 s0 = trajectory.empty() ? layout.starts[i] : trajectory.front()[i];
+      const double half = def.robot_diameter / 2;
+      cairo_rectangle(cr, s0.x - half, s0.y - half, 2 * half, 2 * half);
+      cairo_fill(cr);
+      if (!trajectory.empty()) {
+        const Vec2 e = trajectory.back()[i];
+        cairo_new_path(cr);
+        cairo_arc(cr, e.x, e.y, k == 0 ? half : half * 0.6, 0, 6.2831853);
+        cairo_fill(cr);
       }
     }
-    cairo_stroke(cr);
-    const Vec2 s0 = trajectory.empty() ? layout.starts[i] : trajectory.front()[i];
-    const double half = def.robot_diameter / 2;
-    cairo_rectangle(cr, s0.x - half, s0.y - half, 2 * half, 2 * half);
-    cairo_fill(cr);
-    if (!trajectory.empty()) {
-      const Vec2 e = trajectory.back()[i];
-      cairo_new_path(cr);
-      cairo_arc(cr, e.x, e.y, half, 0, 6.2831853);
-      cairo_fill(cr);
-    }
+    cairo_set_dash(cr, nullptr, 0, 0);
   }
   cairo_surface_flush(surface.get());
   const cairo_status_t st = cairo_surface_write_to_png(surface.get(), path.c_str());

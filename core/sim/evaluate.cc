@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "core/base/rng.h"
+#include "core/sim/layout_file.h"
 
 namespace ddq {
 
@@ -25,10 +26,26 @@ EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
 
 EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed,
                          const StepObserver& observer, int episode) {
+  return PlayEpisode(arena, controller, GenerateLayout(arena.def(), seed), seed, observer, episode);
+}
+
+std::vector<EpisodeStats> LayoutEpisodes(const ArenaDef& def, Controller& controller,
+                                         const Layout& layout, int episodes,
+                                         const StepObserver& observer) {
+  std::vector<EpisodeStats> out;
+  Arena arena(def);
+  for (int k = 0; k < episodes; ++k)
+    out.push_back(PlayEpisode(arena, controller, JitterStarts(def, layout, EvalSeed(k)),
+                              EvalSeed(k), observer, k));
+  return out;
+}
+
+EpisodeStats PlayEpisode(Arena& arena, Controller& controller, const Layout& layout, uint64_t seed,
+                         const StepObserver& observer, int episode) {
   float obs[kNumRobots * kObsDim];
   int actions[kNumRobots];
   float rewards[kNumRobots];
-  arena.Reset(seed);
+  arena.Reset(layout, seed);
   controller.Reset(arena);
   for (bool done = false; !done;) {
     arena.Observe(obs);

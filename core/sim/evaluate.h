@@ -51,6 +51,15 @@ using StepObserver = std::function<void(int episode, const Arena& arena)>;
 EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed,
                          const StepObserver& observer = {}, int episode = 0);
 
+// The same on a given layout (e.g. from a layout file), reset with `seed`.
+EpisodeStats PlayEpisode(Arena& arena, Controller& controller, const Layout& layout, uint64_t seed,
+                         const StepObserver& observer = {}, int episode = 0);
+
+// `episodes` episodes on a fixed layout, episode k from JitterStarts(layout, EvalSeed(k)).
+std::vector<EpisodeStats> LayoutEpisodes(const ArenaDef& def, Controller& controller,
+                                         const Layout& layout, int episodes,
+                                         const StepObserver& observer = {});
+
 // Runs one episode per seed, in order.
 std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controller,
                                       const std::vector<uint64_t>& seeds,

@@ -1,0 +1,100 @@
+#include "bridge/twin/twin_study.h"
+
+#include <cmath>
+
+#include "core/sim/arena.h"
+#include "core/sim/greedy_controller.h"
+#include "core/sim/world.h"
+#include "core/task/reward.h"
+
+namespace ddq {
+
+TwinRun RunTwinOpenLoop(const DdqConfig& cfg, const Layout& layout,
+                        const std::array<Vec2, kNumRobots>& start,
+                        const std::vector<std::array<Vec2, kNumRobots>>& commands,
+                        WheelControl kind, uint64_t plant_seed) {
+  const ArenaDef& def = cfg.arena;
+  const TwinDef& tw = cfg.twin;
+  World world(def);
+  world.Build(layout);
+  for (int i = 0; i < kNumRobots; ++i) world.SetRobotPosition(i, start[size_t(i)]);
+  std::vector<TwinDrive> drives;
+  for (int i = 0; i < kNumRobots; ++i)
+    drives.emplace_back(tw, kind, MixSeed(plant_seed, uint64_t(i)));
+  const double dt = 1.0 / tw.control_hz;
+  const int ticks = std::max(1, int(std::lround(def.decision_dt * tw.control_hz)));
+  TwinRun run;
+  run.path.push_back(world.Positions());
+  for (const auto& step : commands) {
+    for (int t = 0; t < ticks; ++t) {
+      std::array<Vec2, kNumRobots> world_cmd;
+      for (int i = 0; i < kNumRobots; ++i) {
+        // The command goes to the robot as it is: its body frame is the field's only while it
+        // has not turned.
+        const BodyTwist ref{step[size_t(i)].x, step[size_t(i)].y, 0.0};
+        const BodyTwist body = drives[size_t(i)].Step(ref);
+        double& theta = run.heading[size_t(i)];
+        const BodyTwist w = BodyToWorld(body, theta);
+        theta += body.w * dt;
+        world_cmd[size_t(i)] = {float(w.vx), float(w.vy)};
+      }
+      world.Substep(world_cmd, float(dt));
+    }
+    run.path.push_back(world.Positions());
+  }
+  run.achieved = FormationAchieved(def, run.path.back(), layout.targets);
+  return run;
+}
+
+TwinComparison CompareOnTwin(const DdqConfig& cfg, const nn::Mlp& q, const Layout& layout,
+                             uint64_t episode_seed, uint64_t plant_seed) {
+  TwinComparison c;
+  c.seed = episode_seed;
+  c.layout = layout;
+  Arena arena(cfg.arena);
+  arena.Reset(layout, episode_seed);
+  GreedyController greedy(q);
+  greedy.Reset(arena);
+  std::vector<float> obs(size_t(kNumRobots) * kObsDim);
+  std::array<int, kNumRobots> actions{};
+  std::array<float, kNumRobots> rewards{};
+  std::vector<std::array<Vec2, kNumRobots>> commands;
+  auto positions = [&] {
+    std::array<Vec2, kNumRobots> p;
+    for (int i = 0; i < kNumRobots; ++i) p[size_t(i)] = arena.position(i);
+    return p;
+  };
+  c.sim.path.push_back(positions());
+  bool done = false;
+  while (!done) {
+    arena.Observe(obs.data());
+    greedy.Act(arena, obs.data(), actions.data());
+    done = arena.Step(actions.data(), rewards.data());
+    std::array<Vec2, kNumRobots> v;
+    for (int i = 0; i < kNumRobots; ++i) v[size_t(i)] = arena.velocity(i);
+    commands.push_back(v);
+    c.sim.path.push_back(positions());
+  }
+  c.sim.achieved = arena.Achieved();
+  c.mec =
+      RunTwinOpenLoop(cfg, layout, c.sim.path.front(), commands, WheelControl::kMec, plant_seed);
+  c.pid = RunTwinOpenLoop(cfg, layout, c.sim.path.front(), commands, WheelControl::kFactoryPid,
+                          plant_seed);
+  for (int i = 0; i < kNumRobots; ++i) {
+    for (const auto& [run, rms, mx] :
+         {std::tuple{&c.mec, &c.rms_mec, &c.max_mec}, std::tuple{&c.pid, &c.rms_pid, &c.max_pid}}) {
+      double sq = 0, worst = 0;
+      for (size_t s = 0; s < c.sim.path.size(); ++s) {
+        const Vec2 d = run->path[s][size_t(i)] - c.sim.path[s][size_t(i)];
+        const double e = std::sqrt(double(d.x) * d.x + double(d.y) * d.y);
+        sq += e * e;
+        worst = std::max(worst, e);
+      }
+      (*rms)[size_t(i)] = std::sqrt(sq / double(c.sim.path.size()));
+      (*mx)[size_t(i)] = worst;
+    }
+  }
+  return c;
+}
+
+}  // namespace ddq

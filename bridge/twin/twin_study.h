@@ -1,0 +1,50 @@
+// The paper's real-robot comparison (§5.4, Figs 25-29), on the twin: a trained policy drives the
+// arena (the simulation); the same velocity sequence is then given open loop to twin robots
+// ("the velocities from the simulation were directly given to the robots") whose wheels run the
+// MEC, and again the factory PID. Each twin robot's body moves in a Box2D field with the same
+// layout, so it collides as a real one would, and its deviation from the simulated trajectory is
+// measured at every decision step.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "bridge/twin/wheel.h"
+#include "core/config/run_config.h"
+#include "core/nn/nn.h"
+#include "core/sim/layout.h"
+
+namespace ddq {
+
+using Trajectory = std::vector<std::array<Vec2, kNumRobots>>;  // positions, start first
+
+struct TwinRun {
+  Trajectory path;                           // at every decision step, the start included
+  std::array<double, kNumRobots> heading{};  // radians at the end (the arena's robots never turn)
+  bool achieved = false;
+};
+
+struct TwinComparison {
+  uint64_t seed = 0;
+  Layout layout;
+  TwinRun sim, mec, pid;
+  // Per robot, over the decision steps: the RMS and the largest distance (metres) from the
+  // simulated position.
+  std::array<double, kNumRobots> rms_mec{}, rms_pid{}, max_mec{}, max_pid{};
+};
+
+// Plays `q` greedily on `layout` in the arena, then the twin open loop with each controller.
+// `plant_seed` draws the twin robots' wheel errors (robot i uses MixSeed(plant_seed, i)).
+TwinComparison CompareOnTwin(const DdqConfig& cfg, const nn::Mlp& q, const Layout& layout,
+                             uint64_t episode_seed, uint64_t plant_seed);
+
+// The twin alone: the world-frame velocity commands of each decision step, held for decision_dt
+// and given to each robot as a body-frame reference (headings start at 0), with `kind` on its
+// wheels. Starts from `start`.
+TwinRun RunTwinOpenLoop(const DdqConfig& cfg, const Layout& layout,
+                        const std::array<Vec2, kNumRobots>& start,
+                        const std::vector<std::array<Vec2, kNumRobots>>& commands,
+                        WheelControl kind, uint64_t plant_seed);
+
+}  // namespace ddq

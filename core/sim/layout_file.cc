@@ -1,0 +1,147 @@
+#include "core/sim/layout_file.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "core/base/rng.h"
+#include "core/config/config.h"
+
+namespace ddq {
+namespace {
+
+constexpr double kDegree = std::numbers::pi / 180.0;
+
+[[noreturn]] void Fail(const std::string& where, const std::string& why) {
+  throw ConfigError(where + ": " + why);
+}
+
+double Number(const YAML::Node& n, const std::string& where) {
+  try {
+    const double v = n.as<double>();
+    if (!std::isfinite(v)) Fail(where, "must be a finite number");
+    return v;
+  } catch (const YAML::Exception&) {
+    Fail(where, "must be a number");
+  }
+}
+
+Vec2 Pair(const YAML::Node& n, const std::string& where) {
+  if (!n || !n.IsSequence() || n.size() != 2) Fail(where, "must be a pair [x, y]");
+  return {float(Number(n[0], where + "[0]")), float(Number(n[1], where + "[1]"))};
+}
+
+void OnlyKeys(const YAML::Node& n, const std::vector<std::string>& keys, const std::string& where) {
+  for (const auto& kv : n) {
+    const std::string k = kv.first.as<std::string>();
+    if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
+      std::string list;
+      for (const auto& want : keys) list += (list.empty() ? "" : ", ") + want;
+      Fail(where + (where.back() == ' ' ? "" : ".") + k, "unknown key (want " + list + ")");
+    }
+  }
+}
+
+Obb Body(const YAML::Node& n, const std::string& where) {
+  if (!n.IsMap()) Fail(where, "must be {size: [l, w], center: [x, y], angle_deg: a}");
+  OnlyKeys(n, {"size", "center", "angle_deg"}, where);
+  const Vec2 size = Pair(n["size"], where + ".size");
+  if (!(size.x > 0 && size.y > 0)) Fail(where + ".size", "both sides must be > 0");
+  Obb b;
+  b.half = {size.x / 2, size.y / 2};
+  b.center = Pair(n["center"], where + ".center");
+  b.angle = n["angle_deg"] ? float(Number(n["angle_deg"], where + ".angle_deg") * kDegree) : 0.f;
+  return b;
+}
+
+template <size_t N>
+std::array<Vec2, N> Points(const YAML::Node& n, const std::string& where) {
+  if (!n.IsSequence() || n.size() != N)
+    Fail(where, "must be a list of " + std::to_string(N) + " [x, y] points");
+  std::array<Vec2, N> out;
+  for (size_t k = 0; k < N; ++k) out[k] = Pair(n[k], where + "[" + std::to_string(k) + "]");
+  return out;
+}
+
+// `at` prefixes every field's name: "file.yaml: " for a file of one layout, "file.yaml: lab."
+// for the layout named lab.
+Layout OneLayout(const ArenaDef& def, const YAML::Node& n, const std::string& at) {
+  // The layout itself: "file.yaml" or "file.yaml: lab".
+  const std::string where = at.substr(0, at.size() - (at.back() == ' ' ? 2 : 1));
+  if (!n.IsMap()) Fail(where, "a layout must be a map with boxes and obstacles");
+  OnlyKeys(n, {"boxes", "obstacles", "starts", "targets"}, at);
+  const YAML::Node boxes = n["boxes"], obstacles = n["obstacles"];
+  if (!boxes || !boxes.IsSequence() || boxes.size() != kNumBoxes)
+    Fail(at + "boxes", "must list exactly " + std::to_string(kNumBoxes) +
+                           " boxes: where the robots start, then where they re-form");
+  if (!obstacles || !obstacles.IsSequence() || obstacles.size() != kNumObstacles)
+    Fail(at + "obstacles", "must list exactly " + std::to_string(kNumObstacles) + " obstacles");
+  Layout l;
+  for (size_t b = 0; b < kNumBoxes; ++b) {
+    l.boxes[b] = Body(boxes[b], at + "boxes[" + std::to_string(b) + "]");
+    l.box_size[b] = -1;  // not one of the paper's three sizes
+  }
+  for (size_t o = 0; o < kNumObstacles; ++o)
+    l.obstacles[o] = Body(obstacles[o], at + "obstacles[" + std::to_string(o) + "]");
+  const auto grasp_start = GraspPoints(def, l.boxes[0]),
+             grasp_target = GraspPoints(def, l.boxes[1]);
+  for (int i = 0; i < kNumRobots; ++i) l.starts[size_t(i)] = grasp_start[size_t(i)];
+  for (int j = 0; j < kNumTargets; ++j) l.targets[size_t(j)] = grasp_target[size_t(j)];
+  if (n["starts"]) l.starts = Points<kNumRobots>(n["starts"], at + "starts");
+  if (n["targets"]) l.targets = Points<kNumTargets>(n["targets"], at + "targets");
+  if (const std::string why = CheckLayout(def, l); !why.empty())
+    Fail(where, "invalid layout: " + why);
+  return l;
+}
+
+}  // namespace
+
+std::vector<NamedLayout> ParseLayouts(const ArenaDef& def, const std::string& yaml,
+                                      const std::string& origin, const std::string& single_name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    Fail(origin, std::string("not valid YAML: ") + e.what());
+  }
+  if (!root.IsMap() || root.size() == 0)
+    Fail(origin, "must hold a layout or a map of named layouts");
+  std::vector<NamedLayout> out;
+  if (root["boxes"]) {
+    out.push_back({single_name, OneLayout(def, root, origin + ": ")});
+    return out;
+  }
+  for (const auto& kv : root) {
+    const std::string name = kv.first.as<std::string>();
+    out.push_back({name, OneLayout(def, kv.second, origin + ": " + name + ".")});
+  }
+  return out;
+}
+
+Layout JitterStarts(const ArenaDef& def, const Layout& layout, uint64_t seed) {
+  Rng rng(MixSeed(seed, 0x4A4954544552ull /* "JITTER" */));
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    Layout l = layout;
+    for (int i = 0; i < kNumRobots; ++i) {
+      const float rad = float(def.start_noise * std::sqrt(rng.Uniform()));
+      const float ang = float(rng.Uniform(0, 2 * std::numbers::pi));
+      l.starts[size_t(i)] = layout.starts[size_t(i)] + rad * Rotate({1, 0}, ang);
+    }
+    if (CheckLayout(def, l).empty()) return l;
+  }
+  return layout;
+}
+
+std::vector<NamedLayout> LoadLayouts(const ArenaDef& def, const std::string& path) {
+  std::ifstream in(path);
+  if (!in) Fail(path, "cannot open the layout file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseLayouts(def, ss.str(), path, std::filesystem::path(path).stem().string());
+}
+
+}  // namespace ddq
