@@ -2,6 +2,7 @@
 
 #include <iostream>
 
+#include "core/sim/layout_file.h"
 #include "model_server/client.h"
 #include "model_server/store.h"
 
@@ -31,6 +32,23 @@ LoadedPolicy LoadPolicyArg(const std::string& file_or_url, const std::string& to
 nlohmann::json ToJson(const EvalMetrics& m) {
   nlohmann::json j = {{"episodes", m.episodes}};
   for (const EvalMetricField& f : EvalMetricFields()) j[f.name] = m.*f.field;
+  return j;
+}
+
+nlohmann::json EvaluateOnLayouts(const ArenaDef& def, Controller& controller,
+                                 const std::string& layout_file, int episodes,
+                                 std::vector<EpisodeStats>* all) {
+  std::vector<EpisodeStats> every;
+  nlohmann::json per_layout = nlohmann::json::object();
+  for (const NamedLayout& l : LoadLayouts(def, layout_file)) {
+    const std::vector<EpisodeStats> eps = LayoutEpisodes(def, controller, l.layout, episodes);
+    per_layout[l.name] = ToJson(Summarise(eps));
+    every.insert(every.end(), eps.begin(), eps.end());
+  }
+  nlohmann::json j = ToJson(Summarise(every));
+  j["layout_file"] = layout_file;
+  j["layouts"] = per_layout;
+  if (all) *all = std::move(every);
   return j;
 }
 

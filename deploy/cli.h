@@ -22,6 +22,13 @@ void AddConfigOptions(CLI::App* app, ConfigOptions* opts);
 DdqConfig Load(const ConfigOptions& opts);
 
 nlohmann::json ToJson(const EvalMetrics& m);
+
+// `--layout FILE`: `episodes` episodes of `controller` on each layout in the file (starts jittered
+// per episode, JitterStarts), as one JSON object: the overall metrics, and "layouts" with each
+// layout's by name. `all` (when given) receives every episode.
+nlohmann::json EvaluateOnLayouts(const ArenaDef& def, Controller& controller,
+                                 const std::string& layout_file, int episodes,
+                                 std::vector<EpisodeStats>* all = nullptr);
 // Prints `j` on stdout as one line (with --json) or as "key: value" lines.
 void PrintMetrics(const nlohmann::json& j, bool json);
 

@@ -9,6 +9,7 @@
 
 #include "core/policy/policy.h"
 #include "core/report/render.h"
+#include "core/sim/layout_file.h"
 #include "core/sim/oracle.h"
 #include "deploy/cli.h"
 #include "learner//trainer.h"
@@ -31,12 +32,19 @@ void RegisterOracle(CLI::App& app) {
   auto* cmd = app.add_subcommand("oracle", "run the scripted oracle on the evaluation layouts");
   auto opts = std::make_shared<ConfigOptions>();
   auto episodes = std::make_shared<int>(100);
+  auto layout = std::make_shared<std::string>();
   AddConfigOptions(cmd, opts.get());
-  cmd->add_option("--episodes", *episodes, "episodes on the fixed evaluation seeds")
+  cmd->add_option("--episodes", *episodes,
+                  "episodes on the fixed evaluation seeds (per layout with --layout)")
       ->check(CLI::Range(1, 1000000));
-  cmd->callback([opts, episodes] {
+  cmd->add_option("--layout", *layout, "a layout file (configs/layouts/) instead of the seeds");
+  cmd->callback([opts, episodes, layout] {
     const DdqConfig cfg = Load(*opts);
     Oracle oracle(cfg.arena, cfg.oracle);
+    if (!layout->empty()) {
+      PrintMetrics(EvaluateOnLayouts(cfg.arena, oracle, *layout, *episodes), opts->json);
+      return;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const EvalMetrics m = Evaluate(cfg.arena, oracle, *episodes);
     const double secs =
@@ -54,6 +62,7 @@ void RegisterRender(CLI::App& app) {
     std::string policy = "oracle";
     std::string out = "episode.png";
     std::string snapshot;
+    std::string layout, layout_name;
   };
   auto args = std::make_shared<Args>();
   AddConfigOptions(cmd, opts.get());
@@ -64,6 +73,10 @@ void RegisterRender(CLI::App& app) {
   cmd->add_option("--snapshot", args->snapshot,
                   "drive with this snapshot's greedy policy, in the arena it was trained in "
                   "(instead of --policy); `ddq eval --episodes-csv` lists evaluation seeds");
+  cmd->add_option("--layout", args->layout,
+                  "draw a layout from this file (configs/layouts/) instead of a seed's");
+  cmd->add_option("--layout-name", args->layout_name,
+                  "which layout of the file (default: the first)");
   cmd->callback([opts, args] {
     DdqConfig cfg = Load(*opts);
     std::unique_ptr<Controller> ctl;
@@ -81,9 +94,28 @@ void RegisterRender(CLI::App& app) {
     }
     Arena arena(cfg.arena);
     arena.set_record(true);
-    PlayEpisode(arena, *ctl, args->seed);
+    std::string where = "seed " + std::to_string(args->seed);
+    if (!args->layout.empty()) {
+      const std::vector<NamedLayout> layouts = LoadLayouts(cfg.arena, args->layout);
+      const NamedLayout* pick = &layouts.front();
+      if (!args->layout_name.empty()) {
+        pick = nullptr;
+        std::string names;
+        for (const NamedLayout& l : layouts) {
+          if (l.name == args->layout_name) pick = &l;
+          names += (names.empty() ? "" : ", ") + l.name;
+        }
+        if (!pick)
+          throw ConfigError("--layout-name '" + args->layout_name + "': " + args->layout + " has " +
+                            names);
+      }
+      PlayEpisode(arena, *ctl, pick->layout, args->seed);
+      where = "layout " + pick->name;
+    } else {
+      PlayEpisode(arena, *ctl, args->seed);
+    }
     RenderDef rd;
-    rd.title = label + " policy, seed " + std::to_string(args->seed) +
+    rd.title = label + " policy, " + where +
                (arena.stats().achieved ? ", formation achieved" : ", formation not achieved");
     RenderEpisodePng(cfg.arena, arena.layout(), arena.trajectory(), args->out, rd);
     spdlog::info("wrote {}", args->out);

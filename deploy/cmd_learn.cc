@@ -96,6 +96,10 @@ void RegisterEval(CLI::App& app) {
                   "http://HOST:PORT/v1/snapshots/ID")
       ->required();
   cmd->add_option("--token-file", *token_file, "the model server's bearer token, if it needs one");
+  auto layout = std::make_shared<std::string>();
+  cmd->add_option("--layout", *layout,
+                  "a layout file (configs/layouts/): --episodes per layout, metrics per layout "
+                  "and overall, instead of the evaluation layouts");
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->add_option("--episodes-csv", *csv,
@@ -105,9 +109,20 @@ void RegisterEval(CLI::App& app) {
       "--contacts-csv", *contacts_csv,
       "also write one row per robot-robot contact (episode, seed, step, the pair, their "
       "distances to their targets and speeds) to this CSV file");
-  cmd->callback([snapshot, episodes, json, csv, contacts_csv, token_file] {
+  cmd->callback([snapshot, episodes, json, csv, contacts_csv, token_file, layout] {
     const LoadedPolicy p = LoadPolicyArg(*snapshot, *token_file);
     GreedyController greedy(p.q);
+    if (!layout->empty()) {
+      if (!contacts_csv->empty()) throw ConfigError("--contacts-csv does not go with --layout");
+      std::vector<EpisodeStats> eps;
+      nlohmann::json j = EvaluateOnLayouts(p.config.arena, greedy, *layout, *episodes, &eps);
+      if (!csv->empty()) WriteEpisodesCsv(*csv, eps);
+      j["snapshot"] = *snapshot;
+      j["algorithm"] = p.snapshot.algorithm();
+      j["policy_version"] = p.snapshot.version();
+      PrintMetrics(j, *json);
+      return;
+    }
     AgentContactLog contacts;
     const std::vector<EpisodeStats> eps =
         EvaluationEpisodes(p.config.arena, greedy, *episodes,

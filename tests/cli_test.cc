@@ -69,7 +69,9 @@ TEST(Cli, BadConfigStopsWithTheKeyNamed) {
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub : {"oracle", "render", "config", "bench arena"}) {
+  for (const char* sub :
+       {"oracle", "render", "config", "bench arena", "bench serve", "serve", "push", "pull",
+        "export", "twin-study", "eval", "train", "learner", "actor"}) {
     const Result r = Ddq(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
@@ -90,6 +92,90 @@ TEST(Cli, ConfigPrintsTheResolvedYaml) {
   const Result r = Ddq("config --set arena.max_speed=0.25");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("max_speed: 0.25"), std::string::npos) << r.out;
+}
+
+}  // namespace
+
+// --- Layout files and the twin study (issue 17) ---
+
+namespace {
+
+const std::string kSrc = DDQ_SOURCE_DIR;
+const std::string kPolicy = kSrc + "/docs/results/study60k_box/ddq_lr0.001_g0.85/final.ddq";
+const std::string kLayouts = kSrc + "/configs/layouts/paper.yaml";
+
+TEST(Cli, EvalAndOracleReportPerLayoutAndOverall) {
+  for (const std::string& cmd : {"eval --snapshot " + kPolicy, std::string("oracle")}) {
+    const Result r = Ddq(cmd + " --layout " + kLayouts + " --episodes 4 --json");
+    ASSERT_EQ(r.exit_code, 0) << cmd << ": " << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["episodes"], 12) << cmd;  // 3 layouts x 4
+    double sum = 0;
+    for (const char* name : {"paper", "layout1", "layout2"}) {
+      ASSERT_TRUE(j["layouts"].contains(name)) << cmd << ": " << name;
+      EXPECT_EQ(j["layouts"][name]["episodes"], 4);
+      sum += j["layouts"][name]["achievement_rate"].get<double>();
+    }
+    EXPECT_NEAR(j["achievement_rate"].get<double>(), sum / 3, 1e-9) << cmd;
+  }
+}
+
+TEST(Cli, AnInvalidLayoutFileIsRefusedWithItsReason) {
+  const std::string bad = ::testing::TempDir() + "/bad_layouts.yaml";
+  std::ofstream(bad) << "lab:\n  boxes:\n    - {size: [0.85, 0.43], center: [0.9, 1.5]}\n"
+                        "    - {size: [0.58, 0.43], center: [3.9, 1.5]}\n  obstacles:\n"
+                        "    - {size: [0.3, 0.15], center: [2.0, 0.9], angle_deg: 90}\n"
+                        "    - {size: [0.3, 0.15], center: [2.0, 2.1], angle_deg: 90}\n";
+  const Result r = Ddq("oracle --layout " + bad);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("bad_layouts.yaml: lab: invalid layout: box 1 is outside the field"),
+            std::string::npos)
+      << r.err;
+  const Result named = Ddq("render --layout " + kLayouts + " --layout-name nope");
+  EXPECT_EQ(named.exit_code, 2);
+  EXPECT_NE(named.err.find("has paper, layout1, layout2"), std::string::npos) << named.err;
+}
+
+TEST(Cli, RenderDrawsAFileLayout) {
+  const std::string png = ::testing::TempDir() + "/layout1.png";
+  const Result r = Ddq("render --snapshot " + kPolicy + " --layout " + kLayouts +
+                       " --layout-name layout1 --out " + png + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(nlohmann::json::parse(r.out)["out"].get<std::string>().find("layout1.png"),
+            std::string::npos);
+  std::ifstream f(png, std::ios::binary);
+  char magic[8] = {};
+  f.read(magic, 8);
+  EXPECT_EQ(std::string(magic + 1, 3), "PNG");
+}
+
+// The twin-study smoke test: the paper's three layouts, the figure per layout, the keys the
+// issue names; and at the default model error the MEC tracks the simulation far better.
+TEST(Cli, TwinStudyComparesTheMecWithTheFactoryPid) {
+  const std::string out = ::testing::TempDir() + "/twin_study";
+  const Result r = Ddq("twin-study --snapshot " + kPolicy + " --layout " + kLayouts + " --out " +
+                       out + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"rms_error_mec_m", "rms_error_pid_m", "max_error_mec_m", "max_error_pid_m",
+                        "achievement_sim", "achievement_mec", "achievement_pid"})
+    ASSERT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["episodes"], 3);
+  EXPECT_LT(j["rms_error_mec_m"].get<double>(), 0.5 * j["rms_error_pid_m"].get<double>());
+  EXPECT_GE(j["achievement_mec"].get<double>(), j["achievement_pid"].get<double>());
+  for (const char* name : {"paper", "layout1", "layout2"}) {
+    std::ifstream png(out + "/twin_" + name + ".png");
+    EXPECT_TRUE(png.good()) << name;
+  }
+  EXPECT_TRUE(std::ifstream(out + "/twin_study.json").good());
+  // Over evaluation layouts too, and a key of the twin's section can be set.
+  const Result e = Ddq("twin-study --snapshot " + kPolicy +
+                       " --episodes 3 --set twin.gain=1.0 twin.gain_spread=0 --json");
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(nlohmann::json::parse(e.out)["episodes"], 3);
+  const Result bad = Ddq("twin-study --snapshot " + kPolicy + " --set twin.gain=9");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("twin.gain"), std::string::npos) << bad.err;
 }
 
 }  // namespace
