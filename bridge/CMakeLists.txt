@@ -12,3 +12,9 @@ ddq_add_test(twin_control_tests SOURCES twin/twin_control_test.cc LIBS ddq_twin_
 add_library(ddq_twin STATIC twin/twin_study.cc)
 target_include_directories(ddq_twin PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_twin PUBLIC ddq_twin_control ddq_sim ddq_nn PRIVATE ddq_task ddq_flags)
+
+# ddq_twin_node: `ddq twin`, the twin robots on the real robots' ROS 2 topics.
+add_library(ddq_twin_node STATIC twin/twin_node.cc)
+target_include_directories(ddq_twin_node PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_twin_node PUBLIC ddq_twin_control ddq_sim
+                      PRIVATE ddq_ros2_idl ddq_dds spdlog::spdlog ddq_flags)

@@ -11,6 +11,9 @@ ddq_add_test(model_server_tests SOURCES model_server_test.cc
              LIBS ddq_io ddq_config ddq_policy ddq_proto PkgConfig::HTTPLIB
                   nlohmann_json::nlohmann_json)
 add_dependencies(model_server_tests ddq)
+ddq_add_test(twin_tests SOURCES twin_test.cc
+             LIBS ddq_dds ddq_ros2_idl nlohmann_json::nlohmann_json)
+add_dependencies(twin_tests ddq)
 
 # The libraries' dependency rules (docs/ARCHITECTURE.md): a program built against just the
 # observation and policy libraries, and checks that it and the roles keep their distance.

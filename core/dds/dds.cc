@@ -123,6 +123,13 @@ void ApplyChannel(Qos& q, Channel c, int depth) {
     case Channel::kStatus:
       q.history().depth = 1;
       break;
+    case Channel::kRos2:
+      q.history().depth = 10;
+      break;
+    case Channel::kRos2Latched:
+      q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().depth = 1;
+      break;
   }
   // No data sharing: Fast DDS would put the bounded types (episodes, status) in per-endpoint
   // /dev/shm segments that a killed process never removes. The shared-memory transport still

@@ -34,6 +34,10 @@ enum class Channel {
   kWeights,      // reliable, transient-local, KEEP_LAST 1: late joiners get the newest at once
   kEvents,       // reliable, KEEP_LAST `depth`: episode stats
   kStatus,       // reliable, volatile, KEEP_LAST 1: only the newest status matters
+  // The robots' ROS 2 topics (docs/TWIN.md), set explicitly because Fast DDS's own writer
+  // default (transient-local) would hand a late-joining robot a stale velocity:
+  kRos2,         // ROS 2's default: reliable, volatile, KEEP_LAST 10
+  kRos2Latched,  // ROS 2's "latched" (transient-local, KEEP_LAST 1): the layout
 };
 eprosima::fastdds::dds::DataWriterQos WriterQos(Channel c, int depth);
 eprosima::fastdds::dds::DataReaderQos ReaderQos(Channel c, int depth);

@@ -1,0 +1,250 @@
+#include "bridge/twin/twin_node.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <deque>
+#include <thread>
+
+#include "LayoutPubSubTypes.h"
+#include "PoseStampedPubSubTypes.h"
+#include "TwistPubSubTypes.h"
+#include "core/dds/dds.h"
+#include "core/sim/evaluate.h"
+#include "core/sim/world.h"
+
+namespace ddq {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using geometry_msgs::msg::PoseStamped;
+using geometry_msgs::msg::PoseStampedPubSubType;
+using geometry_msgs::msg::Twist;
+using geometry_msgs::msg::TwistPubSubType;
+
+// Beyond these a command is not a robot's (NaN, Inf, or a units mistake): dropped and counted.
+constexpr double kMaxLinear = 5.0;    // m/s
+constexpr double kMaxAngular = 50.0;  // rad/s
+
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+double Normal(Rng& rng) {
+  const double u1 = std::max(rng.Uniform(), 1e-300), u2 = rng.Uniform();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+ddq_msgs::msg::Rect ToRect(const Obb& b) {
+  ddq_msgs::msg::Rect r;
+  r.center_x(b.center.x);
+  r.center_y(b.center.y);
+  r.length(2 * b.half.x);
+  r.width(2 * b.half.y);
+  r.angle(b.angle);
+  return r;
+}
+
+geometry_msgs::msg::Point ToPoint(Vec2 p) {
+  geometry_msgs::msg::Point q;
+  q.x(p.x);
+  q.y(p.y);
+  q.z(0);
+  return q;
+}
+
+void Stamp(std_msgs::msg::Header* h) {
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count();
+  h->stamp().sec(int32_t(ns / 1000000000));
+  h->stamp().nanosec(uint32_t(ns % 1000000000));
+  h->frame_id("field");
+}
+
+}  // namespace
+
+int RosDomainId() {
+  const char* env = std::getenv("ROS_DOMAIN_ID");
+  if (!env || !*env) return 0;
+  const std::string s = env;
+  if (s.size() > 3 || s.find_first_not_of("0123456789") != std::string::npos || std::stoi(s) > 232)
+    throw ConfigError("ROS_DOMAIN_ID='" + s + "': want a DDS domain id 0-232");
+  return std::stoi(s);
+}
+
+struct TwinNode::Impl {
+  struct Robot {
+    std::string name;
+    std::unique_ptr<dds::Reader<Twist, TwistPubSubType>> cmd;
+    std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>> pose;
+    TwinDrive drive;
+    double heading = 0;
+    BodyTwist ref{};
+    bool have_command = false, timed_out = true;
+    Clock::time_point last_command{};
+    std::deque<std::pair<Clock::time_point, PoseStamped>> pending;  // publish time, pose
+    Rng noise;
+  };
+  struct Team {
+    World world;
+    Layout layout;
+    std::unique_ptr<dds::Writer<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>> layout_out;
+  };
+
+  DdqConfig cfg;
+  dds::Participant participant;
+  std::vector<Robot> robots;
+  std::vector<Team> teams;
+  TwinCounters counters;
+
+  Impl(const DdqConfig& c, const DdsDef& ros, const TwinNodeOptions& o)
+      : cfg(c), participant(ros, "ddq-twin") {
+    for (int t = 0; t < o.teams; ++t) {
+      Team team{World(cfg.arena),
+                o.layouts.empty() ? GenerateLayout(cfg.arena, EvalSeed(t))
+                                  : o.layouts[size_t(t) % o.layouts.size()],
+                nullptr};
+      team.world.Build(team.layout);
+      team.layout_out =
+          std::make_unique<dds::Writer<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>>(
+              participant, "rt/team" + std::to_string(t) + "/layout", dds::Channel::kRos2Latched);
+      ddq_msgs::msg::Layout msg;
+      Stamp(&msg.header());
+      msg.field_width(cfg.arena.field_width);
+      msg.field_height(cfg.arena.field_height);
+      for (int b = 0; b < kNumBoxes; ++b)
+        msg.boxes()[size_t(b)] = ToRect(team.layout.boxes[size_t(b)]);
+      for (int k = 0; k < kNumObstacles; ++k)
+        msg.obstacles()[size_t(k)] = ToRect(team.layout.obstacles[size_t(k)]);
+      for (int i = 0; i < kNumRobots; ++i)
+        msg.starts()[size_t(i)] = ToPoint(team.layout.starts[size_t(i)]);
+      for (int j = 0; j < kNumTargets; ++j)
+        msg.targets()[size_t(j)] = ToPoint(team.layout.targets[size_t(j)]);
+      team.layout_out->Write(msg);
+      teams.push_back(std::move(team));
+      for (int i = 0; i < kNumRobots; ++i) {
+        const int k = t * kNumRobots + i;
+        const std::string name = "robot" + std::to_string(k);
+        robots.push_back({name,
+                          std::make_unique<dds::Reader<Twist, TwistPubSubType>>(
+                              participant, "rt/" + name + "/cmd_vel", dds::Channel::kRos2, 10),
+                          std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
+                              participant, "rt/" + name + "/pose", dds::Channel::kRos2, 10),
+                          TwinDrive(cfg.twin, o.control, MixSeed(o.plant_seed, uint64_t(k))),
+                          0.0,
+                          {},
+                          false,
+                          true,
+                          {},
+                          {},
+                          Rng(MixSeed(o.plant_seed, uint64_t(k), 0x43414Dull /* "CAM" */))});
+      }
+    }
+  }
+
+  void TakeCommands(Clock::time_point now) {
+    for (Robot& r : robots) {
+      Twist t;
+      while (r.cmd->Take(&t)) {
+        const double vx = t.linear().x(), vy = t.linear().y(), w = t.angular().z();
+        if (!std::isfinite(vx) || !std::isfinite(vy) || !std::isfinite(w) ||
+            std::abs(vx) > kMaxLinear || std::abs(vy) > kMaxLinear || std::abs(w) > kMaxAngular) {
+          ++counters.commands_invalid;
+          continue;
+        }
+        r.ref = {vx, vy, w};
+        r.have_command = true;
+        r.last_command = now;
+        r.timed_out = false;
+        ++counters.commands;
+      }
+      if (r.have_command && !r.timed_out &&
+          Seconds(now - r.last_command) > cfg.twin.command_timeout) {
+        r.timed_out = true;
+        ++counters.timeouts;
+        spdlog::info("twin: {} has had no cmd_vel for {:.2f} s; stopping its wheels", r.name,
+                     cfg.twin.command_timeout);
+      }
+      if (!r.have_command || r.timed_out) r.ref = {};
+    }
+  }
+
+  void Tick(double dt) {
+    for (size_t t = 0; t < teams.size(); ++t) {
+      std::array<Vec2, kNumRobots> cmd;
+      for (int i = 0; i < kNumRobots; ++i) {
+        Robot& r = robots[t * kNumRobots + size_t(i)];
+        const BodyTwist body = r.drive.Step(r.ref);
+        const BodyTwist w = BodyToWorld(body, r.heading);
+        r.heading += body.w * dt;
+        cmd[size_t(i)] = {float(w.vx), float(w.vy)};
+      }
+      teams[t].world.Substep(cmd, float(dt));
+    }
+    ++counters.ticks;
+  }
+
+  // What the camera sees now, to be published `pose_latency` later.
+  void Capture(Clock::time_point now) {
+    for (size_t k = 0; k < robots.size(); ++k) {
+      Robot& r = robots[k];
+      const Vec2 p = teams[k / kNumRobots].world.Position(int(k % kNumRobots));
+      PoseStamped msg;
+      Stamp(&msg.header());
+      const double sigma = cfg.twin.pose_noise;
+      msg.pose().position().x(p.x + (sigma > 0 ? sigma * Normal(r.noise) : 0.0));
+      msg.pose().position().y(p.y + (sigma > 0 ? sigma * Normal(r.noise) : 0.0));
+      msg.pose().orientation().z(std::sin(r.heading / 2));
+      msg.pose().orientation().w(std::cos(r.heading / 2));
+      r.pending.emplace_back(now + std::chrono::duration_cast<Clock::duration>(
+                                       std::chrono::duration<double>(cfg.twin.pose_latency)),
+                             msg);
+    }
+  }
+
+  void PublishDue(Clock::time_point now) {
+    for (Robot& r : robots)
+      while (!r.pending.empty() && r.pending.front().first <= now) {
+        r.pose->Write(r.pending.front().second);
+        r.pending.pop_front();
+        ++counters.poses;
+      }
+  }
+};
+
+TwinNode::TwinNode(const DdqConfig& cfg, const DdsDef& ros, const TwinNodeOptions& options)
+    : impl_(std::make_unique<Impl>(cfg, ros, options)) {}
+
+TwinNode::~TwinNode() = default;
+
+const TwinCounters& TwinNode::counters() const { return impl_->counters; }
+int TwinNode::robots() const { return int(impl_->robots.size()); }
+
+void TwinNode::Run(const std::atomic<bool>* stop, double max_seconds) {
+  Impl& m = *impl_;
+  const double dt = 1.0 / m.cfg.twin.control_hz;
+  const auto period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dt));
+  const auto pose_period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(1.0 / m.cfg.twin.pose_hz));
+  const auto t0 = Clock::now();
+  auto next = t0, next_pose = t0;
+  while (!stop_ && !(stop && stop->load())) {
+    const auto now = Clock::now();
+    if (max_seconds > 0 && Seconds(now - t0) >= max_seconds) break;
+    m.TakeCommands(now);
+    m.Tick(dt);
+    if (now >= next_pose) {
+      m.Capture(now);
+      next_pose += pose_period;
+      if (now - next_pose > std::chrono::seconds(1)) next_pose = now;  // fell far behind
+    }
+    m.PublishDue(now);
+    next += period;
+    if (Clock::now() - next > std::chrono::seconds(1)) next = Clock::now();  // e.g. suspended
+    std::this_thread::sleep_until(next);
+  }
+}
+
+}  // namespace ddq

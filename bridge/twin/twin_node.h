@@ -1,0 +1,62 @@
+// `ddq twin`: a fleet of simulated robots on the real robots' ROS 2 topics (docs/TWIN.md). Each
+// team is one Box2D field of three robots. Robot k (team k / 3):
+//   subscribes  rt/robot<k>/cmd_vel  geometry_msgs/Twist (body frame: linear.x/y m/s, angular.z)
+//   publishes   rt/robot<k>/pose     geometry_msgs/PoseStamped, as the ceiling camera would: at
+//                                    twin.pose_hz, twin.pose_latency late, twin.pose_noise off
+// and team t publishes its field once, latched, on rt/team<t>/layout (ddq_msgs/Layout). Between
+// a command and the field: kinematics -> the wheel controllers (MEC or factory PID) -> the
+// plants -> body motion, colliding with boxes, obstacles, walls and the other robots. A robot
+// whose last command is older than twin.command_timeout stops its wheels, as its firmware would.
+// Types and QoS are ROS 2's (idl/ros2, Channel::kRos2); the domain is ROS_DOMAIN_ID's.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bridge/twin/wheel.h"
+#include "core/config/run_config.h"
+#include "core/sim/layout.h"
+
+namespace ddq {
+
+struct TwinNodeOptions {
+  int teams = 1;
+  WheelControl control = WheelControl::kMec;
+  uint64_t plant_seed = 1;      // robot k's wheels: MixSeed(plant_seed, k)
+  std::vector<Layout> layouts;  // team t gets layouts[t % size]; empty: GenerateLayout(EvalSeed(t))
+};
+
+struct TwinCounters {
+  uint64_t ticks = 0;             // control periods run
+  uint64_t commands = 0;          // valid cmd_vel samples taken
+  uint64_t commands_invalid = 0;  // NaN/Inf or absurd values, dropped
+  uint64_t poses = 0;             // poses published
+  uint64_t timeouts = 0;          // times a robot stopped for want of a command
+};
+
+// The ROS 2 domain: ROS_DOMAIN_ID (0-232), or 0 when unset. Throws ConfigError on a bad value.
+int RosDomainId();
+
+class TwinNode {
+ public:
+  // `ros` is the DDS participant's settings (its domain the robots', its profile the transport
+  // limits); throws std::runtime_error when DDS refuses.
+  TwinNode(const DdqConfig& cfg, const DdsDef& ros, const TwinNodeOptions& options);
+  ~TwinNode();
+
+  // Runs in real time until `stop` (or Stop()); `max_seconds` > 0 bounds it.
+  void Run(const std::atomic<bool>* stop, double max_seconds = 0);
+  void Stop() { stop_ = true; }
+  const TwinCounters& counters() const;
+  int robots() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> stop_{false};
+};
+
+}  // namespace ddq
