@@ -29,13 +29,7 @@ constexpr double kSlow = 5.0;  // sanitizer builds run several times slower
 constexpr double kSlow = 1.0;
 #endif
 
-std::string TempDir(const std::string& name) {
-  const std::string d =
-      (fs::temp_directory_path() / ("ddq_fault_" + name + "_" + std::to_string(getpid()))).string();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+std::string TempDir(const std::string& name) { return testing::FreshDir("fault", name); }
 
 std::vector<std::string> Common(int domain) {
   return {"--set",

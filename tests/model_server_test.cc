@@ -31,13 +31,7 @@ using testing::DdqBinary;
 using testing::MakeSnapshot;
 using testing::Proc;
 
-std::string TempDir(const std::string& name) {
-  const std::string d =
-      (fs::temp_directory_path() / ("ddq_ms_" + name + "_" + std::to_string(getpid()))).string();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+std::string TempDir(const std::string& name) { return testing::FreshDir("ms", name); }
 
 void WriteBytes(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;

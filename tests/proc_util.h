@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -18,6 +19,18 @@
 namespace ddq::testing {
 
 inline std::string DdqBinary() { return std::string(DDQ_BINARY_DIR) + "/bin/ddq"; }
+
+// An empty directory of this test process's own: <tmp>/ddq_<suite>_<name>_<pid>, emptied if an
+// earlier run left it.
+inline std::string FreshDir(const std::string& suite, const std::string& name) {
+  namespace fs = std::filesystem;
+  const std::string d =
+      (fs::temp_directory_path() / ("ddq_" + suite + "_" + name + "_" + std::to_string(getpid())))
+          .string();
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
 
 inline std::string ReadFile(const std::string& path) {
   std::ifstream in(path);

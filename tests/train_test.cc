@@ -17,13 +17,7 @@ namespace fs = std::filesystem;
 using testing::DdqBinary;
 using testing::Proc;
 
-std::string TempDir(const std::string& name) {
-  const std::string d =
-      (fs::temp_directory_path() / ("ddq_train_" + name + "_" + std::to_string(getpid()))).string();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+std::string TempDir(const std::string& name) { return testing::FreshDir("train", name); }
 
 std::vector<std::string> TrainCmd(const std::string& out, int domain,
                                   const std::vector<std::string>& more) {

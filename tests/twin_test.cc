@@ -47,13 +47,7 @@ std::unique_ptr<Proc> StartTwin(int domain, const std::string& dir,
   return p;
 }
 
-std::string TempDir(const std::string& name) {
-  const std::string d =
-      (fs::temp_directory_path() / ("ddq_twin_" + name + "_" + std::to_string(getpid()))).string();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+std::string TempDir(const std::string& name) { return testing::FreshDir("twin", name); }
 
 TEST(TwinWire, TypeNamesAreRos2s) {
   EXPECT_STREQ(TwistPubSubType().getName(), "geometry_msgs::msg::dds_::Twist_");

@@ -30,11 +30,6 @@ constexpr double kMaxAngular = 50.0;  // rad/s
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
-double Normal(Rng& rng) {
-  const double u1 = std::max(rng.Uniform(), 1e-300), u2 = rng.Uniform();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
-}
-
 ddq_msgs::msg::Rect ToRect(const Obb& b) {
   ddq_msgs::msg::Rect r;
   r.center_x(b.center.x);
@@ -193,8 +188,8 @@ struct TwinNode::Impl {
       PoseStamped msg;
       Stamp(&msg.header());
       const double sigma = cfg.twin.pose_noise;
-      msg.pose().position().x(p.x + (sigma > 0 ? sigma * Normal(r.noise) : 0.0));
-      msg.pose().position().y(p.y + (sigma > 0 ? sigma * Normal(r.noise) : 0.0));
+      msg.pose().position().x(p.x + (sigma > 0 ? sigma * r.noise.Normal() : 0.0));
+      msg.pose().position().y(p.y + (sigma > 0 ? sigma * r.noise.Normal() : 0.0));
       msg.pose().orientation().z(std::sin(r.heading / 2));
       msg.pose().orientation().w(std::cos(r.heading / 2));
       r.pending.emplace_back(now + std::chrono::duration_cast<Clock::duration>(

@@ -9,13 +9,6 @@ namespace {
 
 double Sign(double x) { return x > 0 ? 1.0 : (x < 0 ? -1.0 : 0.0); }
 
-// A standard normal draw (Box-Muller; one of the pair is dropped, so the stream advances by
-// exactly two uniforms per draw).
-double Normal(Rng& rng) {
-  const double u1 = std::max(rng.Uniform(), 1e-300), u2 = rng.Uniform();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
-}
-
 }  // namespace
 
 FirstOrderLag::FirstOrderLag(double time_constant, double dt)
@@ -68,7 +61,7 @@ double WheelPlant::Step(double u) {
 
 double WheelPlant::Measure() {
   double v = main_.value();
-  if (p_.encoder_noise > 0) v += p_.encoder_noise * Normal(noise_);
+  if (p_.encoder_noise > 0) v += p_.encoder_noise * noise_.Normal();
   if (p_.encoder_quantum > 0) v = std::round(v / p_.encoder_quantum) * p_.encoder_quantum;
   return v;
 }

@@ -2,7 +2,10 @@
 // (std:: distributions are implementation-defined, so they are not used for anything seeded).
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <numbers>
 
 namespace ddq {
 
@@ -49,6 +52,12 @@ class Rng {
   // worries: n is tiny in this project, and 64-bit multiply-shift bias is < n / 2^64).
   uint32_t Below(uint32_t n) {
     return static_cast<uint32_t>((static_cast<unsigned __int128>(Next()) * n) >> 64);
+  }
+  // Standard normal (Box-Muller; the second of the pair is dropped, so each draw advances the
+  // stream by exactly two uniforms).
+  double Normal() {
+    const double u1 = std::max(Uniform(), 1e-300), u2 = Uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
   }
   const uint64_t* state() const { return s_; }
   void set_state(const uint64_t s[4]) {
