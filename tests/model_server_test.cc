@@ -13,8 +13,8 @@
 #include <thread>
 
 #include "core/config/run_config.h"
-#include "core/io/nn_snapshot.h"
 #include "core/io/sha256.h"
+#include "core/policy/policy.h"
 #include "core/policy/q_policy.h"
 #include "model_server/test_snapshots.h"
 #include "proc_util.h"
@@ -107,16 +107,8 @@ httplib::Result Push(httplib::Client& c, const std::string& bytes, const std::st
 std::string MakeBigSnapshot() {
   const DdqConfig cfg = LoadConfig("", {"learner.q_hidden=2048", "learner.q_layers=3"});
   Rng rng(7);
-  const nn::Mlp q(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
-  pb::Snapshot s;
-  s.set_format_version(1);
-  s.set_version(99);
-  s.set_algorithm("ddq");
-  s.set_config_yaml(ConfigToYaml(cfg));
-  MlpToTensors(q, "q", s.mutable_q_network());
-  std::string payload;
-  s.SerializeToString(&payload);
-  return BuildEnvelope(kSnapshotKind, payload);
+  return PolicySnapshotBytes(cfg, nn::Mlp(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng),
+                             99);
 }
 
 std::string Unquote(const std::string& s) { return s.size() >= 2 ? s.substr(1, s.size() - 2) : s; }

@@ -23,4 +23,19 @@ LoadedPolicy ParsePolicy(const std::string& bytes, const std::string& origin) {
   return FromSnapshot(ParseSnapshot(bytes, origin), origin);
 }
 
+std::string PolicySnapshotBytes(const DdqConfig& config, const nn::Mlp& q, uint64_t version,
+                                const std::string& run_id) {
+  pb::Snapshot s;
+  s.set_format_version(1);
+  s.set_version(version);
+  s.set_algorithm(Name(config.learner.algorithm));
+  s.set_config_yaml(ConfigToYaml(config));
+  s.set_run_id(run_id);
+  MlpToTensors(q, "q", s.mutable_q_network());
+  std::string payload;
+  if (!s.SerializeToString(&payload))
+    throw SnapshotError("policy snapshot", "cannot serialize (over 2 GiB?)");
+  return BuildEnvelope(kSnapshotKind, payload);
+}
+
 }  // namespace ddq

@@ -25,4 +25,9 @@ LoadedPolicy LoadPolicy(const std::string& snapshot_path);
 // The same from envelope bytes held in memory (e.g. a download), named by `origin`.
 LoadedPolicy ParsePolicy(const std::string& envelope_bytes, const std::string& origin);
 
+// The other way: a Q-network and the config it acts in, as snapshot envelope bytes that
+// ParsePolicy accepts (format 1, algorithm from the config, no world model, no evaluation).
+std::string PolicySnapshotBytes(const DdqConfig& config, const nn::Mlp& q, uint64_t version,
+                                const std::string& run_id = "");
+
 }  // namespace ddq

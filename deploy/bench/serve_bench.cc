@@ -10,8 +10,8 @@
 #include "core/base/rng.h"
 #include "core/config/run_config.h"
 #include "core/io/files.h"
-#include "core/io/nn_snapshot.h"
 #include "core/io/sha256.h"
+#include "core/policy/policy.h"
 #include "core/policy/q_policy.h"
 #include "deploy/bench/bench_util.h"
 #include "model_server/server.h"
@@ -26,17 +26,8 @@ namespace {
 std::string DefaultSnapshot() {
   const DdqConfig cfg = LoadConfig("", {});
   Rng rng(1);
-  const nn::Mlp q(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
-  pb::Snapshot s;
-  s.set_format_version(1);
-  s.set_version(1);
-  s.set_algorithm(Name(cfg.learner.algorithm));
-  s.set_config_yaml(ConfigToYaml(cfg));
-  s.set_run_id("bench");
-  MlpToTensors(q, "q", s.mutable_q_network());
-  std::string payload;
-  s.SerializeToString(&payload);
-  return BuildEnvelope(kSnapshotKind, payload);
+  return PolicySnapshotBytes(cfg, nn::Mlp(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng), 1,
+                             "bench");
 }
 
 struct Phase {
