@@ -18,3 +18,18 @@ add_library(ddq_twin_node STATIC twin/twin_node.cc)
 target_include_directories(ddq_twin_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_twin_node PUBLIC ddq_twin_control ddq_sim
                       PRIVATE ddq_ros2_idl ddq_dds spdlog::spdlog ddq_flags)
+
+# ddq_bridge_core: the bridge's logic without DDS: the team pilot (decisions and the arena's
+# velocity model at the command rate) and the safety filter (docs/BRIDGE.md). No Box2D.
+add_library(ddq_bridge_core STATIC bridge_core.cc)
+target_include_directories(ddq_bridge_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_bridge_core PUBLIC ddq_twin_control ddq_observation ddq_policy ddq_nn
+                      PRIVATE ddq_flags)
+ddq_add_test(bridge_core_tests SOURCES bridge_core_test.cc LIBS ddq_bridge_core ddq_sim)
+
+# ddq_bridge: `ddq bridge` on the robots' ROS 2 topics, and where its policy comes from (a file,
+# the model server, the training domain's weights).
+add_library(ddq_bridge STATIC bridge_node.cc policy_feed.cc)
+target_include_directories(ddq_bridge PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ddq_bridge PUBLIC ddq_bridge_core ddq_config
+                      PRIVATE ddq_ros2_idl ddq_dds ddq_model_client spdlog::spdlog ddq_flags)

@@ -41,6 +41,7 @@ void RegisterBenchCommands(CLI::App& app) {
   RegisterBenchArena(bench);
   RegisterBenchLearner(bench);
   RegisterServiceBenchCommands(bench);  // deploy/cmd_bench_service.cc
+  RegisterBridgeBenchCommands(bench);   // deploy/cmd_bridge.cc
 }
 
 }  // namespace ddq::cli

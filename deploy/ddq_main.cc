@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterModelServerCommands(app);
   ddq::cli::RegisterExportCommands(app);
   ddq::cli::RegisterTwinCommands(app);
+  ddq::cli::RegisterBridgeCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

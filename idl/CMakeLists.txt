@@ -37,8 +37,10 @@ target_compile_options(ddq_proto PRIVATE -w)
 # One fastddsgen run generates every type, the included ones too, flat into ros2gen/.
 set(DDQ_ROS2_IDL_DIR ${CMAKE_CURRENT_SOURCE_DIR}/ros2)
 set(DDQ_ROS2_TOP geometry_msgs/msg/Twist.idl geometry_msgs/msg/PoseStamped.idl
-                 std_msgs/msg/Bool.idl ddq_msgs/msg/Layout.idl)
-set(DDQ_ROS2_TYPES Time Header Bool Vector3 Twist Point Quaternion Pose PoseStamped Rect Layout)
+                 std_msgs/msg/Bool.idl ddq_msgs/msg/Layout.idl
+                 ddq_msgs/msg/BridgeStatus.idl)
+set(DDQ_ROS2_TYPES Time Header Bool Vector3 Twist Point Quaternion Pose PoseStamped Rect Layout
+                   RobotStatus BridgeStatus)
 set(DDQ_ROS2_OUT ${CMAKE_CURRENT_BINARY_DIR}/ros2gen)
 set(ros2_outs)
 foreach(t ${DDQ_ROS2_TYPES})
@@ -59,7 +61,8 @@ add_custom_command(
 # its package path ("std_msgs/msg/Header.h"): forwarding headers at those paths close the gap.
 foreach(entry builtin_interfaces:Time std_msgs:Header std_msgs:Bool geometry_msgs:Vector3
               geometry_msgs:Twist geometry_msgs:Point geometry_msgs:Quaternion geometry_msgs:Pose
-              geometry_msgs:PoseStamped ddq_msgs:Rect ddq_msgs:Layout)
+              geometry_msgs:PoseStamped ddq_msgs:Rect ddq_msgs:Layout
+              ddq_msgs:RobotStatus ddq_msgs:BridgeStatus)
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 pkg)
   list(GET parts 1 type)

@@ -14,6 +14,9 @@ add_dependencies(model_server_tests ddq)
 ddq_add_test(twin_tests SOURCES twin_test.cc
              LIBS ddq_dds ddq_ros2_idl nlohmann_json::nlohmann_json)
 add_dependencies(twin_tests ddq)
+ddq_add_test(bridge_tests SOURCES bridge_test.cc
+             LIBS ddq_bridge ddq_sim ddq_dds ddq_ros2_idl nlohmann_json::nlohmann_json)
+add_dependencies(bridge_tests ddq)
 
 # The libraries' dependency rules (docs/ARCHITECTURE.md): a program built against just the
 # observation and policy libraries, and checks that it and the roles keep their distance.
@@ -65,3 +68,9 @@ foreach(t ddq_observation ddq_policy)
     endif()
   endforeach()
 endforeach()
+
+# The systemd units in deploy/systemd pass systemd-analyze verify.
+add_test(NAME deploy_units_verify
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy_units_test.sh ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:ddq>)
+set_tests_properties(deploy_units_verify PROPERTIES SKIP_RETURN_CODE 77)

@@ -6,14 +6,17 @@
 #include <cmath>
 #include <cstdlib>
 #include <deque>
+#include <mutex>
 #include <thread>
 
 #include "LayoutPubSubTypes.h"
 #include "PoseStampedPubSubTypes.h"
 #include "TwistPubSubTypes.h"
+#include "bridge/ros2_header.h"
 #include "core/dds/dds.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/world.h"
+#include "core/task/reward.h"
 
 namespace ddq {
 namespace {
@@ -48,15 +51,6 @@ geometry_msgs::msg::Point ToPoint(Vec2 p) {
   return q;
 }
 
-void Stamp(std_msgs::msg::Header* h) {
-  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                      std::chrono::system_clock::now().time_since_epoch())
-                      .count();
-  h->stamp().sec(int32_t(ns / 1000000000));
-  h->stamp().nanosec(uint32_t(ns % 1000000000));
-  h->frame_id("field");
-}
-
 }  // namespace
 
 int RosDomainId() {
@@ -85,38 +79,31 @@ struct TwinNode::Impl {
     World world;
     Layout layout;
     std::unique_ptr<dds::Writer<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>> layout_out;
+    TwinTeamTruth truth;
   };
 
   DdqConfig cfg;
+  TwinNodeOptions options;
   dds::Participant participant;
+  mutable std::mutex mu;
   std::vector<Robot> robots;
   std::vector<Team> teams;
   TwinCounters counters;
 
   Impl(const DdqConfig& c, const DdsDef& ros, const TwinNodeOptions& o)
-      : cfg(c), participant(ros, "ddq-twin") {
+      : cfg(c), options(o), participant(ros, "ddq-twin") {
     for (int t = 0; t < o.teams; ++t) {
       Team team{World(cfg.arena),
                 o.layouts.empty() ? GenerateLayout(cfg.arena, EvalSeed(t))
                                   : o.layouts[size_t(t) % o.layouts.size()],
-                nullptr};
+                nullptr,
+                {}};
       team.world.Build(team.layout);
       team.layout_out =
           std::make_unique<dds::Writer<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>>(
               participant, "rt/team" + std::to_string(t) + "/layout", dds::Channel::kRos2Latched);
-      ddq_msgs::msg::Layout msg;
-      Stamp(&msg.header());
-      msg.field_width(cfg.arena.field_width);
-      msg.field_height(cfg.arena.field_height);
-      for (int b = 0; b < kNumBoxes; ++b)
-        msg.boxes()[size_t(b)] = ToRect(team.layout.boxes[size_t(b)]);
-      for (int k = 0; k < kNumObstacles; ++k)
-        msg.obstacles()[size_t(k)] = ToRect(team.layout.obstacles[size_t(k)]);
-      for (int i = 0; i < kNumRobots; ++i)
-        msg.starts()[size_t(i)] = ToPoint(team.layout.starts[size_t(i)]);
-      for (int j = 0; j < kNumTargets; ++j)
-        msg.targets()[size_t(j)] = ToPoint(team.layout.targets[size_t(j)]);
-      team.layout_out->Write(msg);
+      team.truth.layout = team.layout;
+      PublishLayout(team);
       teams.push_back(std::move(team));
       for (int i = 0; i < kNumRobots; ++i) {
         const int k = t * kNumRobots + i;
@@ -135,6 +122,43 @@ struct TwinNode::Impl {
                           {},
                           Rng(MixSeed(o.plant_seed, uint64_t(k), 0x43414Dull /* "CAM" */))});
       }
+    }
+  }
+
+  void PublishLayout(Team& team) {
+    ddq_msgs::msg::Layout msg;
+    StampNow(&msg.header());
+    msg.field_width(cfg.arena.field_width);
+    msg.field_height(cfg.arena.field_height);
+    for (int b = 0; b < kNumBoxes; ++b)
+      msg.boxes()[size_t(b)] = ToRect(team.layout.boxes[size_t(b)]);
+    for (int k = 0; k < kNumObstacles; ++k)
+      msg.obstacles()[size_t(k)] = ToRect(team.layout.obstacles[size_t(k)]);
+    for (int i = 0; i < kNumRobots; ++i)
+      msg.starts()[size_t(i)] = ToPoint(team.layout.starts[size_t(i)]);
+    for (int j = 0; j < kNumTargets; ++j)
+      msg.targets()[size_t(j)] = ToPoint(team.layout.targets[size_t(j)]);
+    team.layout_out->Write(msg);
+  }
+
+  void ResetTeams(const std::vector<Layout>& layouts, uint64_t plant_seed, WheelControl control) {
+    for (size_t t = 0; t < teams.size(); ++t) {
+      Team& team = teams[t];
+      team.layout = layouts[t % layouts.size()];
+      team.world.Build(team.layout);
+      team.truth = {};
+      team.truth.layout = team.layout;
+      for (int i = 0; i < kNumRobots; ++i) {
+        const size_t k = t * kNumRobots + size_t(i);
+        Robot& r = robots[k];
+        r.drive = TwinDrive(cfg.twin, control, MixSeed(plant_seed, uint64_t(k)));
+        r.heading = 0;
+        r.ref = {};
+        r.have_command = false;
+        r.timed_out = true;
+        r.pending.clear();
+      }
+      PublishLayout(team);
     }
   }
 
@@ -165,7 +189,7 @@ struct TwinNode::Impl {
     }
   }
 
-  void Tick(double dt) {
+  void Tick(double dt, Clock::time_point now) {
     for (size_t t = 0; t < teams.size(); ++t) {
       std::array<Vec2, kNumRobots> cmd;
       for (int i = 0; i < kNumRobots; ++i) {
@@ -175,7 +199,29 @@ struct TwinNode::Impl {
         r.heading += body.w * dt;
         cmd[size_t(i)] = {float(w.vx), float(w.vy)};
       }
-      teams[t].world.Substep(cmd, float(dt));
+      Team& team = teams[t];
+      team.world.Substep(cmd, float(dt));
+      for (const ContactBegin& c : team.world.contacts()) switch (c.other) {
+          case BodyKind::kRobot:
+            ++team.truth.agent_collisions;
+            break;
+          case BodyKind::kBox:
+            ++team.truth.object_collisions;
+            break;
+          case BodyKind::kObstacle:
+            ++team.truth.obstacle_collisions;
+            break;
+          case BodyKind::kWall:
+            ++team.truth.wall_collisions;
+            break;
+        }
+      team.world.ClearContacts();
+      team.truth.positions = team.world.Positions();
+      team.truth.achieved = FormationAchieved(cfg.arena, team.truth.positions, team.layout.targets);
+      if (team.truth.achieved && !team.truth.ever_achieved) {
+        team.truth.ever_achieved = true;
+        team.truth.first_achieved = now;
+      }
     }
     ++counters.ticks;
   }
@@ -186,7 +232,7 @@ struct TwinNode::Impl {
       Robot& r = robots[k];
       const Vec2 p = teams[k / kNumRobots].world.Position(int(k % kNumRobots));
       PoseStamped msg;
-      Stamp(&msg.header());
+      StampNow(&msg.header());
       const double sigma = cfg.twin.pose_noise;
       msg.pose().position().x(p.x + (sigma > 0 ? sigma * r.noise.Normal() : 0.0));
       msg.pose().position().y(p.y + (sigma > 0 ? sigma * r.noise.Normal() : 0.0));
@@ -213,7 +259,21 @@ TwinNode::TwinNode(const DdqConfig& cfg, const DdsDef& ros, const TwinNodeOption
 
 TwinNode::~TwinNode() = default;
 
-const TwinCounters& TwinNode::counters() const { return impl_->counters; }
+TwinCounters TwinNode::counters() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->counters;
+}
+
+void TwinNode::ResetTeams(const std::vector<Layout>& layouts) {
+  if (layouts.empty()) throw std::invalid_argument("twin: ResetTeams needs a layout");
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->ResetTeams(layouts, impl_->options.plant_seed, impl_->options.control);
+}
+
+TwinTeamTruth TwinNode::Truth(int team) const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->teams.at(size_t(team)).truth;
+}
 int TwinNode::robots() const { return int(impl_->robots.size()); }
 
 void TwinNode::Run(const std::atomic<bool>* stop, double max_seconds) {
@@ -228,14 +288,17 @@ void TwinNode::Run(const std::atomic<bool>* stop, double max_seconds) {
   while (!stop_ && !(stop && stop->load())) {
     const auto now = Clock::now();
     if (max_seconds > 0 && Seconds(now - t0) >= max_seconds) break;
-    m.TakeCommands(now);
-    m.Tick(dt);
-    if (now >= next_pose) {
-      m.Capture(now);
-      next_pose += pose_period;
-      if (now - next_pose > std::chrono::seconds(1)) next_pose = now;  // fell far behind
+    {
+      std::lock_guard<std::mutex> lock(m.mu);
+      m.TakeCommands(now);
+      m.Tick(dt, now);
+      if (now >= next_pose) {
+        m.Capture(now);
+        next_pose += pose_period;
+        if (now - next_pose > std::chrono::seconds(1)) next_pose = now;  // fell far behind
+      }
+      m.PublishDue(now);
     }
-    m.PublishDue(now);
     next += period;
     if (Clock::now() - next > std::chrono::seconds(1)) next = Clock::now();  // e.g. suspended
     std::this_thread::sleep_until(next);

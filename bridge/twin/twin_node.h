@@ -10,7 +10,9 @@
 // Types and QoS are ROS 2's (idl/ros2, Channel::kRos2); the domain is ROS_DOMAIN_ID's.
 #pragma once
 
+#include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -37,6 +39,17 @@ struct TwinCounters {
   uint64_t timeouts = 0;          // times a robot stopped for want of a command
 };
 
+// One team's field as the twin knows it (ddq fleet's ground truth): contacts begun and the first
+// moment of formation, since the team's layout began.
+struct TwinTeamTruth {
+  Layout layout;
+  std::array<Vec2, kNumRobots> positions{};
+  int agent_collisions = 0, object_collisions = 0, obstacle_collisions = 0, wall_collisions = 0;
+  bool achieved = false;       // in formation now (FormationAchieved)
+  bool ever_achieved = false;  // in formation at some tick
+  std::chrono::steady_clock::time_point first_achieved{};
+};
+
 // The ROS 2 domain: ROS_DOMAIN_ID (0-232), or 0 when unset. Throws ConfigError on a bad value.
 int RosDomainId();
 
@@ -50,8 +63,12 @@ class TwinNode {
   // Runs in real time until `stop` (or Stop()); `max_seconds` > 0 bounds it.
   void Run(const std::atomic<bool>* stop, double max_seconds = 0);
   void Stop() { stop_ = true; }
-  const TwinCounters& counters() const;
+  TwinCounters counters() const;
   int robots() const;
+  // Thread-safe, while Run runs elsewhere (ddq fleet): every team onto layouts[t % size], its
+  // robots at rest on the starts, its layout published again; the truth starts over.
+  void ResetTeams(const std::vector<Layout>& layouts);
+  TwinTeamTruth Truth(int team) const;
 
  private:
   struct Impl;

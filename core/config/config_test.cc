@@ -136,9 +136,10 @@ TEST(Config, EveryLaterKeySaysWhatItsAbsenceMeant) {
     EXPECT_TRUE(listed.insert(k.key).second) << k.key << " is listed twice";
   }
   for (const auto& [key, value] : now_keys) {
-    // Deployment sections, and the twin (not part of a training run), take today's defaults.
+    // Deployment sections, the twin and the bridge (not part of a training run), take today's
+    // defaults.
     if (old_keys.count(key) || key.rfind("dds.", 0) == 0 || key.rfind("service.", 0) == 0 ||
-        key.rfind("twin.", 0) == 0)
+        key.rfind("twin.", 0) == 0 || key.rfind("bridge.", 0) == 0)
       continue;
     EXPECT_TRUE(listed.count(key))
         << key << " was added after the first stored configs: add it to "

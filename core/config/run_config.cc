@@ -17,6 +17,7 @@ ConfigSchema MakeSchema(DdqConfig& cfg) {
               [&cfg] { ValidateDdsDef(cfg.dds); }});
   schema.Add({"service", [&cfg](FieldVisitor& v) { VisitServiceDef(cfg.service, v); }, nullptr});
   schema.Add({"twin", [&cfg](FieldVisitor& v) { VisitTwinDef(cfg.twin, v); }, nullptr});
+  schema.Add({"bridge", [&cfg](FieldVisitor& v) { VisitBridgeDef(cfg.bridge, v); }, nullptr});
   return schema;
 }
 
@@ -97,6 +98,7 @@ std::vector<std::string> RunDifferences(const DdqConfig& a, const DdqConfig& b) 
   x.dds = b.dds;
   x.service = b.service;
   x.twin = b.twin;
+  x.bridge = b.bridge;
   // Both texts come from the same schema, so entry k of one is the same key as entry k of the
   // other.
   const auto ea = ConfigEntries(ConfigToYaml(x)), eb = ConfigEntries(ConfigToYaml(b));

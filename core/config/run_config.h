@@ -5,6 +5,7 @@
 //   learner: LearnerDef, train: TrainDef (core/learner_def.h)
 //   dds, service: DdsDef, ServiceDef (core/service_def.h): the distributed service
 //   twin:   TwinDef (core/twin_def.h): the digital twin's robots (not part of a training run)
+//   bridge: BridgeDef (core/bridge_def.h): the bridge to the robots (not part of a training run)
 #pragma once
 
 #include <cstdint>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "core/config/arena_def.h"
+#include "core/config/bridge_def.h"
 #include "core/config/config.h"
 #include "core/config/learner_def.h"
 #include "core/config/oracle_def.h"
@@ -45,11 +47,12 @@ struct DdqConfig {
   DdsDef dds;
   ServiceDef service;
   TwinDef twin;
+  BridgeDef bridge;
 };
 
 // True when `a` and `b` define the same training run: everything but the budget/cadence
-// (`train`), the deployment (`run.threads`, `dds`, `service`) and the twin is equal. A checkpoint
-// only resumes under a config that is the same run.
+// (`train`), the deployment (`run.threads`, `dds`, `service`), the twin and the bridge is equal. A
+// checkpoint only resumes under a config that is the same run.
 bool SameRun(const DdqConfig& a, const DdqConfig& b);
 // The fields that make `a` and `b` different runs, each as "section.key: a's -> b's"
 // (empty exactly when SameRun).
@@ -71,8 +74,8 @@ struct LaterKey {
   const char* when_absent;  // the value that reproduces what a config written before the key
                             // did; nullptr when today's default already does
 };
-// Every such key outside the deployment sections (dds, service) and the twin (which is not part
-// of a training run), in the order they came. A
+// Every such key outside the deployment sections (dds, service), the twin and the bridge (not
+// part of a training run), in the order they came. A
 // new key that changes what a run does goes here as well;
 // Config.EveryLaterKeySaysWhatItsAbsenceMeant fails until it does.
 const std::vector<LaterKey>& LaterConfigKeys();

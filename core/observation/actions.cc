@@ -16,16 +16,24 @@ Vec2 ActionAcceleration(const ArenaDef& def, int action) {
   return {mag * std::cos(th), mag * std::sin(th)};
 }
 
-Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action) {
+Vec2 VelocityTarget(const ArenaDef& def, Vec2 v, int action) {
   const float dt = float(def.decision_dt);
   const Vec2 a = ActionAcceleration(def, action);
   Vec2 raw = std::max(0.0f, 1.0f - float(def.damping) * dt) * v + dt * a;
   const float speed = Length(raw);
   if (speed > float(def.max_speed)) raw = (float(def.max_speed) / speed) * raw;
-  // First-order low-pass, discretised exactly for a step of dt: alpha = 1 - exp(-dt / tau).
+  return raw;
+}
+
+Vec2 LowPass(const ArenaDef& def, Vec2 v, Vec2 target, double t) {
+  // First-order low-pass, discretised exactly for a held input: alpha = 1 - exp(-t / tau).
   const float tau = float(def.lowpass_time_constant);
-  const float alpha = tau > 0 ? 1.0f - std::exp(-dt / tau) : 1.0f;
-  return v + alpha * (raw - v);
+  const float alpha = tau > 0 ? 1.0f - std::exp(-float(t) / tau) : 1.0f;
+  return v + alpha * (target - v);
+}
+
+Vec2 NextVelocity(const ArenaDef& def, Vec2 v, int action) {
+  return LowPass(def, v, VelocityTarget(def, v, action), def.decision_dt);
 }
 
 }  // namespace ddq

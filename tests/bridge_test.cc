@@ -1,0 +1,517 @@
+// The bridge through real DDS (docs/BRIDGE.md), on ROS 2 domains of this test's own (152-161,
+// loopback only). The robots' side is a participant here: it publishes poses, the e-stop and the
+// enables, and reads cmd_vel and the status. Each safety rule has a test; so do ROS 2's wire
+// format (a raw reader that knows only the type name, the topic and the QoS) and the zeros a
+// stopped `ddq bridge` process sends.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fastdds/dds/topic/TopicDataType.hpp>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "BoolPubSubTypes.h"
+#include "BridgeStatusPubSubTypes.h"
+#include "LayoutPubSubTypes.h"
+#include "PoseStampedPubSubTypes.h"
+#include "TwistPubSubTypes.h"
+#include "bridge/bridge_node.h"
+#include "core/dds/dds.h"
+#include "core/dds/roles_dds.h"
+#include "core/policy/q_policy.h"
+#include "core/sim/layout.h"
+#include "core/sim/layout_file.h"
+#include "proc_util.h"
+
+namespace ddq {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using geometry_msgs::msg::PoseStamped;
+using geometry_msgs::msg::PoseStampedPubSubType;
+using geometry_msgs::msg::Twist;
+using geometry_msgs::msg::TwistPubSubType;
+using std_msgs::msg::Bool;
+using std_msgs::msg::BoolPubSubType;
+
+DdsDef TestDomain(int domain) {
+  DdsDef d;  // the local profile: shared memory and loopback only
+  d.domain = domain;
+  return d;
+}
+
+void Sleep(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
+
+std::string TrainedSnapshot() {
+  return std::string(DDQ_SOURCE_DIR) + "/docs/results/study60k_box/ddq_lr0.001_g0.85/final.ddq";
+}
+
+// A Q-network that always picks `action` (zero weights, one bias): action 1 accelerates along +x.
+nn::Mlp AlwaysAction(const DdqConfig& cfg, int action) {
+  Rng rng(1);
+  nn::Mlp q(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
+  for (auto& l : q.layers()) {
+    l.w.setZero();
+    l.b.setZero();
+  }
+  q.layers().back().b(action) = 1;
+  return q;
+}
+
+// Hands over whatever the test gives it, when it gives it.
+class TestFeed : public PolicyFeed {
+ public:
+  std::optional<PolicyUpdate> Poll() override {
+    std::optional<PolicyUpdate> out;
+    out.swap(next);
+    return out;
+  }
+  std::string source() const override { return "test"; }
+  std::optional<PolicyUpdate> next;
+};
+
+FieldLayout OpenField(const DdqConfig& cfg) {
+  FieldLayout f;
+  f.width = cfg.arena.field_width;
+  f.height = cfg.arena.field_height;
+  for (Obb& r : f.rects) r = {{-10, -10}, {0.1f, 0.1f}, 0};  // out of the way
+  f.targets = {Vec2{3.5f, 2.5f}, Vec2{3.6f, 2.5f}, Vec2{3.7f, 2.5f}};
+  return f;
+}
+
+// One team of three robots and a bridge, ticked by the test.
+struct Rig {
+  explicit Rig(int domain, DdqConfig c = {}, const nn::Mlp* q = nullptr,
+               std::vector<FieldLayout> layouts = {})
+      : cfg(c), robots(TestDomain(domain), "robots") {
+    auto f = std::make_unique<TestFeed>();
+    feed = f.get();
+    if (q) f->next = PolicyUpdate{std::make_shared<const nn::Mlp>(*q), cfg.arena, 7, "abc"};
+    BridgeOptions o;
+    o.layouts = layouts.empty() ? std::vector<FieldLayout>{OpenField(cfg)} : layouts;
+    bridge = std::make_unique<BridgeNode>(cfg, TestDomain(domain), std::move(f), o);
+    for (int k = 0; k < kNumRobots; ++k) {
+      const std::string n = "rt/robot" + std::to_string(k);
+      pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
+          robots, n + "/pose", dds::Channel::kRos2, 10));
+      enable.push_back(std::make_unique<dds::Writer<Bool, BoolPubSubType>>(
+          robots, n + "/enable", dds::Channel::kRos2, 10));
+      cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(robots, n + "/cmd_vel",
+                                                                          dds::Channel::kRos2, 10));
+    }
+    estop = std::make_unique<dds::Writer<Bool, BoolPubSubType>>(robots, "rt/estop",
+                                                                dds::Channel::kRos2, 10);
+    reset = std::make_unique<dds::Writer<Bool, BoolPubSubType>>(robots, "rt/estop_reset",
+                                                                dds::Channel::kRos2, 10);
+    status = std::make_unique<
+        dds::Reader<ddq_msgs::msg::BridgeStatus, ddq_msgs::msg::BridgeStatusPubSubType>>(
+        robots, "rt/bridge/status", dds::Channel::kRos2, 10);
+    // Everything matched before the test starts.
+    for (int k = 0; k < 400; ++k) {
+      bool all = estop->matched() && reset->matched() && status->matched();
+      for (int i = 0; i < kNumRobots; ++i)
+        all = all && pose[size_t(i)]->matched() && enable[size_t(i)]->matched() &&
+              cmd[size_t(i)]->matched();
+      if (all) break;
+      Sleep(0.025);
+    }
+  }
+  void Poses(const std::array<Vec2, kNumRobots>& p, double heading = 0) {
+    for (int i = 0; i < kNumRobots; ++i) {
+      PoseStamped s;
+      s.pose().position().x(p[size_t(i)].x);
+      s.pose().position().y(p[size_t(i)].y);
+      s.pose().orientation().z(std::sin(heading / 2));
+      s.pose().orientation().w(std::cos(heading / 2));
+      pose[size_t(i)]->Write(s);
+    }
+  }
+  void Send(dds::Writer<Bool, BoolPubSubType>& w, bool v) {
+    Bool b;
+    b.data(v);
+    w.Write(b);
+  }
+  // `n` ticks at 20 Hz with poses `p` before each (when given); returns each robot's last
+  // cmd_vel and keeps every one seen.
+  std::array<Twist, kNumRobots> Run(int n, const std::array<Vec2, kNumRobots>* p) {
+    std::array<Twist, kNumRobots> last;
+    auto drain = [&] {
+      for (int i = 0; i < kNumRobots; ++i) {
+        Twist t;
+        while (cmd[size_t(i)]->Take(&t)) {
+          last[size_t(i)] = t;
+          seen[size_t(i)].push_back(t);
+        }
+      }
+    };
+    for (int k = 0; k < n; ++k) {
+      if (p) Poses(*p);
+      Sleep(0.02);  // let the poses arrive
+      bridge->Tick();
+      Sleep(0.03);
+      drain();
+    }
+    Sleep(0.05);
+    drain();
+    return last;
+  }
+  ddq_msgs::msg::BridgeStatus LastStatus() {
+    ddq_msgs::msg::BridgeStatus s, last;
+    Sleep(0.1);  // the newest one, written just now, arrives
+    for (int k = 0; k < 40 && !status->Wait(0.05);) ++k;
+    while (status->Take(&s)) last = s;
+    return last;
+  }
+
+  DdqConfig cfg;
+  dds::Participant robots;
+  TestFeed* feed = nullptr;
+  std::unique_ptr<BridgeNode> bridge;
+  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
+  std::vector<std::unique_ptr<dds::Writer<Bool, BoolPubSubType>>> enable;
+  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
+  std::unique_ptr<dds::Writer<Bool, BoolPubSubType>> estop, reset;
+  std::unique_ptr<dds::Reader<ddq_msgs::msg::BridgeStatus, ddq_msgs::msg::BridgeStatusPubSubType>>
+      status;
+  std::array<std::vector<Twist>, kNumRobots> seen;
+};
+
+const std::array<Vec2, kNumRobots> kOpen = {Vec2{1.0f, 1.0f}, Vec2{1.5f, 1.5f}, Vec2{2.0f, 1.0f}};
+
+TEST(BridgeWire, TypeNamesAreRos2s) {
+  EXPECT_STREQ(BoolPubSubType().getName(), "std_msgs::msg::dds_::Bool_");
+  EXPECT_STREQ(ddq_msgs::msg::BridgeStatusPubSubType().getName(),
+               "ddq_msgs::msg::dds_::BridgeStatus_");
+}
+
+TEST(Bridge, DrivesOnFreshPosesAndStopsWhenAPoseGoesStale) {
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 1);  // +x
+  Rig rig(152, cfg, &q);
+  auto last = rig.Run(10, &kOpen);
+  EXPECT_GT(last[0].linear().x(), 0.05) << "the bridge did not drive";
+  EXPECT_NEAR(last[0].linear().y(), 0.0, 1e-9);
+  // Robot 2's camera goes quiet while 0 and 1 keep reporting: after pose_timeout the whole team
+  // is sent zero (a decision needs all three).
+  const auto t1 = Clock::now();
+  while (Clock::now() - t1 < std::chrono::milliseconds(800)) {
+    for (int i = 0; i < 2; ++i) {
+      PoseStamped s;
+      s.pose().position().x(kOpen[size_t(i)].x);
+      s.pose().position().y(kOpen[size_t(i)].y);
+      s.pose().orientation().w(1);
+      rig.pose[size_t(i)]->Write(s);
+    }
+    rig.bridge->Tick();
+    Sleep(0.05);
+  }
+  last = rig.Run(2, nullptr);
+  for (int i = 0; i < kNumRobots; ++i) EXPECT_EQ(last[size_t(i)].linear().x(), 0.0) << i;
+  EXPECT_GE(rig.bridge->counters().stale_stops, 1u);
+  const auto s = rig.LastStatus();
+  ASSERT_EQ(s.robots().size(), 3u);
+  EXPECT_EQ(s.robots()[0].state(), uint8_t(RobotState::kStalePose));
+  EXPECT_GT(s.robots()[2].pose_age(), 0.5);
+}
+
+TEST(Bridge, NoPolicyMeansZeroAndTheStatusSaysWhichIsInUse) {
+  DdqConfig cfg;
+  Rig rig(153, cfg, nullptr);
+  auto last = rig.Run(6, &kOpen);
+  ASSERT_FALSE(rig.seen[0].empty());
+  for (const Twist& t : rig.seen[0]) EXPECT_EQ(t.linear().x(), 0.0);
+  auto s = rig.LastStatus();
+  EXPECT_FALSE(s.policy_valid());
+  EXPECT_EQ(s.robots()[1].state(), uint8_t(RobotState::kNoPolicy));
+  // A policy with a NaN weight is refused; the robots stay at zero.
+  nn::Mlp bad = AlwaysAction(cfg, 1);
+  bad.layers()[0].w(0, 0) = std::nanf("");
+  rig.feed->next = PolicyUpdate{std::make_shared<const nn::Mlp>(bad), cfg.arena, 9, ""};
+  last = rig.Run(4, &kOpen);
+  EXPECT_EQ(last[0].linear().x(), 0.0);
+  EXPECT_EQ(rig.bridge->counters().policies_rejected, 1u);
+  // A good one is swapped in and drives; the status names its version.
+  const nn::Mlp good = AlwaysAction(cfg, 1);
+  rig.feed->next = PolicyUpdate{std::make_shared<const nn::Mlp>(good), cfg.arena, 12, "f00d"};
+  last = rig.Run(6, &kOpen);
+  EXPECT_GT(last[0].linear().x(), 0.05);
+  Sleep(0.6);  // the next status
+  rig.bridge->Tick();
+  s = rig.LastStatus();
+  EXPECT_TRUE(s.policy_valid());
+  EXPECT_EQ(s.policy_version(), 12u);
+  EXPECT_EQ(s.policy_sha256(), "f00d");
+  EXPECT_EQ(s.policies_rejected(), 1u);
+}
+
+TEST(Bridge, LimitsSpeedAndAcceleration) {
+  DdqConfig cfg;
+  cfg.bridge.max_speed = 0.1;
+  cfg.bridge.max_acceleration = 0.4;  // 0.02 m/s per tick at 20 Hz
+  const nn::Mlp q = AlwaysAction(cfg, 1);
+  Rig rig(154, cfg, &q);
+  rig.Run(20, &kOpen);
+  ASSERT_GE(rig.seen[0].size(), 18u);
+  double prev = 0, top = 0;
+  for (const Twist& t : rig.seen[0]) {
+    const double v = std::hypot(t.linear().x(), t.linear().y());
+    EXPECT_LE(v, 0.1 + 1e-6);
+    EXPECT_LE(std::abs(t.linear().x() - prev), 0.02 + 1e-6);
+    prev = t.linear().x();
+    top = std::max(top, v);
+  }
+  EXPECT_NEAR(top, 0.1, 1e-6);  // it does reach the limit
+  EXPECT_GT(rig.bridge->counters().limited, 0u);
+}
+
+TEST(Bridge, GeofenceStopsMotionOutOfTheFieldAndIntoABox) {
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 1);  // everyone +x
+  FieldLayout f = OpenField(cfg);
+  f.rects[0] = {{2.5f, 1.5f}, {0.2f, 0.3f}, 0};  // a box whose left face is at x = 2.3
+  // Robot 0 at the right wall's margin, robot 1 at the box's margin, robot 2 in the open.
+  const float r = float(cfg.arena.robot_diameter / 2);
+  const std::array<Vec2, kNumRobots> at = {Vec2{4.0f - r - 0.05f, 0.5f},
+                                           Vec2{2.3f - r - 0.005f, 1.5f}, Vec2{1.0f, 2.5f}};
+  Rig rig(155, cfg, &q, {f});
+  const auto last = rig.Run(12, &at);
+  EXPECT_NEAR(last[0].linear().x(), 0.0, 1e-3) << "drove out of the field";
+  EXPECT_NEAR(last[1].linear().x(), 0.0, 1e-3) << "drove into the box";
+  EXPECT_GT(last[2].linear().x(), 0.05);
+  const auto s = rig.LastStatus();
+  EXPECT_TRUE(s.robots()[0].limits() & kLimitGeofence);
+  EXPECT_FALSE(s.robots()[2].limits() & kLimitGeofence);
+}
+
+TEST(Bridge, EstopLatchesUntilAnExplicitResetAndEnablesArePerRobot) {
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 1);
+  Rig rig(156, cfg, &q);
+  auto last = rig.Run(8, &kOpen);
+  ASSERT_GT(last[1].linear().x(), 0.05);
+  rig.Send(*rig.estop, true);
+  last = rig.Run(3, &kOpen);
+  for (int i = 0; i < kNumRobots; ++i) EXPECT_EQ(last[size_t(i)].linear().x(), 0.0);
+  rig.Send(*rig.estop, false);  // not a release
+  last = rig.Run(5, &kOpen);
+  for (int i = 0; i < kNumRobots; ++i) EXPECT_EQ(last[size_t(i)].linear().x(), 0.0);
+  EXPECT_TRUE(rig.bridge->estop());
+  EXPECT_TRUE(rig.LastStatus().estop());
+  rig.Send(*rig.reset, true);
+  last = rig.Run(8, &kOpen);
+  EXPECT_GT(last[0].linear().x(), 0.05);
+  EXPECT_FALSE(rig.bridge->estop());
+  // Robot 1 disabled: it alone stops.
+  rig.Send(*rig.enable[1], false);
+  last = rig.Run(4, &kOpen);
+  EXPECT_EQ(last[1].linear().x(), 0.0);
+  EXPECT_GT(last[0].linear().x(), 0.05);
+  EXPECT_GT(last[2].linear().x(), 0.05);
+  rig.Send(*rig.enable[1], true);
+  last = rig.Run(10, &kOpen);
+  EXPECT_GT(last[1].linear().x(), 0.05);
+  const BridgeCounters k = rig.bridge->counters();
+  EXPECT_EQ(k.estops, 1u);
+  EXPECT_EQ(k.estop_resets, 1u);
+}
+
+TEST(Bridge, NonFinitePosesAreDroppedAndCounted) {
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 1);
+  Rig rig(157, cfg, &q);
+  rig.Run(6, &kOpen);
+  const auto before = rig.bridge->counters().poses_invalid;
+  const std::array<Vec2, kNumRobots> nan = {Vec2{std::nanf(""), 1.0f}, Vec2{INFINITY, 1.5f},
+                                            Vec2{100.0f, 1.0f}};
+  // Only bad poses from now on: they are dropped, so the good ones age and the team stops.
+  const auto t0 = Clock::now();
+  while (Clock::now() - t0 < std::chrono::milliseconds(900)) {
+    rig.Poses(nan);
+    rig.bridge->Tick();
+    Sleep(0.05);
+  }
+  const auto last = rig.Run(2, &nan);
+  EXPECT_GE(rig.bridge->counters().poses_invalid - before, 30u);
+  for (int i = 0; i < kNumRobots; ++i) {
+    EXPECT_EQ(last[size_t(i)].linear().x(), 0.0);
+    EXPECT_TRUE(std::isfinite(last[size_t(i)].angular().z()));
+  }
+}
+
+// A reader that knows only ROS 2's type name, the topic and ROS 2's default QoS, and parses
+// the CDR bytes itself: what a ROS 2 node's rmw_fastrtps would see.
+class RawTwistType : public eprosima::fastdds::dds::TopicDataType {
+ public:
+  RawTwistType() {
+    setName("geometry_msgs::msg::dds_::Twist_");
+    m_typeSize = 4 + 6 * 8;
+    m_isGetKeyDefined = false;
+  }
+  bool serialize(void*, eprosima::fastrtps::rtps::SerializedPayload_t*) override { return false; }
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* p, void* data) override {
+    auto* out = static_cast<std::vector<uint8_t>*>(data);
+    out->assign(p->data, p->data + p->length);
+    return true;
+  }
+  std::function<uint32_t()> getSerializedSizeProvider(void*) override {
+    return [] { return uint32_t(4 + 6 * 8); };
+  }
+  void* createData() override { return new std::vector<uint8_t>(); }
+  void deleteData(void* d) override { delete static_cast<std::vector<uint8_t>*>(d); }
+  bool getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t*, bool) override { return false; }
+};
+
+TEST(BridgeWire, ARawRos2ReaderGetsTwistsByTypeNameTopicAndQos) {
+  using namespace eprosima::fastdds::dds;
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 3);  // +y (action 1 + 2 of 8 directions: 90 degrees)
+  Rig rig(161, cfg, &q);
+  dds::Participant raw(TestDomain(161), "ros2-node");  // knows nothing of the generated types
+  TypeSupport type(new RawTwistType());
+  ASSERT_EQ(type.register_type(raw.get()), ReturnCode_t::RETCODE_OK);
+  Topic* topic = raw.get()->create_topic("rt/robot0/cmd_vel", "geometry_msgs::msg::dds_::Twist_",
+                                         TOPIC_QOS_DEFAULT);
+  ASSERT_NE(topic, nullptr);
+  DataReaderQos qos = DATAREADER_QOS_DEFAULT;  // ROS 2's default profile, written out
+  qos.reliability().kind = RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = VOLATILE_DURABILITY_QOS;
+  qos.history().kind = KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 10;
+  DataReader* reader = raw.subscriber()->create_datareader(topic, qos);
+  ASSERT_NE(reader, nullptr);
+  for (int k = 0; k < 200; ++k) {
+    SubscriptionMatchedStatus m;
+    reader->get_subscription_matched_status(m);
+    if (m.current_count > 0) break;
+    Sleep(0.025);
+  }
+  rig.Run(10, &kOpen);
+  std::vector<uint8_t> bytes, last;
+  SampleInfo info;
+  int n = 0;
+  while (reader->take_next_sample(&bytes, &info) == ReturnCode_t::RETCODE_OK)
+    if (info.valid_data) last = bytes, ++n;
+  ASSERT_GT(n, 0) << "no Twist by ROS 2's type name";
+  ASSERT_EQ(last.size(), 4u + 48u);
+  EXPECT_EQ(last[0], 0x00);  // CDR, little-endian
+  EXPECT_EQ(last[1], 0x01);
+  double v[6];
+  std::memcpy(v, last.data() + 4, sizeof v);  // linear x y z, angular x y z
+  EXPECT_NEAR(v[0], 0.0, 1e-6);
+  EXPECT_GT(v[1], 0.05);
+  EXPECT_EQ(v[2], 0.0);
+  EXPECT_EQ(v[3], 0.0);
+  EXPECT_EQ(v[4], 0.0);
+  raw.subscriber()->delete_datareader(reader);
+  raw.get()->delete_topic(topic);
+}
+
+// Live weights from the training domain: the bridge follows ddq/weights' versions.
+TEST(Bridge, FollowsLiveWeightsFromTheTrainingDomain) {
+  DdqConfig cfg;
+  cfg.dds.domain = 158;
+  dds::Participant learner(cfg.dds, "learner");
+  DdsWeightPublisher pub(learner);
+  auto feed = LivePolicyFeed(cfg, cfg.dds);
+  std::optional<PolicyUpdate> u;
+  for (int k = 0; k < 100 && !u; ++k) {
+    pub.Publish(AlwaysAction(cfg, 1), 5, 10);
+    Sleep(0.05);
+    u = feed->Poll();
+  }
+  ASSERT_TRUE(u) << "no live weights arrived";
+  EXPECT_EQ(u->version, 5u);
+  EXPECT_EQ(u->q->layers().back().b(1), 1.0f);
+  EXPECT_FALSE(feed->Poll()) << "the same version twice";
+  nn::Mlp bad = AlwaysAction(cfg, 1);
+  bad.layers()[0].b(0) = std::nanf("");
+  pub.Publish(bad, 6, 11);
+  Sleep(0.3);
+  EXPECT_FALSE(feed->Poll()) << "non-finite weights were handed over";
+  EXPECT_GE(feed->rejected(), 1u);
+  EXPECT_NE(feed->source().find("158"), std::string::npos);
+}
+
+// `ddq bridge` as a process: it drives the paper layout's robots, and on SIGTERM it sends every
+// robot zero before it exits 130.
+TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
+  const std::string d = testing::FreshDir("bridge", "sigterm");
+  const std::string layouts = std::string(DDQ_SOURCE_DIR) + "/configs/layouts/paper.yaml";
+  ::setenv("ROS_DOMAIN_ID", "159", 1);
+  testing::Proc bridge({testing::DdqBinary(), "bridge", "--snapshot", TrainedSnapshot(), "--layout",
+                        layouts, "--seconds", "60", "--json"},
+                       d + "/bridge.out", d + "/bridge.err");
+  ::unsetenv("ROS_DOMAIN_ID");
+  DdqConfig cfg;
+  dds::Participant p(TestDomain(159), "robots");
+  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
+  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
+  for (int k = 0; k < kNumRobots; ++k) {
+    const std::string n = "rt/robot" + std::to_string(k);
+    pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
+        p, n + "/pose", dds::Channel::kRos2, 10));
+    cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(p, n + "/cmd_vel",
+                                                                        dds::Channel::kRos2, 10));
+  }
+  const Layout paper = LoadLayouts(cfg.arena, layouts).front().layout;
+  std::array<Twist, kNumRobots> last;
+  bool moving = false;
+  const auto t0 = Clock::now();
+  while (!moving && Clock::now() - t0 < std::chrono::seconds(60)) {
+    for (int i = 0; i < kNumRobots; ++i) {
+      PoseStamped s;
+      s.pose().position().x(paper.starts[size_t(i)].x);
+      s.pose().position().y(paper.starts[size_t(i)].y);
+      s.pose().orientation().w(1);
+      pose[size_t(i)]->Write(s);
+      Twist t;
+      while (cmd[size_t(i)]->Take(&t)) {
+        last[size_t(i)] = t;
+        moving = moving || std::hypot(t.linear().x(), t.linear().y()) > 0.01;
+      }
+    }
+    Sleep(0.05);
+  }
+  ASSERT_TRUE(moving) << bridge.err();
+  bridge.Signal(SIGTERM);
+  ASSERT_TRUE(bridge.Wait(20));
+  EXPECT_EQ(bridge.exit_code(), 130) << bridge.err();
+  Sleep(0.2);
+  for (int i = 0; i < kNumRobots; ++i) {
+    Twist t;
+    while (cmd[size_t(i)]->Take(&t)) last[size_t(i)] = t;
+    EXPECT_EQ(last[size_t(i)].linear().x(), 0.0) << "robot " << i;
+    EXPECT_EQ(last[size_t(i)].linear().y(), 0.0) << "robot " << i;
+    EXPECT_EQ(last[size_t(i)].angular().z(), 0.0) << "robot " << i;
+  }
+  const auto j = nlohmann::json::parse(bridge.out());
+  EXPECT_EQ(j["robots"], 3);
+  EXPECT_GT(j["decisions"].get<int>(), 0);
+}
+
+// The closed loop as one command: the twin and the bridge on the ROS 2 domain, two episodes.
+TEST(Fleet, RunsTheTwinAndTheBridgeTogether) {
+  const std::string d = testing::FreshDir("bridge", "fleet");
+  ::setenv("ROS_DOMAIN_ID", "160", 1);
+  testing::Proc fleet({testing::DdqBinary(), "fleet", "--snapshot", TrainedSnapshot(), "--teams",
+                       "2", "--episodes", "2", "--control", "mec", "--out", d, "--json"},
+                      d + "/fleet.out", d + "/fleet.err");
+  ::unsetenv("ROS_DOMAIN_ID");
+  ASSERT_TRUE(fleet.Wait(120));
+  ASSERT_EQ(fleet.exit_code(), 0) << fleet.err();
+  const auto j = nlohmann::json::parse(fleet.out());
+  EXPECT_EQ(j["mec"]["episodes"], 2);
+  EXPECT_EQ(j["mec"]["unfinished"], 0);
+  EXPECT_EQ(j["arena"]["episodes"], 2);
+  const double a = j["mec"]["achievement_rate"];
+  EXPECT_GE(a, 0.0);
+  EXPECT_LE(a, 1.0);
+  // The policy does move the twin's robots towards their targets: they form at some point in
+  // at least one of the two episodes (the arena forms in both).
+  EXPECT_GT(j["mec"]["formed_at_some_point"].get<double>(), 0.0) << fleet.err();
+}
+
+}  // namespace
+}  // namespace ddq
