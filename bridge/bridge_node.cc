@@ -407,9 +407,15 @@ struct BridgeNode::Impl {
       r.pose_this_tick = false;  // not a pose's answer: no latency sample
       Send(r, r.safety.Stop());
     }
-    const int32_t s = int32_t(seconds);
-    const eprosima::fastrtps::Duration_t wait(s, uint32_t((seconds - s) * 1e9));
-    for (Robot& r : robots) r.cmd_out->get()->wait_for_acknowledgments(wait);
+    // One deadline for the whole fleet, not `seconds` per robot.
+    const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double>(seconds));
+    for (Robot& r : robots) {
+      const double left = std::max(0.0, Seconds(end - Clock::now()));
+      const int32_t s = int32_t(left);
+      r.cmd_out->get()->wait_for_acknowledgments(
+          eprosima::fastrtps::Duration_t(s, uint32_t((left - s) * 1e9)));
+    }
   }
 };
 

@@ -15,7 +15,8 @@ ddq_add_test(twin_tests SOURCES twin_test.cc
              LIBS ddq_dds ddq_ros2_idl nlohmann_json::nlohmann_json)
 add_dependencies(twin_tests ddq)
 ddq_add_test(bridge_tests SOURCES bridge_test.cc
-             LIBS ddq_bridge ddq_sim ddq_dds ddq_ros2_idl nlohmann_json::nlohmann_json)
+             LIBS ddq_bridge ddq_sim ddq_dds ddq_ros2_idl ddq_model_server ddq_model_client
+                  ddq_io nlohmann_json::nlohmann_json)
 add_dependencies(bridge_tests ddq)
 
 # The libraries' dependency rules (docs/ARCHITECTURE.md): a program built against just the

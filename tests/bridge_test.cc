@@ -1,4 +1,4 @@
-// The bridge through real DDS (docs/BRIDGE.md), on ROS 2 domains of this test's own (152-161,
+// The bridge through real DDS (docs/BRIDGE.md), on ROS 2 domains of this test's own (152-163,
 // loopback only). The robots' side is a participant here: it publishes poses, the e-stop and the
 // enables, and reads cmd_vel and the status. Each safety rule has a test; so do ROS 2's wire
 // format (a raw reader that knows only the type name, the topic and the QoS) and the zeros a
@@ -21,8 +21,12 @@
 #include "core/dds/dds.h"
 #include "core/dds/roles_dds.h"
 #include "core/policy/q_policy.h"
+#include "core/sim/evaluate.h"
 #include "core/sim/layout.h"
 #include "core/sim/layout_file.h"
+#include "model_server/client.h"
+#include "model_server/server.h"
+#include "model_server/test_snapshots.h"
 #include "proc_util.h"
 
 namespace ddq {
@@ -432,6 +436,147 @@ TEST(Bridge, FollowsLiveWeightsFromTheTrainingDomain) {
   EXPECT_FALSE(feed->Poll()) << "non-finite weights were handed over";
   EXPECT_GE(feed->rejected(), 1u);
   EXPECT_NE(feed->source().find("158"), std::string::npos);
+}
+
+// A model server's latest, followed: each new push is fetched, verified and handed over once.
+TEST(Bridge, FollowsAModelServersLatest) {
+  ModelServerOptions so;
+  so.store_dir = testing::FreshDir("bridge", "server") + "/store";
+  so.port = 0;
+  ModelServer server(so);
+  std::thread serving([&] { server.Run(); });
+  ModelClient client(server.url());
+  client.Push(testing::MakeSnapshot(3, 0.5));
+  {
+    ServerPolicyFeed feed(server.url(), "", 0.1);
+    auto u = feed.Poll();
+    ASSERT_TRUE(u);
+    EXPECT_EQ(u->version, 3u);
+    EXPECT_EQ(u->sha256.size(), 64u);
+    EXPECT_FALSE(feed.Poll());
+    client.Push(testing::MakeSnapshot(4, 0.6));
+    for (int k = 0; k < 100 && u->version == 3; ++k) {
+      Sleep(0.05);
+      if (auto v = feed.Poll()) u = v;
+    }
+    EXPECT_EQ(u->version, 4u);
+    EXPECT_EQ(feed.source(), server.url());
+  }
+  // An id that names no snapshot is refused at start, with the server's reason.
+  EXPECT_THROW(ServerPolicyFeed(server.url() + "/v1/snapshots/" + std::string(64, 'a'), "", 0),
+               std::exception);
+  server.Stop();
+  serving.join();
+}
+
+// A fault inside a tick: the bridge sends every robot zero, then the error goes on up.
+class ThrowingFeed : public PolicyFeed {
+ public:
+  std::optional<PolicyUpdate> Poll() override {
+    if (++polls > 12) throw std::runtime_error("feed broke");
+    if (polls == 1) return std::move(first);
+    return std::nullopt;
+  }
+  std::string source() const override { return "throwing"; }
+  std::optional<PolicyUpdate> first;
+  int polls = 0;
+};
+
+TEST(Bridge, AFaultSendsZeroToEveryRobotBeforeTheErrorGoesOn) {
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 1);
+  DdsDef ros = TestDomain(162);
+  dds::Participant p(ros, "robots");
+  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
+  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
+  for (int k = 0; k < kNumRobots; ++k) {
+    const std::string n = "rt/robot" + std::to_string(k);
+    pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
+        p, n + "/pose", dds::Channel::kRos2, 10));
+    cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(p, n + "/cmd_vel",
+                                                                        dds::Channel::kRos2, 50));
+  }
+  auto feed = std::make_unique<ThrowingFeed>();
+  feed->first = PolicyUpdate{std::make_shared<const nn::Mlp>(q), cfg.arena, 1, ""};
+  BridgeOptions o;
+  o.layouts = {OpenField(cfg)};
+  BridgeNode bridge(cfg, ros, std::move(feed), o);
+  for (int k = 0; k < 200 && cmd[0]->matched() == 0; ++k) Sleep(0.025);
+  std::thread camera([&] {
+    for (int k = 0; k < 40; ++k) {
+      for (int i = 0; i < kNumRobots; ++i) {
+        PoseStamped s;
+        s.pose().position().x(kOpen[size_t(i)].x);
+        s.pose().position().y(kOpen[size_t(i)].y);
+        s.pose().orientation().w(1);
+        pose[size_t(i)]->Write(s);
+      }
+      Sleep(0.025);
+    }
+  });
+  EXPECT_THROW(bridge.Run(nullptr, 10), std::runtime_error);
+  camera.join();
+  Sleep(0.1);
+  bool moved = false;
+  for (int i = 0; i < kNumRobots; ++i) {
+    Twist t, last;
+    while (cmd[size_t(i)]->Take(&t)) {
+      moved = moved || t.linear().x() > 0.05;
+      last = t;
+    }
+    EXPECT_EQ(last.linear().x(), 0.0) << "robot " << i;
+  }
+  EXPECT_TRUE(moved) << "the robots never drove before the fault";
+}
+
+// A layout on the topic: a malformed one is refused and counted; a good one is taken, and a
+// team drives on it.
+TEST(Bridge, TakesTheLayoutTopicAndRefusesABadOne) {
+  DdqConfig cfg;
+  const nn::Mlp q = AlwaysAction(cfg, 1);
+  DdsDef ros = TestDomain(163);
+  dds::Participant p(ros, "twin");
+  dds::Writer<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType> layout(
+      p, "rt/team0/layout", dds::Channel::kRos2Latched);
+  auto feed = std::make_unique<TestFeed>();
+  feed->next = PolicyUpdate{std::make_shared<const nn::Mlp>(q), cfg.arena, 1, ""};
+  BridgeNode bridge(cfg, ros, std::move(feed), BridgeOptions{});
+  for (int k = 0; k < 200 && layout.matched() == 0; ++k) Sleep(0.025);
+  const Layout l = GenerateLayout(cfg.arena, EvalSeed(0));
+  ddq_msgs::msg::Layout m;
+  m.field_width(cfg.arena.field_width);
+  m.field_height(cfg.arena.field_height);
+  for (size_t b = 0; b < 2; ++b) {
+    auto set = [](ddq_msgs::msg::Rect& r, const Obb& o) {
+      r.center_x(o.center.x);
+      r.center_y(o.center.y);
+      r.length(2 * o.half.x);
+      r.width(2 * o.half.y);
+      r.angle(o.angle);
+    };
+    set(m.boxes()[b], l.boxes[b]);
+    set(m.obstacles()[b], l.obstacles[b]);
+  }
+  for (size_t j = 0; j < 3; ++j) {
+    m.targets()[j].x(l.targets[j].x);
+    m.targets()[j].y(l.targets[j].y);
+  }
+  ddq_msgs::msg::Layout bad = m;
+  bad.boxes()[1].width(std::nan(""));
+  layout.Write(bad);
+  for (int k = 0; k < 40 && bridge.counters().layouts_invalid == 0; ++k) {
+    bridge.Tick();
+    Sleep(0.025);
+  }
+  EXPECT_EQ(bridge.counters().layouts_invalid, 1u);
+  EXPECT_EQ(bridge.progress(0).layout_generation, 0u);
+  layout.Write(m);
+  for (int k = 0; k < 40 && bridge.progress(0).layout_generation == 0; ++k) {
+    bridge.Tick();
+    Sleep(0.025);
+  }
+  EXPECT_EQ(bridge.progress(0).layout_generation, 1u);
+  EXPECT_EQ(bridge.counters().layouts, 1u);
 }
 
 // `ddq bridge` as a process: it drives the paper layout's robots, and on SIGTERM it sends every

@@ -157,6 +157,10 @@ fdds::DataWriterQos WriterQos(Channel c, int depth) {
     // starved.
     q.reliable_writer_qos().times.nackResponseDelay = eprosima::fastrtps::Duration_t(0, 20000000);
   }
+  // The robots' topics: a heartbeat every 100 ms instead of Fast DDS's 3 s, so the readers
+  // acknowledge within a tenth of a second. The bridge's zeros on exit wait for exactly that.
+  if (c == Channel::kRos2 || c == Channel::kRos2Latched)
+    q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
   return q;
 }
 
