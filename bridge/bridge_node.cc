@@ -484,6 +484,11 @@ BridgeCounters BridgeNode::counters() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
   BridgeCounters c = impl_->counters;
   c.policies_rejected += impl_->feed->rejected();
+  c.malformed = impl_->estop_in->malformed() + impl_->reset_in->malformed();
+  for (const auto& r : impl_->robots)
+    c.malformed += r.pose_in->malformed() + r.enable_in->malformed();
+  for (const auto& t : impl_->teams)
+    if (t.layout_in) c.malformed += t.layout_in->malformed();
   return c;
 }
 

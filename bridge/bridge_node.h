@@ -48,6 +48,7 @@ struct BridgeCounters {
   uint64_t stale_stops = 0;        // times a team stopped for a pose older than pose_timeout
   uint64_t faults = 0;             // non-finite commands replaced by zero
   uint64_t limited = 0;            // commands the safety filter changed
+  uint64_t malformed = 0;          // samples on any input topic that did not decode, dropped
 };
 
 // One team's episode as ddq fleet follows it.

@@ -122,7 +122,8 @@ void RegisterBridge(CLI::App& app) {
                   {"estop_resets", k.estop_resets},
                   {"stale_stops", k.stale_stops},
                   {"faults", k.faults},
-                  {"limited", k.limited}},
+                  {"limited", k.limited},
+                  {"malformed", k.malformed}},
                  a->opts.json);
     if (stop->load()) throw StoppedBySignal();
   });

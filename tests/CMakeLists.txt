@@ -18,6 +18,7 @@ ddq_add_test(bridge_tests SOURCES bridge_test.cc
              LIBS ddq_bridge ddq_sim ddq_dds ddq_ros2_idl ddq_model_server ddq_model_client
                   ddq_io nlohmann_json::nlohmann_json)
 add_dependencies(bridge_tests ddq)
+ddq_add_test(malformed_cdr_tests SOURCES malformed_cdr_test.cc LIBS ddq_dds ddq_idl ddq_ros2_idl)
 
 # The libraries' dependency rules (docs/ARCHITECTURE.md): a program built against just the
 # observation and policy libraries, and checks that it and the roles keep their distance.

@@ -261,7 +261,9 @@ TwinNode::~TwinNode() = default;
 
 TwinCounters TwinNode::counters() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->counters;
+  TwinCounters c = impl_->counters;
+  for (const auto& r : impl_->robots) c.commands_invalid += r.cmd->malformed();
+  return c;
 }
 
 void TwinNode::ResetTeams(const std::vector<Layout>& layouts) {

@@ -34,7 +34,7 @@ struct TwinNodeOptions {
 struct TwinCounters {
   uint64_t ticks = 0;             // control periods run
   uint64_t commands = 0;          // valid cmd_vel samples taken
-  uint64_t commands_invalid = 0;  // NaN/Inf or absurd values, dropped
+  uint64_t commands_invalid = 0;  // NaN/Inf, absurd values, or not decodable: dropped
   uint64_t poses = 0;             // poses published
   uint64_t timeouts = 0;          // times a robot stopped for want of a command
 };

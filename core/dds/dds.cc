@@ -142,6 +142,16 @@ void ApplyChannel(Qos& q, Channel c, int depth) {
 
 }  // namespace
 
+uint32_t MaxPayloadBytes(Channel c) {
+  switch (c) {
+    case Channel::kTransitions:
+    case Channel::kWeights:
+      return 64u << 20;
+    default:
+      return 4u << 20;
+  }
+}
+
 fdds::DataWriterQos WriterQos(Channel c, int depth) {
   fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
   // Weights: one sample kept for late joiners, whatever the reader keeps.

@@ -42,6 +42,42 @@ enum class Channel {
 eprosima::fastdds::dds::DataWriterQos WriterQos(Channel c, int depth);
 eprosima::fastdds::dds::DataReaderQos ReaderQos(Channel c, int depth);
 
+// The largest serialized sample a reader of the channel accepts: the training batches and
+// weights 64 MiB, everything else 4 MiB. A larger one is dropped before it is decoded.
+uint32_t MaxPayloadBytes(Channel c);
+
+namespace detail {
+// Counts, on this thread, the samples a CheckedType refused. Fast DDS decodes inside take(), on
+// the taking thread; take_next_sample skips a sample that does not decode and goes on to the
+// next, so one call may refuse several. Reader::Take counts them by the difference.
+inline thread_local uint64_t deserialize_failures = 0;
+}  // namespace detail
+
+// A generated PubSubType whose decoder cannot take the process down (DESIGN §6). The generated
+// one throws on, e.g., a bool byte that is not 0 or 1 or an unknown encapsulation, and Fast DDS
+// lets that escape take(); here every exception, a refused decode and an over-long payload is
+// a refused sample.
+template <class PubSubType>
+class CheckedType : public PubSubType {
+ public:
+  explicit CheckedType(uint32_t max_payload) : max_payload_(max_payload) {}
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    bool ok = false;
+    if (payload && payload->length <= max_payload_) {
+      try {
+        ok = PubSubType::deserialize(payload, data);
+      } catch (...) {
+        ok = false;
+      }
+    }
+    if (!ok) ++detail::deserialize_failures;
+    return ok;
+  }
+
+ private:
+  uint32_t max_payload_;
+};
+
 class Participant {
  public:
   // Throws std::runtime_error when Fast DDS refuses the participant.
@@ -53,9 +89,10 @@ class Participant {
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
   eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
   eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
-  // The topic `name` of type PubSubType (registered on first use).
+  // The topic `name` of type PubSubType, registered on first use as a CheckedType that refuses
+  // payloads over `max_payload` bytes.
   template <class PubSubType>
-  eprosima::fastdds::dds::Topic* GetTopic(const std::string& name);
+  eprosima::fastdds::dds::Topic* GetTopic(const std::string& name, uint32_t max_payload);
 
  private:
   eprosima::fastdds::dds::Topic* FindOrCreateTopic(const std::string& name,
@@ -66,8 +103,10 @@ class Participant {
 };
 
 template <class PubSubType>
-eprosima::fastdds::dds::Topic* Participant::GetTopic(const std::string& name) {
-  return FindOrCreateTopic(name, eprosima::fastdds::dds::TypeSupport(new PubSubType()));
+eprosima::fastdds::dds::Topic* Participant::GetTopic(const std::string& name,
+                                                     uint32_t max_payload) {
+  return FindOrCreateTopic(
+      name, eprosima::fastdds::dds::TypeSupport(new CheckedType<PubSubType>(max_payload)));
 }
 
 // A typed DataWriter that lives as long as the wrapper (the participant must outlive it).
@@ -75,7 +114,8 @@ template <class T, class PubSubType>
 class Writer {
  public:
   Writer(Participant& p, const std::string& topic, Channel c, int depth = 1) : p_(p) {
-    writer_ = p.publisher()->create_datawriter(p.GetTopic<PubSubType>(topic), WriterQos(c, depth));
+    writer_ = p.publisher()->create_datawriter(p.GetTopic<PubSubType>(topic, MaxPayloadBytes(c)),
+                                               WriterQos(c, depth));
     if (!writer_) throw std::runtime_error("cannot create a DDS writer on " + topic);
   }
   ~Writer() { p_.publisher()->delete_datawriter(writer_); }
@@ -100,20 +140,35 @@ template <class T, class PubSubType>
 class Reader {
  public:
   Reader(Participant& p, const std::string& topic, Channel c, int depth = 1) : p_(p) {
-    reader_ = p.subscriber()->create_datareader(p.GetTopic<PubSubType>(topic), ReaderQos(c, depth));
+    reader_ = p.subscriber()->create_datareader(p.GetTopic<PubSubType>(topic, MaxPayloadBytes(c)),
+                                                ReaderQos(c, depth));
     if (!reader_) throw std::runtime_error("cannot create a DDS reader on " + topic);
   }
   ~Reader() { p_.subscriber()->delete_datareader(reader_); }
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
-  // Takes the next valid data sample into `out`; false when there is none.
+  // Takes the next valid data sample into `out`; false when there is none. A sample that does
+  // not decode is dropped and counted (malformed()); `out` may then hold part of it, so it is
+  // reset before the next try.
   bool Take(T* out) {
     eprosima::fastdds::dds::SampleInfo info;
-    while (reader_->take_next_sample(out, &info) ==
-           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+    for (;;) {
+      const uint64_t before = detail::deserialize_failures;
+      const auto rc = reader_->take_next_sample(out, &info);
+      if (detail::deserialize_failures != before) {
+        malformed_ += detail::deserialize_failures - before;
+        // Whatever `out` holds now may be part of a refused sample.
+        if (rc == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+          *out = T();
+          continue;
+        }
+      }
+      if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) return false;
       if (info.valid_data) return true;
-    return false;
+    }
   }
+  // Samples dropped because they did not decode (bad CDR, over the payload cap).
+  uint64_t malformed() const { return malformed_; }
   // Waits up to `seconds` for an unread sample; true when one is there.
   bool Wait(double seconds) {
     const int32_t s = int32_t(seconds);
@@ -129,6 +184,7 @@ class Reader {
  private:
   Participant& p_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  uint64_t malformed_ = 0;
 };
 
 }  // namespace ddq::dds

@@ -24,7 +24,10 @@ class DdsWeightSource : public WeightSource {
   const nn::Mlp* weights() const override { return have_ ? &net_ : nullptr; }
   uint64_t version() const override { return version_; }
   LearnerProgress progress() const override { return progress_; }
-  uint64_t rejected() const override { return rejected_; }
+  // Invalid weights, and samples of either topic that did not decode.
+  uint64_t rejected() const override {
+    return rejected_ + weights_.malformed() + status_.malformed();
+  }
   void Wait(double seconds) override { weights_.Wait(seconds); }
 
  private:
@@ -63,8 +66,9 @@ class DdsExperienceSource : public ExperienceSource {
   bool TakeEpisode(EpisodeReport* out) override;
   bool Wait(double seconds) override { return transitions_.Wait(seconds); }
   uint64_t batches_received() const { return batches_received_; }
-  uint64_t batches_invalid() const { return batches_invalid_; }
-  uint64_t episodes_invalid() const { return episodes_invalid_; }
+  // Invalid, or not decodable at all (bad CDR, over the payload cap).
+  uint64_t batches_invalid() const { return batches_invalid_ + transitions_.malformed(); }
+  uint64_t episodes_invalid() const { return episodes_invalid_ + episodes_.malformed(); }
 
  private:
   int num_actions_;
