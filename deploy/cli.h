@@ -52,7 +52,8 @@ std::string ReadTokenFile(const std::string& path);
 // verified policy; `token_file` (may be empty) holds the server's bearer token.
 LoadedPolicy LoadPolicyArg(const std::string& file_or_url, const std::string& token_file = "");
 
-// Thrown by a command that stopped early on SIGINT/SIGTERM after a clean shutdown: exit 130.
+// Thrown by a command that stopped early on SIGINT/SIGTERM after a clean shutdown: the program
+// exits 128 + the signal's number (130 for SIGINT, 143 for SIGTERM).
 struct StoppedBySignal {};
 
 }  // namespace ddq::cli

@@ -52,6 +52,7 @@ void RegisterStudy(CLI::App& app) {
       j["runs"][r.run.name] = run;
     }
     PrintMetrics(j, opts->json);
+    if (stop->load()) throw StoppedBySignal();
   });
 }
 
@@ -79,6 +80,7 @@ void RegisterTrainSync(CLI::App& app) {
     j["wall_seconds"] = r.wall_seconds;
     j["snapshot"] = *out + "/train/final.ddq";
     PrintMetrics(j, opts->json);
+    if (stop->load() && !r.completed) throw StoppedBySignal();
   });
 }
 

@@ -179,6 +179,8 @@ void RegisterLearner(CLI::App& app) {
     j["finished"] = learner.finished();
     j["out"] = *out;
     PrintMetrics(j, opts->json);
+    // Stopped before the budget: a scheduler must not read that as done.
+    if (stop->load() && !learner.finished()) throw StoppedBySignal();
   });
 }
 
@@ -218,6 +220,7 @@ void RegisterActor(CLI::App& app) {
                   {"policy_version", k.policy_version},
                   {"learner_finished", k.learner_finished}},
                  opts->json);
+    if (stop->load() && !k.learner_finished) throw StoppedBySignal();
   });
 }
 

@@ -2,10 +2,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <csignal>
 #include <iostream>
 
 #include "core/config/config.h"
 #include "deploy/cli.h"
+#include "deploy/signals.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr; stdout is reserved for metrics (and --json).
@@ -23,12 +25,16 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterExportCommands(app);
   ddq::cli::RegisterTwinCommands(app);
   ddq::cli::RegisterBridgeCommands(app);
+  // Exit codes (README): 0 done; 1 failed; 2 a bad command line or config; 128 + the signal
+  // (130 SIGINT, 143 SIGTERM) when stopped cleanly by one, after the final checkpoint.
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    const int code = app.exit(e);  // prints the help, or the error
+    return code == 0 ? 0 : 2;
   } catch (const ddq::cli::StoppedBySignal&) {
-    return 130;
+    const int sig = ddq::cli::StopSignal();
+    return 128 + (sig ? sig : SIGINT);
   } catch (const ddq::ConfigError& e) {
     spdlog::error("{}", e.what());
     return 2;

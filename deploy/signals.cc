@@ -10,6 +10,7 @@ namespace ddq::cli {
 namespace {
 std::atomic<bool> g_stop{false};
 std::atomic<int64_t> g_first_ns{0};  // CLOCK_MONOTONIC time of the first signal
+std::atomic<int> g_signal{0};        // the first signal's number
 
 int64_t NowNs() {  // clock_gettime is async-signal-safe
   timespec t{};
@@ -25,11 +26,14 @@ extern "C" void OnStopSignal(int sig) {
     return;
   }
   g_first_ns.store(now);
+  g_signal.store(sig);
   static const char kMsg[] =
       "\nstopping cleanly (a second signal, a second or more later, aborts)\n";
   [[maybe_unused]] ssize_t n = write(STDERR_FILENO, kMsg, sizeof(kMsg) - 1);
 }
 }  // namespace
+
+int StopSignal() { return g_signal.load(); }
 
 const std::atomic<bool>* InstallStopSignals() {
   struct sigaction sa {};

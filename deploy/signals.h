@@ -13,5 +13,7 @@ inline constexpr double kAbortAfterSeconds = 1.0;
 
 // Installs the handlers (idempotent) and returns the flag they set.
 const std::atomic<bool>* InstallStopSignals();
+// The first stop signal's number (SIGINT, SIGTERM), or 0 before any.
+int StopSignal();
 
 }  // namespace ddq::cli

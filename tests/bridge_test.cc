@@ -121,6 +121,15 @@ struct Rig {
       if (all) break;
       Sleep(0.025);
     }
+    // And the bridge's status writer has matched us: statuses arrive from here on (a volatile
+    // writer drops what it wrote before the match).
+    ddq_msgs::msg::BridgeStatus st;
+    for (int k = 0; k < 100; ++k) {
+      bridge->Tick();
+      if (status->Wait(0.6) && status->Take(&st)) break;
+    }
+    while (status->Take(&st)) {
+    }
   }
   void Poses(const std::array<Vec2, kNumRobots>& p, double heading = 0) {
     for (int i = 0; i < kNumRobots; ++i) {
@@ -162,10 +171,18 @@ struct Rig {
     return last;
   }
   ddq_msgs::msg::BridgeStatus LastStatus() {
+    // The next status (bridge.status_hz is 2): ticking on, without new poses, for at most
+    // 1.5 s, well inside the pose timeout for a team that had fresh ones.
     ddq_msgs::msg::BridgeStatus s, last;
-    Sleep(0.1);  // the newest one, written just now, arrives
-    for (int k = 0; k < 40 && !status->Wait(0.05);) ++k;
-    while (status->Take(&s)) last = s;
+    while (status->Take(&s)) {
+    }
+    for (int k = 0; k < 30 && last.robots().empty(); ++k) {
+      bridge->Tick();
+      status->Wait(0.05);
+      while (status->Take(&s)) last = s;
+    }
+    EXPECT_EQ(last.robots().size(), size_t(kNumRobots)) << "no status arrived";
+    last.robots().resize(kNumRobots);  // so a missing one fails the test, not the process
     return last;
   }
 
@@ -241,8 +258,6 @@ TEST(Bridge, NoPolicyMeansZeroAndTheStatusSaysWhichIsInUse) {
   rig.feed->next = PolicyUpdate{std::make_shared<const nn::Mlp>(good), cfg.arena, 12, "f00d"};
   last = rig.Run(6, &kOpen);
   EXPECT_GT(last[0].linear().x(), 0.05);
-  Sleep(0.6);  // the next status
-  rig.bridge->Tick();
   s = rig.LastStatus();
   EXPECT_TRUE(s.policy_valid());
   EXPECT_EQ(s.policy_version(), 12u);
@@ -580,7 +595,7 @@ TEST(Bridge, TakesTheLayoutTopicAndRefusesABadOne) {
 }
 
 // `ddq bridge` as a process: it drives the paper layout's robots, and on SIGTERM it sends every
-// robot zero before it exits 130.
+// robot zero before it exits 143 (128 + SIGTERM).
 TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
   const std::string d = testing::FreshDir("bridge", "sigterm");
   const std::string layouts = std::string(DDQ_SOURCE_DIR) + "/configs/layouts/paper.yaml";
@@ -622,7 +637,7 @@ TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
   ASSERT_TRUE(moving) << bridge.err();
   bridge.Signal(SIGTERM);
   ASSERT_TRUE(bridge.Wait(20));
-  EXPECT_EQ(bridge.exit_code(), 130) << bridge.err();
+  EXPECT_EQ(bridge.exit_code(), 143) << bridge.err();
   Sleep(0.2);
   for (int i = 0; i < kNumRobots; ++i) {
     Twist t;

@@ -1,6 +1,7 @@
 // End-to-end tests of the ddq program: each command runs with a budget of seconds.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -17,7 +18,11 @@ struct Result {
 };
 
 Result Ddq(const std::string& args) {
-  const std::string err_path = ::testing::TempDir() + "/ddq_cli_stderr.txt";
+  // One file per call: ctest runs these tests as parallel processes, which must not read one
+  // another's stderr.
+  static int calls = 0;
+  const std::string err_path = ::testing::TempDir() + "/ddq_cli_stderr." +
+                               std::to_string(getpid()) + "." + std::to_string(calls++) + ".txt";
   const std::string cmd = std::string(DDQ_BINARY_DIR) + "/bin/ddq " + args + " 2>" + err_path;
   FILE* pipe = popen(cmd.c_str(), "r");
   Result r{-1, "", ""};
@@ -29,6 +34,7 @@ Result Ddq(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream in(err_path);
   r.err.assign(std::istreambuf_iterator<char>(in), {});
+  std::remove(err_path.c_str());
   return r;
 }
 
@@ -63,15 +69,23 @@ TEST(Cli, BadConfigStopsWithTheKeyNamed) {
   r = Ddq("oracle --config /nonexistent.yaml");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("/nonexistent.yaml"), std::string::npos) << r.err;
+  // A bad command line is a 2 as well (README's exit codes), whatever CLI11's own code.
   r = Ddq("oracle --episodes zero");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--episodes"), std::string::npos) << r.err;
+  r = Ddq("oracle --no-such-flag");
+  EXPECT_EQ(r.exit_code, 2);
+  r = Ddq("no-such-command");
+  EXPECT_EQ(r.exit_code, 2);
+  r = Ddq("fleet");  // --snapshot is required
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--snapshot"), std::string::npos) << r.err;
 }
 
 TEST(Cli, EverySubcommandHasHelp) {
-  for (const char* sub :
-       {"oracle", "render", "config", "bench arena", "bench serve", "serve", "push", "pull",
-        "export", "twin-study", "eval", "train", "learner", "actor"}) {
+  for (const char* sub : {"oracle", "render", "config", "bench arena", "bench serve", "serve",
+                          "push", "pull", "export", "twin-study", "eval", "train", "learner",
+                          "actor", "twin", "bridge", "fleet", "bench bridge"}) {
     const Result r = Ddq(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;

@@ -149,7 +149,7 @@ TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
   for (Proc* p : {&learner, &a0, a1.get()}) p->Signal(SIGTERM);
   for (Proc* p : {&learner, &a0, a1.get()}) {
     ASSERT_TRUE(p->Wait(60));
-    EXPECT_EQ(p->exit_code(), 0) << p->err();
+    EXPECT_EQ(p->exit_code(), 143) << p->err();  // stopped by SIGTERM, cleanly
   }
   fs::remove_all(d);
 }
@@ -219,8 +219,8 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   actor.Signal(SIGTERM);
   ASSERT_TRUE(learner->Wait(60));
   ASSERT_TRUE(actor.Wait(60));
-  EXPECT_EQ(learner->exit_code(), 0) << learner->err();
-  EXPECT_EQ(actor.exit_code(), 0) << actor.err();
+  EXPECT_EQ(learner->exit_code(), 143) << learner->err();
+  EXPECT_EQ(actor.exit_code(), 143) << actor.err();
   fs::remove_all(d);
 }
 
@@ -240,7 +240,7 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
     actor.Signal(SIGTERM);
     ASSERT_TRUE(learner.Wait(60));
     ASSERT_TRUE(actor.Wait(60));
-    ASSERT_EQ(learner.exit_code(), 0) << learner.err();
+    ASSERT_EQ(learner.exit_code(), 143) << learner.err();
   }
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(d + "/out/checkpoints"))

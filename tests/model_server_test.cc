@@ -70,7 +70,7 @@ class Server {
     proc_->Signal(SIGKILL);
     ASSERT_TRUE(proc_->Wait(10));
   }
-  // SIGTERM: it should exit 130 (stopped by a signal) promptly.
+  // SIGTERM: it should exit 143 (128 + SIGTERM: stopped by a signal) promptly.
   int Terminate() {
     proc_->Signal(SIGTERM);
     EXPECT_TRUE(proc_->Wait(20));
@@ -220,7 +220,7 @@ TEST(ModelServer, ServesListingLatestBestEtagRangeAndChecksum) {
   EXPECT_NE(r->body.find("ddq_model_server_pushes_total{outcome=\"existing\"} 1"),
             std::string::npos);
 
-  EXPECT_EQ(server.Terminate(), 130);
+  EXPECT_EQ(server.Terminate(), 143);
   fs::remove_all(d);
 }
 

@@ -93,7 +93,7 @@ TEST(Twin, PublishesPosesAtItsRateAndLatchesTheLayout) {
   EXPECT_NEAR(l.obstacles()[1].center_y(), 2.10, 1e-6);
   twin->Signal(SIGTERM);
   ASSERT_TRUE(twin->Wait(20));
-  EXPECT_EQ(twin->exit_code(), 130) << twin->err();
+  EXPECT_EQ(twin->exit_code(), 143) << twin->err();
   EXPECT_EQ(nlohmann::json::parse(twin->out())["robots"], 6);
   fs::remove_all(d);
 }
@@ -140,7 +140,7 @@ TEST(Twin, MovesOnCmdVelAndStopsWhenCommandsStop) {
   EXPECT_NEAR(x3, x2, 0.002) << "still moving after the command timeout";
   twin->Signal(SIGTERM);
   ASSERT_TRUE(twin->Wait(20));
-  EXPECT_EQ(twin->exit_code(), 130) << twin->err();
+  EXPECT_EQ(twin->exit_code(), 143) << twin->err();
   const auto j = nlohmann::json::parse(twin->out());
   EXPECT_GE(j["commands_invalid"].get<int>(), 1);
   EXPECT_GE(j["timeouts"].get<int>(), 1);

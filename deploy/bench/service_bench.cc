@@ -179,8 +179,8 @@ ServiceRun MeasureService(const DdqConfig& base, int actors, int domain, double 
   launcher.Stop();
   const int st = launcher.children().front().status;
   if (!failure.empty()) throw std::runtime_error("bench service: " + failure);
-  // 130: stopped by our SIGTERM, as intended; anything else is a failure worth showing.
-  if (!(WIFEXITED(st) && (WEXITSTATUS(st) == 130 || WEXITSTATUS(st) == 0)))
+  // 143: stopped by our SIGTERM, as intended; anything else is a failure worth showing.
+  if (!(WIFEXITED(st) && (WEXITSTATUS(st) == 143 || WEXITSTATUS(st) == 0)))
     spdlog::warn("bench service: ddq train with {} actor(s) ended oddly (status {:#x})", actors,
                  st);
   return r;
