@@ -325,5 +325,59 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   fs::remove_all(d);
 }
 
+// The local profile's isolation (issue 19 §8): a whole `ddq train`, model server included, inside
+// a network namespace that has a veth with an address on it. Not one packet leaves by the veth:
+// the local profile keeps DDS on shared memory and 127.0.0.1, and the server binds loopback.
+// IPv6 is off on the veth, so the kernel's own neighbour discovery adds nothing to the count.
+TEST(Fault, TheLocalProfileSendsNothingOnTheNetwork) {
+  const int domain = 134;
+  const std::string tag = std::to_string(getpid() % 100000);
+  const std::string a = "ddqI" + tag, b = "ddqJ" + tag;
+  if (testing::Sh("ip netns add " + a + " 2>/dev/null") != 0)
+    GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  struct Cleanup {
+    std::string a, b;
+    ~Cleanup() {
+      testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null");
+    }
+  } cleanup{a, b};
+  ASSERT_EQ(testing::Sh("ip netns add " + b), 0);
+  const std::string va = "dqi" + tag, vb = "dqj" + tag;
+  ASSERT_EQ(testing::Sh("ip link add " + va + " type veth peer name " + vb + " && ip link set " +
+                        va + " netns " + a + " && ip link set " + vb + " netns " + b +
+                        " && ip netns exec " + a + " sysctl -qw net.ipv6.conf." + va +
+                        ".disable_ipv6=1 && ip netns exec " + b + " sysctl -qw net.ipv6.conf." +
+                        vb + ".disable_ipv6=1 && ip -n " + a + " addr add 198.51.100.1/24 dev " +
+                        va + " && ip -n " + b + " addr add 198.51.100.2/24 dev " + vb +
+                        " && ip -n " + a + " link set " + va + " up && ip -n " + b + " link set " +
+                        vb + " up && ip -n " + a + " link set lo up"),
+            0);
+  auto packets = [&](const std::string& ns, const std::string& dev, const char* dir) {
+    const std::string path = testing::FreshDir("fault", "count") + "/n";
+    testing::Sh("ip netns exec " + ns + " cat /sys/class/net/" + dev + "/statistics/" + dir +
+                "_packets > " + path);
+    return std::stoull(testing::ReadFile(path));
+  };
+  const uint64_t tx0 = packets(a, va, "tx"), rx0 = packets(b, vb, "rx");
+  const std::string d = TempDir("isolation");
+  std::vector<std::string> cmd = {"ip", "netns", "exec", a, DdqBinary(), "train", "--out",
+                                  d + "/run", "--actors", "1", "--json"};
+  cmd = Cmd(cmd, Cmd(Common(domain), {"train.episodes=60"}));
+  Proc train(cmd, d + "/t.out", d + "/t.err");
+  ASSERT_TRUE(train.Wait(300 * kSlow)) << train.err();
+  ASSERT_EQ(train.exit_code(), 0) << train.err();
+  EXPECT_EQ(nlohmann::json::parse(train.out())["episodes"], 60);
+  const uint64_t tx = packets(a, va, "tx") - tx0, rx = packets(b, vb, "rx") - rx0;
+  RecordProperty("veth_tx_packets", std::to_string(tx));
+  EXPECT_EQ(tx, 0u) << "packets left the namespace by its veth during a local-profile run";
+  EXPECT_EQ(rx, 0u) << "the veth's peer received packets";
+  // The control: the counter does see traffic that goes out by the veth.
+  const uint64_t before = packets(a, va, "tx");
+  testing::Sh("ip netns exec " + a + " bash -c 'echo x > /dev/udp/198.51.100.2/9' 2>/dev/null");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_GE(packets(a, va, "tx") - before, 1u) << "the packet counter sees nothing at all";
+  fs::remove_all(d);
+}
+
 }  // namespace
 }  // namespace ddq
