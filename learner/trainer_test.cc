@@ -231,6 +231,26 @@ TEST(Trainer, CorruptLatestCheckpointFallsBackToThePreviousOne) {
   EXPECT_NE(log[0].find(files[0]), std::string::npos) << log[0];  // says which file was bad
 }
 
+// A newest checkpoint whose envelope is sound but whose payload is not a checkpoint: skipped
+// for the previous one, with the reason.
+TEST(Trainer, AnUnparsableNewestPayloadFallsBackToThePreviousOne) {
+  const std::string dir = FreshDir("unparsable");
+  {
+    SyncTrainer t(Config(32), dir);  // checkpoints at 16 and 32
+    t.Run(nullptr, nullptr);
+  }
+  const auto files = ListCheckpoints(dir);
+  ASSERT_EQ(files.size(), 2u);
+  WriteEnvelope(files[0], kCheckpointKind, std::string(64, '\xff'));  // a valid envelope
+  SyncTrainer t(Config(48), dir);
+  std::vector<std::string> log;
+  ASSERT_TRUE(t.Resume([&](const std::string& m) { log.push_back(m); }));
+  EXPECT_EQ(t.episodes(), 16u);
+  ASSERT_GE(log.size(), 2u);
+  EXPECT_NE(log[0].find(files[0]), std::string::npos) << log[0];
+  EXPECT_NE(log[0].find("does not parse"), std::string::npos) << log[0];
+}
+
 TEST(Trainer, ResumeRefusesADifferentConfig) {
   const std::string dir = FreshDir("mismatch");
   {

@@ -360,8 +360,8 @@ TEST(Fault, TheLocalProfileSendsNothingOnTheNetwork) {
   };
   const uint64_t tx0 = packets(a, va, "tx"), rx0 = packets(b, vb, "rx");
   const std::string d = TempDir("isolation");
-  std::vector<std::string> cmd = {"ip", "netns", "exec", a, DdqBinary(), "train", "--out",
-                                  d + "/run", "--actors", "1", "--json"};
+  std::vector<std::string> cmd = {"ip",    "netns",    "exec",     a,   DdqBinary(), "train",
+                                  "--out", d + "/run", "--actors", "1", "--json"};
   cmd = Cmd(cmd, Cmd(Common(domain), {"train.episodes=60"}));
   Proc train(cmd, d + "/t.out", d + "/t.err");
   ASSERT_TRUE(train.Wait(300 * kSlow)) << train.err();

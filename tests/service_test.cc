@@ -17,6 +17,7 @@
 #include "core/base/rng.h"
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
+#include "core/io/files.h"
 #include "core/policy/q_policy.h"
 #include "core/sim/layout.h"
 #include "core/sim/vec_arena.h"
@@ -102,12 +103,14 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
   std::thread first_thread(
       [&] { first->Run(&stop_first, [&](const wire::LearnerStatus&) { ++statuses; }); });
   ASSERT_TRUE(WaitFor([&] { return statuses.load() > 2; }, 10.0));
-  ServiceLearner second(cfg, dir_b);
   std::string error;
-  try {
-    second.Run(nullptr);
-  } catch (const std::runtime_error& e) {
-    error = e.what();
+  {
+    ServiceLearner second(cfg, dir_b);  // holds dir_b's lock until the end of this block
+    try {
+      second.Run(nullptr);
+    } catch (const std::runtime_error& e) {
+      error = e.what();
+    }
   }
   stop_first = true;
   first_thread.join();
@@ -117,8 +120,10 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
       << error;
   EXPECT_NE(error.find("dds.domain"), std::string::npos) << error;
   EXPECT_FALSE(fs::exists(dir_b + "/config.yaml"));  // it wrote nothing
-  // With the first one gone, a learner starts (and stops at once on its stop flag).
+  // With the first one gone, a learner starts (and stops at once on its stop flag). A second
+  // learner on its folder at the same time is refused: one run per folder.
   ServiceLearner third(cfg, dir_b);
+  EXPECT_THROW(ServiceLearner(cfg, dir_b), SnapshotError);
   std::atomic<bool> stop_now{true};
   EXPECT_NO_THROW(third.Run(&stop_now));
   fs::remove_all(dir_a);

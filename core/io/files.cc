@@ -1,6 +1,7 @@
 #include "core/io/files.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -131,6 +132,35 @@ std::string ReadFileBounded(const std::string& path, uint64_t max_bytes) {
   }
   bytes.resize(got);
   return bytes;
+}
+
+DirLock::DirLock(const std::string& dir) {
+  if (dir.empty()) return;  // no folder, nothing to share
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  const std::string path = dir + "/.lock";
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw SnapshotError(path, "cannot open the run folder's lock: " + ErrnoText(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    char buf[32] = {};
+    const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+    ::close(fd_);
+    fd_ = -1;
+    const std::string holder = n > 0 ? std::string(buf, size_t(n)) : std::string("?");
+    if (err == EWOULDBLOCK)
+      throw SnapshotError(dir, "in use by another run (pid " + holder.substr(0, holder.find('\n')) +
+                                   " holds " + path + "); give each run its own --out");
+    throw SnapshotError(path, "cannot lock: " + ErrnoText(err));
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) == 0) {
+    [[maybe_unused]] const ssize_t w = ::pwrite(fd_, pid.data(), pid.size(), 0);
+  }
+}
+
+DirLock::~DirLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the flock
 }
 
 }  // namespace ddq

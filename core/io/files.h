@@ -42,4 +42,19 @@ std::string ReadFileBounded(const std::string& path, uint64_t max_bytes);
 // "No such file or directory" for an errno value.
 std::string ErrnoText(int err);
 
+// An exclusive lock on a run folder: flock on "<dir>/.lock" (created with `dir`), which holds the
+// owner's pid. Held until destruction; the kernel drops it when the process dies, even by
+// kill -9, so a crashed run never leaves a stale lock. Throws SnapshotError naming the folder
+// and the pid that holds it when another process does. An empty `dir` locks nothing.
+class DirLock {
+ public:
+  explicit DirLock(const std::string& dir);
+  ~DirLock();
+  DirLock(const DirLock&) = delete;
+  DirLock& operator=(const DirLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 }  // namespace ddq

@@ -425,3 +425,30 @@ TEST_F(SnapshotIoTest, PruneCheckpointsKeepsTheNewestN) {
 
 }  // namespace
 }  // namespace ddq
+
+namespace ddq {
+namespace {
+
+// One run per folder: a second lock is refused with the holder's pid, and a released lock is
+// free again (the kernel also drops it when the holder dies).
+TEST(DirLock, ASecondRunInTheSameFolderIsRefused) {
+  const std::string dir = ::testing::TempDir() + "/ddq_dirlock_" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  {
+    DirLock first(dir);
+    try {
+      DirLock second(dir);
+      FAIL() << "two locks on one folder";
+    } catch (const SnapshotError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("in use by another run"), std::string::npos) << what;
+      EXPECT_NE(what.find("pid " + std::to_string(getpid())), std::string::npos) << what;
+    }
+  }
+  DirLock again(dir);  // released with the first
+  DirLock none("");    // no folder: nothing to lock
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace ddq

@@ -18,6 +18,7 @@
 #include "core/dds/dds.h"
 #include "core/dds/roles_dds.h"
 #include "core/dds/wire_check.h"
+#include "core/io/files.h"
 #include "core/io/snapshot_io.h"
 #include "core/report/curves.h"
 #include "learner/checkpoint_dir.h"
@@ -63,6 +64,7 @@ struct ServiceLearner::Impl {
   Impl(const DdqConfig& c, std::string out)
       : cfg(c),
         out_dir(std::move(out)),
+        lock(out_dir),
         agent(c.arena, c.learner, c.run.seed),
         participant(c.dds, "ddq-learner"),
         experience(participant, c.arena.NumActions(), c.service.history_depth),
@@ -239,6 +241,7 @@ struct ServiceLearner::Impl {
 
   DdqConfig cfg;
   std::string out_dir;
+  DirLock lock;  // one learner per run folder
   // Names this run in every snapshot it writes; kept across resumes (it is in the checkpoint).
   std::string run_id = NewRunId();
   std::unique_ptr<SnapshotPublisher> publisher;  // when a model server was given
