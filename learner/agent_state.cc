@@ -1,5 +1,7 @@
 #include "learner/agent_state.h"
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <stdexcept>
 
@@ -25,6 +27,21 @@ void LoadNet(const pb::NetState& in, nn::Mlp* net, Adam* opt, const char* what) 
 }
 
 }  // namespace
+
+const DdqConfig& CheckpointableConfig(const DdqConfig& cfg) {
+  if (!cfg.train.checkpoint_replay) return cfg;
+  // What the networks, curves and counters may take beside the replay.
+  constexpr uint64_t kRest = 256ull << 20;
+  constexpr uint64_t kLimit = (1ull << 31) - 1;
+  const uint64_t replay = ReplayBuffer::SerializedBytes(cfg.learner.replay_capacity);
+  if (replay + kRest <= kLimit) return cfg;
+  const uint64_t per_slot = ReplayBuffer::SerializedBytes(2) - ReplayBuffer::SerializedBytes(1);
+  const uint64_t most = (kLimit - kRest - ReplayBuffer::SerializedBytes(0)) / per_slot;
+  throw ConfigError(fmt::format(
+      "learner.replay_capacity {} makes a checkpoint of {:.2f} GiB, over protobuf's 2 GiB limit: "
+      "use at most {}, or set train.checkpoint_replay=false (then a run cannot resume)",
+      cfg.learner.replay_capacity, double(replay) / double(1ull << 30), most));
+}
 
 void SaveAgentState(const DynaQAgent& a, bool with_replay, pb::Checkpoint* c) {
   SaveNet(a.q().q(), &a.q().optimizer(), c->mutable_q());

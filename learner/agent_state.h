@@ -28,6 +28,12 @@ void RestoreCurves(const pb::Checkpoint& c, std::vector<EpisodeRecord>* history,
 pb::Snapshot AgentSnapshot(const DynaQAgent& agent, const DdqConfig& cfg, uint64_t version,
                            uint64_t env_steps, uint64_t episodes, const EvalMetrics* eval);
 
+// Protobuf refuses messages of 2 GiB or more, and a checkpoint holds the whole replay ring. Returns
+// `cfg`, or throws ConfigError naming learner.replay_capacity when (with
+// train.checkpoint_replay) a checkpoint could not be written; called before the replay is
+// allocated, so that the run is refused at once rather than at its first checkpoint.
+const DdqConfig& CheckpointableConfig(const DdqConfig& cfg);
+
 // Refuses a checkpoint of another format or another run (SameRun); names the difference.
 void CheckCheckpointFits(const pb::Checkpoint& c, uint32_t format, const DdqConfig& cfg);
 

@@ -19,25 +19,19 @@ void CheckpointDir::Save(const pb::Checkpoint& c, uint64_t index) const {
 
 std::optional<std::string> CheckpointDir::LoadNewest(
     const std::function<void(const std::string&)>& log, pb::Checkpoint* c) const {
-  if (dir_.empty() || !std::filesystem::exists(dir_)) return std::nullopt;
+  if (dir_.empty()) return std::nullopt;
   // Newest first. A file whose envelope is bad, or whose payload passes the envelope's checksum
   // but does not parse as a checkpoint (written by another version, say), is skipped for the
   // one before it.
-  for (const std::string& path : ListCheckpoints(dir_)) {
-    std::string payload;
-    try {
-      payload = ReadEnvelope(path, kCheckpointKind);
-    } catch (const SnapshotError& e) {
-      log("skipped bad checkpoint " + std::string(e.what()));
-      continue;
-    }
-    if (!c->ParseFromString(payload)) {
-      log("skipped bad checkpoint " + path + ": the payload does not parse as a checkpoint");
-      continue;
-    }
-    return path;
-  }
-  return std::nullopt;
+  std::vector<std::string> skipped;
+  const auto loaded = LoadLatestGoodCheckpoint(
+      dir_, kCheckpointKind, &skipped, [c](const std::string& payload) -> std::string {
+        return c->ParseFromString(payload) ? "" : "the payload does not parse as a checkpoint";
+      });
+  for (const std::string& why : loaded ? loaded->skipped : skipped)
+    log("skipped bad checkpoint " + why);
+  if (!loaded) return std::nullopt;
+  return loaded->path;
 }
 
 }  // namespace ddq

@@ -19,9 +19,8 @@ class CheckpointDir {
   // Writes dir/ckpt-<index>.ddq atomically, then prunes to the newest `keep`. Throws
   // SnapshotError when the checkpoint cannot be serialized or written.
   void Save(const pb::Checkpoint& c, uint64_t index) const;
-  // The newest good checkpoint, parsed into *c; its path, or nullopt when there is none. `log`
-  // hears of every newer file that was refused. Throws SnapshotError when the newest good
-  // envelope's payload does not parse.
+  // The newest good checkpoint (a good envelope whose payload parses), parsed into *c; its
+  // path, or nullopt when there is none. `log` hears of every newer file that was refused.
   std::optional<std::string> LoadNewest(const std::function<void(const std::string&)>& log,
                                         pb::Checkpoint* c) const;
 

@@ -112,6 +112,13 @@ std::string ReplayBuffer::Serialize() const {
   return out;
 }
 
+uint64_t ReplayBuffer::SerializedBytes(int capacity) {
+  constexpr uint64_t kHeader = 4 * sizeof(int32_t) + sizeof(uint64_t);
+  constexpr uint64_t kPerSlot =
+      2 * kObsDim * sizeof(float) + 2 * sizeof(float) + sizeof(int32_t) + sizeof(StaticRectSet);
+  return kHeader + uint64_t(capacity) * kPerSlot;
+}
+
 void ReplayBuffer::Restore(const std::string& bytes) {
   Reader r{bytes};
   if (r.Get<uint32_t>() != kReplayMagic) throw std::runtime_error("replay state has a bad magic");

@@ -49,6 +49,8 @@ class ReplayBuffer {
   // Bit-exact serialisation for checkpoints; Restore throws std::runtime_error on a mismatch.
   std::string Serialize() const;
   void Restore(const std::string& bytes);
+  // Serialize().size() for a buffer of `capacity`, whatever it holds (the whole ring is written).
+  static uint64_t SerializedBytes(int capacity);
 
  private:
   int capacity_;

@@ -59,5 +59,13 @@ TEST(Replay, SerializeRestoresExactlyAndRefusesMismatch) {
   EXPECT_THROW(b.Restore(bytes + "x"), std::runtime_error);
 }
 
+TEST(Replay, SerializedBytesIsTheSerializedSize) {
+  for (int cap : {1, 5, 37}) {
+    ReplayBuffer rb(cap);
+    for (int t = 0; t < 3; ++t) AddTagged(rb, float(t));
+    EXPECT_EQ(rb.Serialize().size(), ReplayBuffer::SerializedBytes(cap)) << cap;
+  }
+}
+
 }  // namespace
 }  // namespace ddq

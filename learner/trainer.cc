@@ -16,7 +16,7 @@ constexpr uint32_t kCheckpointFormat = 1;
 }  // namespace
 
 SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
-    : cfg_(cfg),
+    : cfg_(checkpoint_dir.empty() ? cfg : CheckpointableConfig(cfg)),
       checkpoints_(std::move(checkpoint_dir), cfg.train.checkpoint_keep),
       agent_(cfg.arena, cfg.learner, cfg.run.seed),
       weights_(

@@ -412,16 +412,22 @@ std::vector<std::string> ListCheckpoints(const std::string& dir) {
 
 std::optional<LoadedCheckpoint> LoadLatestGoodCheckpoint(const std::string& dir,
                                                          const std::string& kind,
-                                                         std::vector<std::string>* all_skipped) {
+                                                         std::vector<std::string>* all_skipped,
+                                                         const PayloadCheck& check) {
   LoadedCheckpoint loaded;
   for (const std::string& path : ListCheckpoints(dir)) {
     try {
       loaded.payload = ReadEnvelope(path, kind);
-      loaded.path = path;
-      return loaded;
     } catch (const SnapshotError& e) {
       loaded.skipped.push_back(e.what());
+      continue;
     }
+    const std::string why = check ? check(loaded.payload) : "";
+    if (why.empty()) {
+      loaded.path = path;
+      return loaded;
+    }
+    loaded.skipped.push_back(path + ": " + why);
   }
   if (all_skipped) *all_skipped = std::move(loaded.skipped);
   return std::nullopt;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -80,12 +81,16 @@ struct LoadedCheckpoint {
   std::vector<std::string> skipped;  // "path: reason" for each newer file that was refused
 };
 
-// The newest checkpoint in `dir` that passes ReadEnvelope(path, kind), or nullopt if none does
+// Why a payload that passed its envelope's checks is still unusable ("" when it is usable).
+using PayloadCheck = std::function<std::string(const std::string& payload)>;
+
+// The newest checkpoint in `dir` that passes ReadEnvelope(path, kind) and, when given,
+// `check` (a payload of another version, say, that does not parse), or nullopt if none does
 // (including when `dir` is missing or empty); then, if `all_skipped` is given, it receives the
 // "path: reason" of every refused file, so the caller can say why nothing was loaded.
 std::optional<LoadedCheckpoint> LoadLatestGoodCheckpoint(
     const std::string& dir, const std::string& kind,
-    std::vector<std::string>* all_skipped = nullptr);
+    std::vector<std::string>* all_skipped = nullptr, const PayloadCheck& check = {});
 
 // Deletes all but the newest `keep` (>= 0) checkpoint files in `dir`. It does not read them:
 // call it right after writing a new checkpoint, which is then known to be good.

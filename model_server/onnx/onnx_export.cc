@@ -235,7 +235,10 @@ std::string ExportOnnx(const LoadedPolicy& policy) {
   AddMetadata("ddq.env_steps", std::to_string(snap.env_steps()), &model);
   AddMetadata("ddq.episodes", std::to_string(snap.episodes()), &model);
   AddMetadata("ddq.algorithm", snap.algorithm(), &model);
-  AddMetadata("ddq.snapshot_sha256", ToHex(Sha256(snap.SerializeAsString())), &model);
+  std::string snap_bytes;
+  if (!snap.SerializeToString(&snap_bytes))
+    throw std::runtime_error("ExportOnnx: the snapshot could not be serialized");
+  AddMetadata("ddq.snapshot_sha256", ToHex(Sha256(snap_bytes)), &model);
   if (snap.has_eval()) AddMetadata("ddq.eval", EvalJson(snap.eval()).dump(), &model);
   AddMetadata("ddq.config_yaml", snap.config_yaml(), &model);
 
