@@ -43,6 +43,7 @@ void Actor::TakeWeights() {
   if (weights_.Update()) ++k.weights_received;
   k.policy_version = weights_.version();
   k.weights_rejected = weights_.rejected();
+  k.samples_foreign = weights_.foreign();
   if (weights_.progress().finished) k.learner_finished = true;
 }
 

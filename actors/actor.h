@@ -26,6 +26,7 @@ struct ActorCounters {
       0;  // no learner matched, or one that stayed full past the attempts allowed
   uint64_t weights_received = 0;
   uint64_t weights_rejected = 0;  // failed validation
+  uint64_t samples_foreign = 0;   // weights and status of another run or learner, ignored
   uint64_t policy_version = 0;    // version acting now
   double epsilon = 0;
   bool learner_finished = false;

@@ -102,7 +102,8 @@ class LiveFeed : public PolicyFeed {
   LiveFeed(const DdqConfig& cfg, const DdsDef& training)
       : cfg_(cfg),
         participant_(training, "ddq-bridge-weights"),
-        source_(participant_, QLayerSizes(cfg.learner, cfg.arena.NumActions()), "bridge"),
+        source_(participant_, QLayerSizes(cfg.learner, cfg.arena.NumActions()), "bridge",
+                cfg.service),
         name_("live:ddq/weights@domain" + std::to_string(training.domain)) {}
   std::optional<PolicyUpdate> Poll() override {
     if (!source_.Update() || !source_.weights()) return std::nullopt;

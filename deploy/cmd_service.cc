@@ -13,6 +13,7 @@
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
+#include "core/io/snapshot_io.h"
 #include "deploy/cli.h"
 #include "deploy/launcher.h"
 #include "deploy/signals.h"
@@ -27,6 +28,7 @@ using Clock = std::chrono::steady_clock;
 
 nlohmann::json StatusJson(const wire::LearnerStatus& s) {
   nlohmann::json j = {{"state", LearnerStateName(s.state())},
+                      {"run_id", s.run_id().to_string()},
                       {"policy_version", s.policy_version()},
                       {"episodes", s.episodes()},
                       {"episode_budget", s.episode_budget()},
@@ -35,6 +37,9 @@ nlohmann::json StatusJson(const wire::LearnerStatus& s) {
                       {"batches_invalid", s.batches_invalid()},
                       {"batches_stale", s.batches_stale()},
                       {"batches_lost", s.batches_lost()},
+                      {"batches_foreign", s.batches_foreign()},
+                      {"episodes_foreign", s.episodes_foreign()},
+                      {"actors_duplicate", s.actors_duplicate()},
                       {"q_updates", s.q_updates()},
                       {"planning_updates", s.planning_updates()},
                       {"model_updates", s.model_updates()},
@@ -146,6 +151,27 @@ struct RunModelServer {
   }
 };
 
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// <out>/run.json, as the learner with `pid` wrote it once it owned the domain: the run and the
+// learner that `train` and its actors follow. nullopt until it is there.
+struct RunFile {
+  std::string run_id;
+  uint64_t learner_id = 0;
+};
+std::optional<RunFile> ReadRunFile(const std::string& path, pid_t pid) {
+  try {
+    const nlohmann::json j = nlohmann::json::parse(ReadFileBounded(path, 4096));
+    if (j.at("pid").get<pid_t>() != pid) return std::nullopt;
+    return RunFile{j.at("run_id").get<std::string>(),
+                   std::stoull(j.at("learner_id").get<std::string>(), nullptr, 16)};
+  } catch (const std::exception&) {
+    return std::nullopt;  // not written yet (it is written atomically), or an older run's
+  }
+}
+
 void RegisterLearner(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "learner", "the learner: ingest transitions over DDS, train, publish weights");
@@ -154,7 +180,12 @@ void RegisterLearner(CLI::App& app) {
   auto resume = std::make_shared<bool>(false);
   AddConfigOptions(cmd, opts.get());
   cmd->add_option("--out", *out, "directory for checkpoints and results")->required();
-  cmd->add_flag("--resume", *resume, "continue from the newest good checkpoint in --out");
+  auto fresh = std::make_shared<bool>(false);
+  auto* resume_flag =
+      cmd->add_flag("--resume", *resume, "continue from the newest good checkpoint in --out");
+  cmd->add_flag("--fresh", *fresh,
+                "start a new run in an --out that holds checkpoints (deletes them)")
+      ->excludes(resume_flag);
   auto server = std::make_shared<std::string>();
   auto server_token = std::make_shared<std::string>();
   cmd->add_option("--model-server", *server,
@@ -162,10 +193,22 @@ void RegisterLearner(CLI::App& app) {
   cmd->add_option("--model-server-token-file", *server_token, "the server's push token");
   auto server_ca = std::make_shared<std::string>();
   cmd->add_option("--model-server-ca-cert", *server_ca, "for https: the CA to trust (PEM)");
-  cmd->callback([opts, out, resume, server, server_token, server_ca] {
+  cmd->callback([opts, out, resume, fresh, server, server_token, server_ca] {
     const DdqConfig cfg = Load(*opts);
     const auto* stop = InstallStopSignals();
-    ServiceLearner learner(cfg, *out);
+    ServiceLearner learner(cfg, *out);  // holds --out's lock from here on
+    // A new run beside an old run's checkpoints would lose its own to pruning (the old ones
+    // have the higher episode numbers), and a later --resume would pick the old run.
+    const std::string checkpoints = *out + "/checkpoints";
+    if (!*resume && !ListCheckpoints(checkpoints).empty()) {
+      if (!*fresh)
+        throw ConfigError("--out " + *out + " holds an earlier run's checkpoints (newest: " +
+                          ListCheckpoints(checkpoints).front() +
+                          "): continue it with --resume, or start over with --fresh (deletes "
+                          "them)");
+      fs::remove_all(checkpoints);
+      spdlog::info("learner: --fresh: deleted the earlier run's checkpoints in {}", checkpoints);
+    }
     if (!server->empty())
       learner.PublishTo(*server, server_token->empty() ? "" : ReadTokenFile(*server_token),
                         *server_ca);
@@ -217,6 +260,7 @@ void RegisterActor(CLI::App& app) {
                   {"batches_dropped", k.batches_dropped},
                   {"weights_received", k.weights_received},
                   {"weights_rejected", k.weights_rejected},
+                  {"samples_foreign", k.samples_foreign},
                   {"policy_version", k.policy_version},
                   {"learner_finished", k.learner_finished}},
                  opts->json);
@@ -253,7 +297,6 @@ void RegisterTrain(CLI::App& app) {
     if (n <= 0) n = int(std::max(1u, std::thread::hardware_concurrency()));
     cfg.service.actors = n;
     const auto* stop = InstallStopSignals();
-    if (*fresh) fs::remove_all(*out + "/checkpoints");
     fs::create_directories(*out);
     // The children read exactly this resolved config.
     const std::string launch = *out + "/launch.yaml";
@@ -261,70 +304,129 @@ void RegisterTrain(CLI::App& app) {
     fs::create_directories(*out + "/logs");
     Launcher launcher("train", 30.0);  // seconds from SIGTERM to SIGKILL
     RunModelServer server;
-    std::vector<std::string> learner_args = {"ddq",   "learner", "--config", launch,
-                                             "--out", *out,      "--resume", "--json"};
+    // --fresh is the learner's to carry out: it deletes the old checkpoints under --out's lock.
+    std::vector<std::string> learner_args = {
+        "ddq",   "learner", "--config", launch, "--out", *out, *fresh ? "--fresh" : "--resume",
+        "--json"};
     if (!*no_server && server.Start(launcher, *out, *server_listen)) {
       learner_args.insert(learner_args.end(), {"--model-server", server.url,
                                                "--model-server-token-file", server.token_file});
     }
+    const std::string run_file = *out + "/run.json";
+    fs::remove(run_file);
     const pid_t learner_pid = launcher.Start("learner", learner_args, *out + "/logs/learner.json");
-    for (int i = 0; i < n; ++i)
-      launcher.Start("actor " + std::to_string(i),
-                     {"ddq", "actor", "--config", launch, "--id", std::to_string(i), "--actors",
-                      std::to_string(n), "--json"},
-                     *out + "/logs/actor" + std::to_string(i) + ".json");
-    spdlog::info("train: learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
-                 learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
     if (!server.url.empty())
       spdlog::info("train: snapshots at {}/v1/snapshots while it trains (store in {}/store)",
                    server.url, *out);
+    const double stall = cfg.service.stall_seconds;
+    std::string failure;
+    bool learner_done = false;
+    // A child that ended: the model server is started again (the learner goes on without it,
+    // and its publisher pushes what it missed); an actor that ended cleanly heard that the
+    // learner has finished (which is then writing its results). True when the run must end.
+    int actors_running = 0;
+    const auto ended = [&](const Launcher::Child& c) {
+      if (c.name == RunModelServer::kName) {
+        server.Restart(launcher, DescribeExit(c.status));
+        return false;
+      }
+      const bool clean = WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
+      if (clean && c.name != "learner") {
+        --actors_running;
+        return false;
+      }
+      if (clean)
+        learner_done = true;
+      else
+        failure = c.name + " (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
+      return true;
+    };
+    // The learner names the run once it owns the domain (after its resume and its probe for
+    // another learner). The actors are started on that run, and follow only that learner.
+    std::optional<RunFile> run;
+    const auto t_learner = Clock::now();
+    while (!run && !stop->load() && failure.empty() && !learner_done) {
+      run = ReadRunFile(run_file, learner_pid);
+      if (const Launcher::Child* c = launcher.Reap()) ended(*c);
+      if (!run && stall > 0 && Seconds(t_learner, Clock::now()) > stall)
+        failure = fmt::format(
+            "the learner (pid {}) has not started the run in {:.0f} s (service.stall_seconds)",
+            learner_pid, stall);
+      if (!run) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (run) {
+      for (int i = 0; i < n; ++i, ++actors_running)
+        launcher.Start(
+            "actor " + std::to_string(i),
+            {"ddq", "actor", "--config", launch, "--set", "service.run_id=" + run->run_id, "--set",
+             fmt::format("service.learner_id={:016x}", run->learner_id), "--id", std::to_string(i),
+             "--actors", std::to_string(n), "--json"},
+            *out + "/logs/actor" + std::to_string(i) + ".json");
+      spdlog::info(
+          "train: run '{}': learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
+          run->run_id, learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
+    }
     dds::Participant participant(cfg.dds, "ddq-train");
     dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
         participant, dds::kStatusTopic, dds::Channel::kStatus);
     wire::LearnerStatus last;
     bool have_status = false;
     const auto t0 = Clock::now();
-    auto last_line = t0;
+    auto last_line = t0, last_progress = t0;
+    // When the last actor ended (actors_gone_at is good while actors_gone).
+    bool actors_gone = false;
+    Clock::time_point actors_gone_at = t0;
     uint64_t episodes_at_start = 0;
-    // Keeps the newest valid status sample; the first one sets the progress line's baseline.
+    // Keeps the newest valid status of this run's learner (no other's); the first one sets the
+    // progress line's baseline. Any change in episodes, inserts or updates is progress.
     const auto take_statuses = [&] {
       wire::LearnerStatus s;
-      while (status.Take(&s))
-        if (CheckLearnerStatus(s).empty()) {
-          if (!have_status) episodes_at_start = s.episodes();
-          last = s, have_status = true;
-        }
+      while (status.Take(&s)) {
+        if (!CheckLearnerStatus(s).empty() || !run || s.run_id().to_string() != run->run_id ||
+            s.learner_id() != run->learner_id)
+          continue;
+        if (!have_status) episodes_at_start = s.episodes();
+        if (!have_status || s.episodes() != last.episodes() ||
+            s.transitions_inserted() != last.transitions_inserted() ||
+            s.q_updates() != last.q_updates())
+          last_progress = Clock::now();
+        last = s, have_status = true;
+      }
     };
-    std::string failure;
-    bool learner_done = false;
-    while (true) {
+    while (run && failure.empty() && !learner_done) {
       if (stop->load()) break;
       if (status.Wait(0.1)) take_statuses();
       if (const Launcher::Child* c = launcher.Reap()) {
-        // The learner goes on without its model server; the server is started again, and the
-        // learner's publisher pushes what it missed.
-        if (c->name == RunModelServer::kName) {
-          server.Restart(launcher, DescribeExit(c->status));
-          continue;
-        }
-        const bool clean = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
-        // An actor ends cleanly when it hears that the learner has finished; the learner is
-        // still writing its results then.
-        if (clean && c->name != "learner") continue;
-        if (clean) {
-          learner_done = true;
-        } else {
-          failure = c->name + " (pid " + std::to_string(c->pid) + ") " + DescribeExit(c->status);
-        }
-        break;
+        if (ended(*c)) break;
+        continue;
       }
       const auto now = Clock::now();
-      if (have_status &&
-          std::chrono::duration<double>(now - last_line).count() >= cfg.train.progress_seconds) {
+      // A run that goes nowhere says why and ends, rather than printing the same line for ever.
+      const bool learner_finished = have_status && last.state() == wire::LEARNER_FINISHED;
+      if (actors_running > 0 || learner_finished) {
+        actors_gone = false;
+      } else if (!actors_gone) {
+        actors_gone = true, actors_gone_at = now;
+      } else if (Seconds(actors_gone_at, now) > 10) {
+        failure = fmt::format("all {} actors have ended and the learner has not finished", n);
+        break;
+      }
+      if (stall > 0 && Seconds(last_progress, now) > stall && !learner_finished) {
+        failure =
+            have_status
+                ? fmt::format(
+                      "no progress for {:.0f} s (service.stall_seconds): episode {}, {} "
+                      "transitions inserted and {} Q updates, unchanged; {} of {} actors "
+                      "running",
+                      stall, last.episodes(), last.transitions_inserted(), last.q_updates(),
+                      actors_running, n)
+                : fmt::format("no status from the learner for {:.0f} s (service.stall_seconds)",
+                              stall);
+        break;
+      }
+      if (have_status && Seconds(last_line, now) >= cfg.train.progress_seconds) {
         last_line = now;
-        spdlog::info(
-            "train: {}",
-            ProgressLine(last, std::chrono::duration<double>(now - t0).count(), episodes_at_start));
+        spdlog::info("train: {}", ProgressLine(last, Seconds(t0, now), episodes_at_start));
       }
     }
     // The last progress line, however short the run.
@@ -350,7 +452,8 @@ void RegisterTrain(CLI::App& app) {
     if (!failure.empty()) {
       j["failed"] = failure;
       PrintMetrics(j, opts->json);
-      throw std::runtime_error("train: " + failure + "; the others were stopped");
+      throw std::runtime_error("train: " + failure + "; the run was stopped (checkpoints in " +
+                               *out + "/checkpoints)");
     }
     PrintMetrics(j, opts->json);
     if (stop->load()) {

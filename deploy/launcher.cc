@@ -85,7 +85,10 @@ bool Launcher::AnyRunning() const {
 
 void Launcher::Stop() {
   for (Child& c : children_)
-    if (c.running) kill(c.pid, SIGTERM);
+    if (c.running) {
+      kill(c.pid, SIGTERM);
+      kill(c.pid, SIGCONT);  // a stopped child (SIGSTOP, a debugger's) must run to hear it
+    }
   const auto t0 = Clock::now();
   bool killed = false;
   while (AnyRunning()) {

@@ -432,7 +432,7 @@ TEST(Bridge, FollowsLiveWeightsFromTheTrainingDomain) {
   DdqConfig cfg;
   cfg.dds.domain = 158;
   dds::Participant learner(cfg.dds, "learner");
-  DdsWeightPublisher pub(learner);
+  DdsWeightPublisher pub(learner, 1);
   auto feed = LivePolicyFeed(cfg, cfg.dds);
   std::optional<PolicyUpdate> u;
   for (int k = 0; k < 100 && !u; ++k) {

@@ -82,6 +82,30 @@ TEST(Cli, BadConfigStopsWithTheKeyNamed) {
   EXPECT_NE(r.err.find("--snapshot"), std::string::npos) << r.err;
 }
 
+// Run folders (issue 19 §6): a new run beside an old run's checkpoints, and a replay whose
+// checkpoint protobuf could not write, are refused before anything trains (exit 2, the fix named).
+TEST(Cli, ALearnerRefusesAUsedFolderAndAnUncheckpointableReplay) {
+  const std::string d = ::testing::TempDir() + "/ddq_cli_used_" + std::to_string(getpid());
+  std::system(("rm -rf " + d + " && mkdir -p " + d + "/checkpoints && echo x > " + d +
+               "/checkpoints/ckpt-000000040.ddq")
+                  .c_str());
+  const std::string common = " --set dds.domain=127 --set service.learner_probe_seconds=0";
+  Result r = Ddq("learner --out " + d + common);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("holds an earlier run's checkpoints"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--fresh"), std::string::npos) << r.err;
+  EXPECT_EQ(std::system(("test -f " + d + "/checkpoints/ckpt-000000040.ddq").c_str()), 0)
+      << "the refusal deleted the old checkpoint";
+  r = Ddq("learner --out " + d + " --resume --fresh" + common);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  r = Ddq("learner --out " + d + "/big" + common + " --set learner.replay_capacity=7000000");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("learner.replay_capacity 7000000 makes a checkpoint of"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("over protobuf's 2 GiB limit"), std::string::npos) << r.err;
+  std::system(("rm -rf " + d).c_str());
+}
+
 TEST(Cli, EverySubcommandHasHelp) {
   for (const char* sub : {"oracle", "render", "config", "bench arena", "bench serve", "serve",
                           "push", "pull", "export", "twin-study", "eval", "train", "learner",

@@ -3,15 +3,22 @@
 // test uses a DDS domain of its own (130-139), so parallel ctest runs never meet.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
+#include <tuple>
 
 #include "checkpoint.pb.h"
 #include "core/config/run_config.h"
 #include "core/dds/dds.h"
+#include "core/dds/pinning.h"
+#include "core/dds/roles_dds.h"
 #include "core/dds/wire_check.h"
 #include "core/io/snapshot_io.h"
+#include "core/policy/q_policy.h"
 #include "proc_util.h"
 #include "trainingPubSubTypes.h"
 
@@ -264,37 +271,58 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
   fs::remove_all(d);
 }
 
+// Two network namespaces joined by a veth pair, 198.51.100.1 in `a` and .2 in `b` (TEST-NET-2,
+// never routed off this box), loopback up in both and IPv6 off on the veth (so the kernel's own
+// neighbour discovery sends nothing); both deleted when it goes. `made` is false where
+// namespaces cannot be created (not root, no iproute2): the test skips.
+struct VethPair {
+  explicit VethPair(const std::string& letters) {
+    const std::string tag = std::to_string(getpid() % 100000);
+    a = "ddq" + letters.substr(0, 1) + tag, b = "ddq" + letters.substr(1, 1) + tag;
+    va = "dq" + letters.substr(0, 1) + tag, vb = "dq" + letters.substr(1, 1) + tag;
+    if (testing::Sh("ip netns add " + a + " 2>/dev/null") != 0) return;
+    made = testing::Sh("ip netns add " + b) == 0;
+    for (const auto& [ns, dev, ip] : {std::tuple{a, va, "198.51.100.1"}, {b, vb, "198.51.100.2"}})
+      set_up = set_up && made &&
+               testing::Sh((ns == a ? "ip link add " + va + " type veth peer name " + vb + " && "
+                                    : std::string()) +
+                           "ip link set " + dev + " netns " + ns + " && ip netns exec " + ns +
+                           " sysctl -qw net.ipv6.conf." + dev + ".disable_ipv6=1 && ip -n " + ns +
+                           " addr add " + ip + "/24 dev " + dev + " && ip -n " + ns + " link set " +
+                           dev + " up && ip -n " + ns + " link set lo up") == 0;
+  }
+  ~VethPair() {
+    testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null");
+  }
+  // `cmd` run inside namespace `ns` (ip netns exec execs: the pid is the command's).
+  static std::vector<std::string> In(const std::string& ns, std::vector<std::string> cmd) {
+    cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
+    return cmd;
+  }
+  // The kernel's packet counter of `dev` in `ns` ("tx" or "rx").
+  static uint64_t Packets(const std::string& ns, const std::string& dev, const char* dir) {
+    const std::string path = testing::FreshDir("fault", "count") + "/n";
+    testing::Sh("ip netns exec " + ns + " cat /sys/class/net/" + dev + "/statistics/" + dir +
+                "_packets > " + path);
+    return std::stoull(testing::ReadFile(path));
+  }
+  std::string a, b, va, vb;
+  bool made = false, set_up = true;
+};
+
 // Two hosts: the learner and the discovery server in one network namespace, an actor in
-// another, joined by a veth pair on 198.51.100.0/24 (TEST-NET-2, never routed off this box).
+// another, joined by a veth pair.
 TEST(Fault, TwoHostsThroughADiscoveryServer) {
   const int domain = 133;
-  const std::string tag = std::to_string(getpid() % 100000);
-  const std::string a = "ddqA" + tag, b = "ddqB" + tag;
-  if (testing::Sh("ip netns add " + a + " 2>/dev/null") != 0)
-    GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
-  struct Cleanup {
-    std::string a, b;
-    ~Cleanup() {
-      testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null");
-    }
-  } cleanup{a, b};
-  ASSERT_EQ(testing::Sh("ip netns add " + b), 0);
-  const std::string va = "dqa" + tag, vb = "dqb" + tag;
-  ASSERT_EQ(testing::Sh("ip link add " + va + " type veth peer name " + vb + " && ip link set " +
-                        va + " netns " + a + " && ip link set " + vb + " netns " + b +
-                        " && ip -n " + a + " addr add 198.51.100.1/24 dev " + va + " && ip -n " +
-                        b + " addr add 198.51.100.2/24 dev " + vb + " && ip -n " + a +
-                        " link set " + va + " up && ip -n " + b + " link set " + vb +
-                        " up && ip -n " + a + " link set lo up && ip -n " + b + " link set lo up"),
-            0);
+  const VethPair net("AB");
+  if (!net.made) GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  ASSERT_TRUE(net.set_up);
+  const std::string &a = net.a, &b = net.b;
   const std::string d = TempDir("hosts");
   const std::vector<std::string> cluster = {"dds.profile=cluster",
                                             "dds.discovery_server=198.51.100.1:11811",
                                             "dds.shared_memory=false", "train.episodes=60"};
-  auto in = [](const std::string& ns, std::vector<std::string> cmd) {
-    cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
-    return cmd;
-  };
+  const auto in = VethPair::In;
   // The server binary itself, not the `fastdds discovery` wrapper: the wrapper would leave its
   // child running when it is signalled (ip netns exec execs, so the pid is the server's).
   Proc server(in(a, {"fast-discovery-server", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}),
@@ -331,33 +359,11 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
 // IPv6 is off on the veth, so the kernel's own neighbour discovery adds nothing to the count.
 TEST(Fault, TheLocalProfileSendsNothingOnTheNetwork) {
   const int domain = 134;
-  const std::string tag = std::to_string(getpid() % 100000);
-  const std::string a = "ddqI" + tag, b = "ddqJ" + tag;
-  if (testing::Sh("ip netns add " + a + " 2>/dev/null") != 0)
-    GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
-  struct Cleanup {
-    std::string a, b;
-    ~Cleanup() {
-      testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null");
-    }
-  } cleanup{a, b};
-  ASSERT_EQ(testing::Sh("ip netns add " + b), 0);
-  const std::string va = "dqi" + tag, vb = "dqj" + tag;
-  ASSERT_EQ(testing::Sh("ip link add " + va + " type veth peer name " + vb + " && ip link set " +
-                        va + " netns " + a + " && ip link set " + vb + " netns " + b +
-                        " && ip netns exec " + a + " sysctl -qw net.ipv6.conf." + va +
-                        ".disable_ipv6=1 && ip netns exec " + b + " sysctl -qw net.ipv6.conf." +
-                        vb + ".disable_ipv6=1 && ip -n " + a + " addr add 198.51.100.1/24 dev " +
-                        va + " && ip -n " + b + " addr add 198.51.100.2/24 dev " + vb +
-                        " && ip -n " + a + " link set " + va + " up && ip -n " + b + " link set " +
-                        vb + " up && ip -n " + a + " link set lo up"),
-            0);
-  auto packets = [&](const std::string& ns, const std::string& dev, const char* dir) {
-    const std::string path = testing::FreshDir("fault", "count") + "/n";
-    testing::Sh("ip netns exec " + ns + " cat /sys/class/net/" + dev + "/statistics/" + dir +
-                "_packets > " + path);
-    return std::stoull(testing::ReadFile(path));
-  };
+  const VethPair net("IJ");
+  if (!net.made) GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  ASSERT_TRUE(net.set_up);
+  const std::string &a = net.a, &b = net.b, &va = net.va, &vb = net.vb;
+  const auto packets = VethPair::Packets;
   const uint64_t tx0 = packets(a, va, "tx"), rx0 = packets(b, vb, "rx");
   const std::string d = TempDir("isolation");
   std::vector<std::string> cmd = {"ip",    "netns",    "exec",     a,   DdqBinary(), "train",
@@ -376,6 +382,139 @@ TEST(Fault, TheLocalProfileSendsNothingOnTheNetwork) {
   testing::Sh("ip netns exec " + a + " bash -c 'echo x > /dev/udp/198.51.100.2/9' 2>/dev/null");
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_GE(packets(a, va, "tx") - before, 1u) << "the packet counter sees nothing at all";
+  fs::remove_all(d);
+}
+
+// The pid of a child of `parent` whose command line holds `word` (-1 when none).
+pid_t ChildWith(pid_t parent, const std::string& word) {
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string stat = testing::ReadFile(e.path().string() + "/stat");
+    const size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    char state;
+    pid_t ppid = 0;
+    rest >> state >> ppid;
+    std::string cmdline = testing::ReadFile(e.path().string() + "/cmdline");
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (ppid == parent && cmdline.find(word) != std::string::npos) return pid_t(std::stoi(name));
+  }
+  return -1;
+}
+
+// <out>/run.json of a `ddq train` as it starts (empty when it is not there in time).
+nlohmann::json WaitForRunFile(const std::string& out, Proc& train) {
+  for (int k = 0; k < 600 * int(kSlow) && train.running(); ++k) {
+    try {
+      return nlohmann::json::parse(testing::ReadFile(out + "/run.json"));
+    } catch (const std::exception&) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+  return {};
+}
+
+// Pinned sources (issue 19 §3): during a default `ddq train`, with no DDS Security, a peer on
+// the domain writes what used to stop or freeze a run: finished statuses, weights at version
+// 2^64 - 1, weights from a "newer" learner, and episodes that would fill the budget. The run
+// reaches its budget on its own actor's episodes, and both sides count what they ignored.
+TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
+  const int domain = 135;
+  const std::string d = TempDir("foreign");
+  Proc train(Cmd({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
+                 Cmd(Common(domain), {"train.episodes=80"})),
+             d + "/t.out", d + "/t.err");
+  const nlohmann::json run = WaitForRunFile(d + "/run", train);
+  ASSERT_FALSE(run.empty()) << train.err();
+  const std::string run_id = run["run_id"];
+  const uint64_t learner_id = std::stoull(run["learner_id"].get<std::string>(), nullptr, 16);
+
+  const DdqConfig cfg = LoadConfig("", {"dds.domain=" + std::to_string(domain), "run.arenas=4"});
+  dds::Participant intruder(cfg.dds, "intruder");
+  dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> sw(intruder, dds::kStatusTopic,
+                                                                     dds::Channel::kStatus);
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(intruder, dds::kWeightsTopic,
+                                                         dds::Channel::kWeights);
+  dds::Writer<wire::EpisodeStats, wire::EpisodeStatsPubSubType> ew(intruder, dds::kEpisodesTopic,
+                                                                   dds::Channel::kEvents, 64);
+  Rng rng(5);
+  const nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
+  int rounds = 0;
+  // Bounded: at most 3000 rounds of 7 samples, 20 ms apart, while the run lasts.
+  for (; rounds < 3000 && train.running(); ++rounds) {
+    wire::LearnerStatus finished;
+    finished.state(wire::LEARNER_FINISHED);
+    finished.episodes(1000000);
+    for (const auto& [r, l] : {std::pair<std::string, uint64_t>{"intruders-run", learner_id},
+                               {run_id, learner_id + 1}}) {
+      finished.run_id(r);
+      finished.learner_id(l);
+      sw.Write(finished);
+    }
+    wire::Weights w;
+    WeightsFromMlp(net, std::numeric_limits<uint64_t>::max(), 1, &w);  // checksum matches
+    w.run_id(run_id);
+    w.learner_id(learner_id);
+    ww.Write(w);
+    w.run_id("intruders-run");
+    ww.Write(w);
+    WeightsFromMlp(net, (WallMillis() + 1000) << 20, 1, &w);  // "newer", from another learner
+    w.run_id(run_id);
+    w.learner_id(learner_id + 1);
+    ww.Write(w);
+    wire::EpisodeStats e;
+    e.achieved(true);
+    for (const auto& [r, id] :
+         {std::pair<std::string, uint32_t>{"intruders-run", 0}, {run_id, 7}}) {
+      e.run_id(r);
+      e.actor_id(id);
+      ew.Write(e);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(train.Wait(300 * kSlow)) << train.err();
+  ASSERT_EQ(train.exit_code(), 0) << train.err();
+  RecordProperty("intruder_rounds", std::to_string(rounds));
+  const auto j = nlohmann::json::parse(train.out());
+  EXPECT_EQ(j["episodes"], 80);
+  EXPECT_EQ(j["run_id"], run_id);
+  EXPECT_EQ(j["state"], "finished");
+  EXPECT_GT(j["episodes_foreign"].get<uint64_t>(), 0u);
+  const auto actor = nlohmann::json::parse(testing::ReadFile(d + "/run/logs/actor0.json"));
+  EXPECT_TRUE(actor["learner_finished"].get<bool>());
+  EXPECT_GT(actor["samples_foreign"].get<uint64_t>(), 0u);
+  EXPECT_GT(actor["weights_rejected"].get<uint64_t>(), 0u);
+  EXPECT_LT(actor["policy_version"].get<uint64_t>() >> 20, WallMillis());
+  fs::remove_all(d);
+}
+
+// A run that stops making progress ends with an error that says so (issue 19 §3): its only
+// actor is frozen with SIGSTOP, and `train` stops the run after service.stall_seconds instead
+// of printing the same progress line for ever. The frozen actor is stopped too.
+TEST(Fault, TrainEndsARunThatMakesNoProgress) {
+  const int domain = 136;
+  const std::string d = TempDir("stall");
+  Proc train(Cmd({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
+                 Cmd(Common(domain), {"train.episodes=100000000", "service.stall_seconds=5"})),
+             d + "/t.out", d + "/t.err");
+  ASSERT_FALSE(WaitForRunFile(d + "/run", train).empty()) << train.err();
+  StatusWatcher w(domain);
+  ASSERT_TRUE(w.WaitFor([](const auto& s) { return s.q_updates() > 0; }, 120)) << train.err();
+  pid_t actor = -1;
+  for (int k = 0; k < 100 && actor < 0; ++k) {
+    actor = ChildWith(train.pid(), " actor ");
+    if (actor < 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_GT(actor, 0);
+  ASSERT_EQ(kill(actor, SIGSTOP), 0);
+  ASSERT_TRUE(train.Wait(120 * kSlow)) << train.err();
+  EXPECT_EQ(train.exit_code(), 1) << train.err();
+  EXPECT_NE(train.err().find("no progress for 5 s (service.stall_seconds)"), std::string::npos)
+      << train.err();
+  EXPECT_NE(kill(actor, 0), 0) << "the frozen actor was left behind";
+  EXPECT_FALSE(ListCheckpoints(d + "/run/checkpoints").empty()) << "no final checkpoint";
   fs::remove_all(d);
 }
 

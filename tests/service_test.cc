@@ -16,6 +16,7 @@
 #include "actors/dds_actor.h"
 #include "core/base/rng.h"
 #include "core/dds/dds.h"
+#include "core/dds/pinning.h"
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/policy/q_policy.h"
@@ -227,6 +228,67 @@ TEST(Service, ActorEpsilonSpreadsApeXStyle) {
   EXPECT_NEAR(ActorEpsilon(cfg, 0, 1, 1000000), 0.05, 1e-12);
 }
 
+// A learner and an actor, each on a thread of its own, with the newest status and counters kept
+// for the test; both are stopped and joined (the actor first) whatever fails.
+class Running {
+ public:
+  Running(ServiceLearner& learner, DdsActor& actor) {
+    learner_ = std::thread([&] {
+      learner.Run(&stop_learner_, [this](const wire::LearnerStatus& s) {
+        std::lock_guard<std::mutex> lock(mu_);
+        status_ = s;
+      });
+    });
+    actor_ = std::thread([&] {
+      actor.Run(&stop_actor_, 0, [this](const ActorCounters& k) {
+        std::lock_guard<std::mutex> lock(mu_);
+        counters_ = k;
+      });
+    });
+  }
+  ~Running() {
+    StopActor();
+    StopLearner();
+  }
+  void StopActor() {
+    stop_actor_ = true;
+    if (actor_.joinable()) actor_.join();
+  }
+  void StopLearner() {
+    stop_learner_ = true;
+    if (learner_.joinable()) learner_.join();
+  }
+  ActorCounters actor_counters() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return counters_;
+  }
+  wire::LearnerStatus learner_status() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return status_;
+  }
+
+ private:
+  std::atomic<bool> stop_learner_{false}, stop_actor_{false};
+  std::mutex mu_;
+  wire::LearnerStatus status_;
+  ActorCounters counters_;
+  std::thread learner_, actor_;
+};
+
+// A participant of no run with a writer on each training topic.
+struct Rogue {
+  explicit Rogue(const DdqConfig& cfg) : p(cfg.dds, "rogue") {}
+  dds::Participant p;
+  dds::Writer<wire::TransitionBatch, wire::TransitionBatchPubSubType> transitions{
+      p, dds::kTransitionsTopic, dds::Channel::kTransitions, 16};
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> weights{p, dds::kWeightsTopic,
+                                                              dds::Channel::kWeights};
+  dds::Writer<wire::EpisodeStats, wire::EpisodeStatsPubSubType> episodes{p, dds::kEpisodesTopic,
+                                                                         dds::Channel::kEvents, 16};
+  dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> status{p, dds::kStatusTopic,
+                                                                         dds::Channel::kStatus};
+};
+
 // Garbage on every topic: the learner and the actor drop and count it, and keep working.
 TEST(Service, RoguePublisherIsDroppedAndCounted) {
   DdqConfig cfg = SmallConfig(122, 1000000);
@@ -235,62 +297,28 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   cfg.service.samples_per_insert = 0.5;
   const std::string dir = TempDir("service_rogue");
   ServiceLearner learner(cfg, dir);
-  std::atomic<bool> stop_learner{false}, stop_actor{false};
-  std::mutex mu;
-  wire::LearnerStatus status;
-  std::thread learner_thread([&] {
-    learner.Run(&stop_learner, [&](const wire::LearnerStatus& s) {
-      std::lock_guard<std::mutex> lock(mu);
-      status = s;
-    });
-  });
-  ActorCounters seen;
   DdsActor actor(cfg, 0, 1);
-  std::thread actor_thread([&] {
-    actor.Run(&stop_actor, 0, [&](const ActorCounters& k) {
-      std::lock_guard<std::mutex> lock(mu);
-      seen = k;
-    });
-  });
-  // Whatever fails below, both threads are stopped and joined (actor first).
-  struct Joiner {
-    std::atomic<bool>& stop_a;
-    std::thread& a;
-    std::atomic<bool>& stop_l;
-    std::thread& l;
-    ~Joiner() {
-      stop_a = true;
-      if (a.joinable()) a.join();
-      stop_l = true;
-      if (l.joinable()) l.join();
-    }
-  } joiner{stop_actor, actor_thread, stop_learner, learner_thread};
-  auto actor_counters = [&] {
-    std::lock_guard<std::mutex> lock(mu);
-    return seen;
-  };
-  auto learner_status = [&] {
-    std::lock_guard<std::mutex> lock(mu);
-    return status;
-  };
+  Running running(learner, actor);
+  auto actor_counters = [&] { return running.actor_counters(); };
+  auto learner_status = [&] { return running.learner_status(); };
   ASSERT_TRUE(WaitFor([&] { return actor_counters().weights_received > 0; }, 20));
 
-  dds::Participant rogue(cfg.dds, "rogue");
-  dds::Writer<wire::TransitionBatch, wire::TransitionBatchPubSubType> tw(
-      rogue, dds::kTransitionsTopic, dds::Channel::kTransitions, 16);
-  dds::Writer<wire::Weights, wire::WeightsPubSubType> ww(rogue, dds::kWeightsTopic,
-                                                         dds::Channel::kWeights);
-  dds::Writer<wire::EpisodeStats, wire::EpisodeStatsPubSubType> ew(rogue, dds::kEpisodesTopic,
-                                                                   dds::Channel::kEvents, 16);
-  dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> sw(rogue, dds::kStatusTopic,
-                                                                     dds::Channel::kStatus);
+  Rogue rogue(cfg);
+  auto& tw = rogue.transitions;
+  auto& ww = rogue.weights;
+  auto& ew = rogue.episodes;
+  auto& sw = rogue.status;
   ASSERT_TRUE(
       WaitFor([&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0; }, 30));
 
-  // Five malformed transition batches, each wrong in another way.
+  // Five malformed transition batches, each wrong in another way. They carry the run's id, so
+  // that validation (not the run check) is what refuses them.
+  ASSERT_TRUE(WaitFor([&] { return learner_status().run_id().size() > 0; }, 20));
+  const std::string run = learner_status().run_id().to_string();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int k = 0; k < 5; ++k) {
     wire::TransitionBatch b;
+    b.run_id(run);
     b.actor_id(900);
     b.batch_seq(uint64_t(k));
     b.count(2);
@@ -306,6 +334,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   // Three implausible episodes.
   for (int k = 0; k < 3; ++k) {
     wire::EpisodeStats e;
+    e.run_id(run);
     e.actor_id(900);
     e.total_reward(k == 0 ? nan : -10.0f);
     e.epsilon(k == 1 ? 3.0f : 0.1f);
@@ -322,8 +351,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   const uint64_t updates = learner_status().q_updates();
   EXPECT_TRUE(WaitFor([&] { return learner_status().q_updates() > updates + 50; }, 30));
   // The learner stops publishing, so nothing of its own can overtake the rogue's weights.
-  stop_learner = true;
-  learner_thread.join();
+  running.StopLearner();
   const uint64_t version_before = actor_counters().policy_version;
   // Weights with a bad checksum, with the wrong shape, and with a NaN (checksum made to match).
   Rng rng(1);
@@ -348,8 +376,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   }
   // The actor still acts on the learner's weights, not the rogue's.
   EXPECT_EQ(actor_counters().policy_version, version_before);
-  stop_actor = true;
-  actor_thread.join();
+  running.StopActor();
 
   const wire::LearnerStatus s = learner.last_status();
   EXPECT_EQ(s.batches_invalid(), 5u);
@@ -361,6 +388,118 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   EXPECT_EQ(actor.counters().weights_rejected, 3u);
   EXPECT_LT(actor.counters().policy_version, future);
   EXPECT_FALSE(actor.counters().learner_finished);
+  fs::remove_all(dir);
+}
+
+// Whom each side listens to (issue 19 §3): samples of another run, of another learner of this
+// run, weights stamped far in the future, actor ids over service.actors, and a second process
+// with a live actor's id. None of it changes what the actor plays with or when it stops, and
+// none of it is counted as the run's experience; each is counted where an operator sees it.
+TEST(Service, OtherRunsOtherLearnersAndImpostorsAreIgnored) {
+  DdqConfig cfg = SmallConfig(124, 1000000);
+  cfg.service.actors = 2;
+  cfg.service.samples_per_insert = 0.5;
+  const std::string dir = TempDir("service_pinned");
+  ServiceLearner learner(cfg, dir);
+  DdsActor actor(cfg, 0, 2);
+  Running running(learner, actor);
+  ASSERT_TRUE(WaitFor([&] { return running.actor_counters().weights_received > 0; }, 20));
+  ASSERT_TRUE(WaitFor([&] { return running.learner_status().episodes() > 0; }, 60));
+  const wire::LearnerStatus real = running.learner_status();
+  const std::string run = real.run_id().to_string();
+
+  Rogue rogue(cfg);
+  auto& tw = rogue.transitions;
+  auto& ww = rogue.weights;
+  auto& ew = rogue.episodes;
+  auto& sw = rogue.status;
+  ASSERT_TRUE(WaitFor(
+      [&] { return tw.matched() > 0 && ww.matched() > 0 && ew.matched() > 0 && sw.matched() > 0; },
+      30));
+
+  // Experience: a well-formed batch and episode of another run, and an episode of this run
+  // from actor id 5 (the run has 2).
+  wire::TransitionBatch b;
+  b.run_id("someone-elses-run");
+  b.actor_id(1);
+  b.count(2);
+  b.obs().assign(2 * kObsDim, 0.1f);
+  b.next_obs().assign(2 * kObsDim, 0.1f);
+  b.action() = {1, 2};
+  b.reward() = {0, 0};
+  b.terminal() = {0, 0};
+  b.layout() = {0, 0};
+  b.rects().assign(size_t(kNumBoxes + kNumObstacles) * kRectFloats, 0.2f);
+  ASSERT_EQ(CheckTransitionBatch(b, cfg.arena.NumActions()), "");
+  ASSERT_TRUE(tw.Write(b));
+  wire::EpisodeStats e;
+  e.run_id("someone-elses-run");
+  e.actor_id(1);
+  ASSERT_TRUE(ew.Write(e));
+  e.run_id(run);
+  e.actor_id(5);
+  ASSERT_TRUE(ew.Write(e));
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        const wire::LearnerStatus s = running.learner_status();
+        return s.batches_foreign() >= 1 && s.episodes_foreign() >= 2;
+      },
+      30));
+
+  // The learner's side: a finished status of another run, and one of this run from another
+  // learner; newer weights from another learner of this run; and weights that claim to be this
+  // learner's but are stamped a day ahead.
+  Rng rng(3);
+  nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
+  const uint64_t foreign_before = running.actor_counters().samples_foreign;
+  const uint64_t rejected_before = running.actor_counters().weights_rejected;
+  wire::LearnerStatus finished;
+  finished.state(wire::LEARNER_FINISHED);
+  finished.run_id("someone-elses-run");
+  finished.learner_id(real.learner_id());
+  ASSERT_TRUE(sw.Write(finished));
+  finished.run_id(run);
+  finished.learner_id(real.learner_id() + 1);
+  ASSERT_TRUE(sw.Write(finished));
+  wire::Weights w;
+  WeightsFromMlp(net, (WallMillis() + 60000) << 20, 1, &w);
+  w.run_id(run);
+  w.learner_id(real.learner_id() + 1);
+  ASSERT_TRUE(ww.Write(w));
+  WeightsFromMlp(net, (WallMillis() + 86400000) << 20, 1, &w);
+  w.run_id(run);
+  w.learner_id(real.learner_id());
+  ASSERT_TRUE(ww.Write(w));
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        const ActorCounters k = running.actor_counters();
+        return k.samples_foreign >= foreign_before + 3 && k.weights_rejected >= rejected_before + 1;
+      },
+      30))
+      << running.actor_counters().samples_foreign << " foreign, "
+      << running.actor_counters().weights_rejected << " rejected";
+
+  // A second process that calls itself actor 0.
+  DdsActor twin(cfg, 0, 2);
+  std::atomic<bool> stop_twin{false};
+  std::thread twin_thread([&] { twin.Run(&stop_twin); });
+  const bool duplicate =
+      WaitFor([&] { return running.learner_status().actors_duplicate() == 1; }, 60);
+  stop_twin = true;
+  twin_thread.join();
+  EXPECT_TRUE(duplicate);
+
+  // The actor still plays the real learner's weights, and has not heard of a finish.
+  const ActorCounters k = running.actor_counters();
+  EXPECT_FALSE(k.learner_finished);
+  EXPECT_LE(k.policy_version, running.learner_status().policy_version());
+  EXPECT_LT(k.policy_version >> 20, WallMillis() + 1000);
+  running.StopActor();
+  running.StopLearner();
+  const wire::LearnerStatus s = learner.last_status();
+  EXPECT_EQ(s.batches_invalid(), 0u);
+  EXPECT_EQ(s.batches_foreign(), 1u);
+  EXPECT_EQ(s.episodes_foreign(), 2u);
   fs::remove_all(dir);
 }
 

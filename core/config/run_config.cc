@@ -15,7 +15,8 @@ ConfigSchema MakeSchema(DdqConfig& cfg) {
   schema.Add({"train", [&cfg](FieldVisitor& v) { VisitTrainDef(cfg.train, v); }, nullptr});
   schema.Add({"dds", [&cfg](FieldVisitor& v) { VisitDdsDef(cfg.dds, v); },
               [&cfg] { ValidateDdsDef(cfg.dds); }});
-  schema.Add({"service", [&cfg](FieldVisitor& v) { VisitServiceDef(cfg.service, v); }, nullptr});
+  schema.Add({"service", [&cfg](FieldVisitor& v) { VisitServiceDef(cfg.service, v); },
+              [&cfg] { ValidateServiceDef(cfg.service); }});
   schema.Add({"twin", [&cfg](FieldVisitor& v) { VisitTwinDef(cfg.twin, v); }, nullptr});
   schema.Add({"bridge", [&cfg](FieldVisitor& v) { VisitBridgeDef(cfg.bridge, v); }, nullptr});
   return schema;

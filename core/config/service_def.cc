@@ -2,6 +2,8 @@
 
 #include <arpa/inet.h>
 
+#include <cctype>
+
 namespace ddq {
 
 const char* Name(DdsProfile p) { return p == DdsProfile::kCluster ? "cluster" : "local"; }
@@ -48,6 +50,26 @@ std::pair<std::string, int> ParseHostPort(const std::string& s) {
 void ValidateDdsDef(const DdsDef& d) {
   ParseInterfaces(d.interfaces);
   ParseHostPort(d.discovery_server);
+}
+
+uint64_t LearnerIdOf(const ServiceDef& d) {
+  if (d.learner_id.empty()) return 0;
+  if (d.learner_id.size() > 16 ||
+      d.learner_id.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos)
+    throw ConfigError("service.learner_id '" + d.learner_id +
+                      "' is not a learner id (up to 16 hex digits, as in <out>/run.json)");
+  return std::stoull(d.learner_id, nullptr, 16);
+}
+
+void ValidateServiceDef(const ServiceDef& d) {
+  LearnerIdOf(d);
+  if (d.run_id.size() > 64)
+    throw ConfigError("service.run_id has " + std::to_string(d.run_id.size()) +
+                      " characters; at most 64");
+  for (char c : d.run_id)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != '-')
+      throw ConfigError("service.run_id '" + d.run_id + "' holds '" + std::string(1, c) +
+                        "'; only letters, digits, '.', '_' and '-' are allowed");
 }
 
 }  // namespace ddq

@@ -67,6 +67,13 @@ struct ServiceDef {
   double status_seconds = 0.25;
   double learner_probe_seconds = 1.0;
   double idle_exit_seconds = 0;
+  // --- whom to listen to (core/dds/pinning.h) ---
+  std::string run_id;
+  std::string learner_id;
+  double learner_failover_seconds = 10;
+  double max_clock_ahead_seconds = 600;
+  // --- launcher ---
+  double stall_seconds = 300;
 };
 
 // The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
@@ -104,6 +111,24 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
           "to start if it hears one (0 = do not check)");
   v.Field("idle_exit_seconds", d.idle_exit_seconds, 0.0, 1e7,
           "a learner that receives nothing for this long exits (0 = never)");
+  v.Field("run_id", d.run_id, {},
+          "the run: a fresh learner takes it (\"\" = a new id), actors follow only its learner "
+          "(\"\" = the first learner heard); letters, digits, . _ - (at most 64)");
+  v.Field("learner_id", d.learner_id, {},
+          "actors follow only this learner of the run (16 hex digits, as in <out>/run.json; "
+          "\"\" = the first heard, then another after learner_failover_seconds of silence)");
+  v.Field("learner_failover_seconds", d.learner_failover_seconds, 0.0, 86400.0,
+          "an actor follows another learner of its run only after its own has been silent this "
+          "long (a restart)");
+  v.Field("max_clock_ahead_seconds", d.max_clock_ahead_seconds, 0.0, 1e7,
+          "weights whose version is stamped further than this ahead of this host's clock are "
+          "refused");
+  v.Field("stall_seconds", d.stall_seconds, 0.0, 1e7,
+          "ddq train stops a run with an error when no episode, insert or update happens for this "
+          "long, or no status arrives (0 = never)");
 }
+void ValidateServiceDef(const ServiceDef& def);
+// service.learner_id as a number (0 when it is "").
+uint64_t LearnerIdOf(const ServiceDef& def);
 
 }  // namespace ddq

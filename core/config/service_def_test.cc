@@ -32,6 +32,19 @@ TEST(ServiceConfig, BadValuesNameTheirKey) {
   EXPECT_NE(error_of("service.epsilon=greedy").find("service.epsilon"), std::string::npos);
   EXPECT_NE(error_of("service.publish_interval=0").find("service.publish_interval"),
             std::string::npos);
+  EXPECT_NE(error_of("service.run_id=a b").find("service.run_id 'a b' holds ' '"),
+            std::string::npos);
+  EXPECT_NE(error_of("service.run_id=" + std::string(65, 'x')).find("at most 64"),
+            std::string::npos);
+  EXPECT_NE(error_of("service.learner_id=xyz").find("service.learner_id 'xyz'"), std::string::npos);
+}
+
+TEST(ServiceConfig, RunAndLearnerIds) {
+  const DdqConfig cfg = LoadConfig(
+      "", {"service.run_id=20261217-211300-2d272b", "service.learner_id=26b3cc3dabc72cf8"});
+  EXPECT_EQ(cfg.service.run_id, "20261217-211300-2d272b");
+  EXPECT_EQ(LearnerIdOf(cfg.service), 0x26b3cc3dabc72cf8u);
+  EXPECT_EQ(LearnerIdOf(LoadConfig("", {}).service), 0u);
 }
 
 TEST(ServiceConfig, ParsesAddressLists) {

@@ -120,8 +120,7 @@ void ApplyChannel(Qos& q, Channel c, int depth) {
       break;
     case Channel::kEvents:
       break;
-    case Channel::kStatus:
-      q.history().depth = 1;
+    case Channel::kStatus:  // the newest is what counts (a reader may keep more: `depth`)
       break;
     case Channel::kRos2:
       q.history().depth = 10;

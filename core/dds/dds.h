@@ -33,7 +33,7 @@ enum class Channel {
   kTransitions,  // reliable, KEEP_ALL bounded by `depth`: a slow learner back-pressures actors
   kWeights,      // reliable, transient-local, KEEP_LAST 1: late joiners get the newest at once
   kEvents,       // reliable, KEEP_LAST `depth`: episode stats
-  kStatus,       // reliable, volatile, KEEP_LAST 1: only the newest status matters
+  kStatus,       // reliable, volatile, KEEP_LAST 1 (a reader may keep more): the newest counts
   // The robots' ROS 2 topics (docs/TWIN.md), set explicitly because Fast DDS's own writer
   // default (transient-local) would hand a late-joining robot a stale velocity:
   kRos2,         // ROS 2's default: reliable, volatile, KEEP_LAST 10

@@ -30,6 +30,8 @@ class WeightSource {
   virtual LearnerProgress progress() const { return {}; }
   // Weights samples refused by validation so far.
   virtual uint64_t rejected() const { return 0; }
+  // Weights and status samples of another run or another learner, ignored.
+  virtual uint64_t foreign() const { return 0; }
   // Blocks up to `seconds` for something to arrive (returns at once where nothing can).
   virtual void Wait(double /*seconds*/) {}
 };

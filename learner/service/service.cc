@@ -1,6 +1,7 @@
 #include "learner/service/service.h"
 
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <set>
@@ -38,12 +40,6 @@ namespace {
 constexpr uint32_t kServiceCheckpointFormat = 1;
 constexpr size_t kVersionsKept = 4096;  // published versions remembered for the lag measure
 
-uint64_t NowMillis() {
-  return uint64_t(std::chrono::duration_cast<std::chrono::milliseconds>(
-                      std::chrono::system_clock::now().time_since_epoch())
-                      .count());
-}
-
 // "20261217-134836-3f9a1c": when the run began (UTC) and 24 random bits.
 std::string NewRunId() {
   const std::time_t t = std::time(nullptr);
@@ -62,13 +58,13 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 struct ServiceLearner::Impl {
   Impl(const DdqConfig& c, std::string out)
-      : cfg(c),
+      : cfg(CheckpointableConfig(c)),
         out_dir(std::move(out)),
         lock(out_dir),
         agent(c.arena, c.learner, c.run.seed),
         participant(c.dds, "ddq-learner"),
-        experience(participant, c.arena.NumActions(), c.service.history_depth),
-        weights_out(participant),
+        experience(participant, c.arena.NumActions(), c.service.history_depth, c.service.actors),
+        weights_out(participant, learner_id),
         status_out(participant, dds::kStatusTopic, dds::Channel::kStatus),
         flow(c),
         evaluator(c, out_dir),
@@ -104,7 +100,7 @@ struct ServiceLearner::Impl {
   }
 
   void Publish() {
-    version = std::max(version + 1, NowMillis() << 20);
+    version = std::max(version + 1, WallMillis() << 20);
     weights_out.Publish(agent.q().q(), version, agent.q().updates());
     published[version] = agent.q().updates();
     while (published.size() > kVersionsKept) published.erase(published.begin());
@@ -191,13 +187,30 @@ struct ServiceLearner::Impl {
     wall_before = c.wall_seconds();
     flow.Restore(c.transitions_inserted(), c.learn_calls());
     version = c.policy_version();
-    if (!c.snapshot().run_id().empty()) run_id = c.snapshot().run_id();
+    const std::string& was = c.snapshot().run_id();
+    if (!cfg.service.run_id.empty() && !was.empty() && was != cfg.service.run_id)
+      throw ConfigError("the checkpoints in " + out_dir + "/checkpoints are of run '" + was +
+                        "', but service.run_id is '" + cfg.service.run_id +
+                        "': resume without service.run_id, or give the new run its own --out");
+    if (!was.empty()) run_id = was;
+  }
+
+  // <out>/run.json: the run and learner that actors (and `ddq train`) follow, once this learner
+  // owns the domain.
+  void WriteRunFile() const {
+    const nlohmann::json j = {{"run_id", run_id},
+                              {"learner_id", fmt::format("{:016x}", learner_id)},
+                              {"pid", getpid()},
+                              {"domain", cfg.dds.domain}};
+    WriteFileAtomic(out_dir + "/run.json", {j.dump() + "\n"});
   }
 
   wire::LearnerStatus MakeStatus(wire::LearnerState state) {
     const auto now = Clock::now();
     const double dt = std::max(1e-9, Seconds(last_status_time, now));
     wire::LearnerStatus s;
+    s.run_id(run_id);
+    s.learner_id(learner_id);
     s.status_seq(status_sequence++);
     s.state(state);
     s.policy_version(version);
@@ -208,6 +221,9 @@ struct ServiceLearner::Impl {
     s.batches_invalid(experience.batches_invalid());
     s.batches_stale(batches_stale);
     s.batches_lost(batches_lost);
+    s.batches_foreign(experience.batches_foreign());
+    s.episodes_foreign(experience.episodes_foreign());
+    s.actors_duplicate(experience.actors_duplicate());
     s.q_updates(agent.q().updates());
     s.planning_updates(agent.planning_updates());
     s.model_updates(agent.model() ? agent.model()->updates() : 0);
@@ -243,7 +259,9 @@ struct ServiceLearner::Impl {
   std::string out_dir;
   DirLock lock;  // one learner per run folder
   // Names this run in every snapshot it writes; kept across resumes (it is in the checkpoint).
-  std::string run_id = NewRunId();
+  std::string run_id = cfg.service.run_id.empty() ? NewRunId() : cfg.service.run_id;
+  // Names this learner process on the wire: actors follow one learner of their run.
+  uint64_t learner_id = RandomId64();
   std::unique_ptr<SnapshotPublisher> publisher;  // when a model server was given
   DynaQAgent agent;
   dds::Participant participant;
@@ -312,8 +330,12 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   s.last_status_inserted = s.flow.inserted();
   s.last_status_updates = s.agent.q().updates();
   s.RefuseIfAnotherLearner();
+  s.experience.Pin(s.run_id);
+  s.weights_out.Pin(s.run_id);
   fs::create_directories(s.out_dir);
   std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
+  s.WriteRunFile();
+  spdlog::info("learner: run '{}', learner {:016x}", s.run_id, s.learner_id);
   s.Publish();  // the current weights, at once, for actors already waiting
   auto last_checkpoint = Clock::now(), last_data = Clock::now(), last_status = Clock::now();
   auto emit = [&](wire::LearnerState state) {
