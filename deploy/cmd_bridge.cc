@@ -439,6 +439,10 @@ class BenchCamera {
   uint64_t commands_ = 0;
 };
 
+double MonotonicSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 double ThreadCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -465,19 +469,21 @@ nlohmann::json BridgeBenchPoint(const DdqConfig& cfg, const nn::Mlp& q, int team
   std::thread cam([&] { camera.Run(cfg.bridge.command_hz, &done); });
   double cpu = 0;
   uint64_t ticks = 0;
+  double measured = seconds;
   std::thread run([&] {
-    bridge.Run(&done, 0.5);  // warm-up: discovery settles, every team decides
+    bridge.Run(stop, 0.5);  // warm-up: discovery settles, every team decides
     bridge.TakeLatenciesMs();
     const uint64_t t0 = bridge.counters().ticks;
-    const double c0 = ThreadCpuSeconds();
-    bridge.Run(&done, seconds);
+    const double c0 = ThreadCpuSeconds(), w0 = MonotonicSeconds();
+    bridge.Run(stop, seconds);  // a signal ends the point early; the figures say how long it ran
     cpu = ThreadCpuSeconds() - c0;
+    measured = std::max(1e-3, MonotonicSeconds() - w0);
     ticks = bridge.counters().ticks - t0;
   });
   run.join();
   done = true;
   cam.join();
-  (void)stop;
+  seconds = measured;
   std::vector<double> lat = bridge.TakeLatenciesMs();
   const double expected = seconds * cfg.bridge.command_hz;
   return {{"robots", teams * kNumRobots},

@@ -85,26 +85,37 @@ FieldLayout OpenField(const DdqConfig& cfg) {
   return f;
 }
 
+// What one team's robots hold on the ROS 2 domain: a pose writer and a cmd_vel reader each
+// (and, when asked, an enable writer).
+struct RobotEnds {
+  RobotEnds(dds::Participant& p, int cmd_depth, bool with_enable = false) {
+    for (int k = 0; k < kNumRobots; ++k) {
+      const std::string n = "rt/robot" + std::to_string(k);
+      pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
+          p, n + "/pose", dds::Channel::kRos2, 10));
+      if (with_enable)
+        enable.push_back(std::make_unique<dds::Writer<Bool, BoolPubSubType>>(
+            p, n + "/enable", dds::Channel::kRos2, 10));
+      cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(
+          p, n + "/cmd_vel", dds::Channel::kRos2, cmd_depth));
+    }
+  }
+  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
+  std::vector<std::unique_ptr<dds::Writer<Bool, BoolPubSubType>>> enable;
+  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
+};
+
 // One team of three robots and a bridge, ticked by the test.
 struct Rig {
   explicit Rig(int domain, DdqConfig c = {}, const nn::Mlp* q = nullptr,
                std::vector<FieldLayout> layouts = {})
-      : cfg(c), robots(TestDomain(domain), "robots") {
+      : cfg(c), robots(TestDomain(domain), "robots"), ends(robots, 10, true) {
     auto f = std::make_unique<TestFeed>();
     feed = f.get();
     if (q) f->next = PolicyUpdate{std::make_shared<const nn::Mlp>(*q), cfg.arena, 7, "abc"};
     BridgeOptions o;
     o.layouts = layouts.empty() ? std::vector<FieldLayout>{OpenField(cfg)} : layouts;
     bridge = std::make_unique<BridgeNode>(cfg, TestDomain(domain), std::move(f), o);
-    for (int k = 0; k < kNumRobots; ++k) {
-      const std::string n = "rt/robot" + std::to_string(k);
-      pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
-          robots, n + "/pose", dds::Channel::kRos2, 10));
-      enable.push_back(std::make_unique<dds::Writer<Bool, BoolPubSubType>>(
-          robots, n + "/enable", dds::Channel::kRos2, 10));
-      cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(robots, n + "/cmd_vel",
-                                                                          dds::Channel::kRos2, 10));
-    }
     estop = std::make_unique<dds::Writer<Bool, BoolPubSubType>>(robots, "rt/estop",
                                                                 dds::Channel::kRos2, 10);
     reset = std::make_unique<dds::Writer<Bool, BoolPubSubType>>(robots, "rt/estop_reset",
@@ -188,11 +199,12 @@ struct Rig {
 
   DdqConfig cfg;
   dds::Participant robots;
+  RobotEnds ends;
+  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>>& pose = ends.pose;
+  std::vector<std::unique_ptr<dds::Writer<Bool, BoolPubSubType>>>& enable = ends.enable;
+  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>>& cmd = ends.cmd;
   TestFeed* feed = nullptr;
   std::unique_ptr<BridgeNode> bridge;
-  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
-  std::vector<std::unique_ptr<dds::Writer<Bool, BoolPubSubType>>> enable;
-  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
   std::unique_ptr<dds::Writer<Bool, BoolPubSubType>> estop, reset;
   std::unique_ptr<dds::Reader<ddq_msgs::msg::BridgeStatus, ddq_msgs::msg::BridgeStatusPubSubType>>
       status;
@@ -502,15 +514,9 @@ TEST(Bridge, AFaultSendsZeroToEveryRobotBeforeTheErrorGoesOn) {
   const nn::Mlp q = AlwaysAction(cfg, 1);
   DdsDef ros = TestDomain(162);
   dds::Participant p(ros, "robots");
-  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
-  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
-  for (int k = 0; k < kNumRobots; ++k) {
-    const std::string n = "rt/robot" + std::to_string(k);
-    pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
-        p, n + "/pose", dds::Channel::kRos2, 10));
-    cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(p, n + "/cmd_vel",
-                                                                        dds::Channel::kRos2, 50));
-  }
+  RobotEnds ends(p, 50);
+  auto& pose = ends.pose;
+  auto& cmd = ends.cmd;
   auto feed = std::make_unique<ThrowingFeed>();
   feed->first = PolicyUpdate{std::make_shared<const nn::Mlp>(q), cfg.arena, 1, ""};
   BridgeOptions o;
@@ -606,15 +612,9 @@ TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
   ::unsetenv("ROS_DOMAIN_ID");
   DdqConfig cfg;
   dds::Participant p(TestDomain(159), "robots");
-  std::vector<std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>>> pose;
-  std::vector<std::unique_ptr<dds::Reader<Twist, TwistPubSubType>>> cmd;
-  for (int k = 0; k < kNumRobots; ++k) {
-    const std::string n = "rt/robot" + std::to_string(k);
-    pose.push_back(std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
-        p, n + "/pose", dds::Channel::kRos2, 10));
-    cmd.push_back(std::make_unique<dds::Reader<Twist, TwistPubSubType>>(p, n + "/cmd_vel",
-                                                                        dds::Channel::kRos2, 10));
-  }
+  RobotEnds ends(p, 10);
+  auto& pose = ends.pose;
+  auto& cmd = ends.cmd;
   const Layout paper = LoadLayouts(cfg.arena, layouts).front().layout;
   std::array<Twist, kNumRobots> last;
   bool moving = false;
