@@ -43,6 +43,7 @@ void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull
 void RegisterTwinCommands(CLI::App& app);            // twin-study, twin
 void RegisterBridgeCommands(CLI::App& app);          // bridge, fleet
 void RegisterBridgeBenchCommands(CLI::App* bench);   // bench bridge
+void RegisterPkiCommands(CLI::App& app);             // pki init
 
 // The bearer token in `path` (one line; trailing newline ignored). Throws ConfigError when the
 // file is empty or holds more than one token; warns when others may read it.

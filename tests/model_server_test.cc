@@ -359,28 +359,29 @@ TEST(ModelServer, RefusesAPushOverTheBodyLimitWith413) {
   fs::remove_all(d);
 }
 
-// HTTPS with a given certificate and key: `ddq pull` trusts the CA it is given, and refuses a
-// server it cannot verify.
+// HTTPS with the model server's identity from `ddq pki init` (issued by its CA, names
+// 127.0.0.1): `ddq push` and `ddq pull` trust the CA they are given, and refuse a server they
+// cannot verify.
 TEST(ModelServer, ServesHttpsWithAGivenCertificate) {
   const std::string d = TempDir("tls");
-  ASSERT_EQ(testing::Sh("openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
-                        "-addext subjectAltName=IP:127.0.0.1 -keyout " +
-                        d + "/key.pem -out " + d + "/cert.pem >/dev/null 2>&1"),
-            0)
-      << "openssl is needed (scripts/setup installs it)";
-  Server server(d, {"--tls-cert", d + "/cert.pem", "--tls-key", d + "/key.pem"});
+  Proc pki({DdqBinary(), "pki", "init", d + "/pki"}, d + "/pki.out", d + "/pki.err");
+  ASSERT_TRUE(pki.Wait(60));
+  ASSERT_EQ(pki.exit_code(), 0) << pki.err();
+  const std::string ca = d + "/pki/ca.cert.pem";
+  Server server(d, {"--tls-cert", d + "/pki/model-server.cert.pem", "--tls-key",
+                    d + "/pki/model-server.key.pem"});
   ASSERT_NO_FATAL_FAILURE(server.Start());
   ASSERT_EQ(server.url().rfind("https://", 0), 0u) << server.url();
   const std::string snap = MakeSnapshot(3, 0.5);
   WriteBytes(d + "/s.ddq", snap);
-  Proc push({DdqBinary(), "push", "--server", server.url(), "--snapshot", d + "/s.ddq", "--ca-cert",
-             d + "/cert.pem"},
-            d + "/push.out", d + "/push.err");
+  Proc push(
+      {DdqBinary(), "push", "--server", server.url(), "--snapshot", d + "/s.ddq", "--ca-cert", ca},
+      d + "/push.out", d + "/push.err");
   ASSERT_TRUE(push.Wait(60));
   ASSERT_EQ(push.exit_code(), 0) << push.err();
-  Proc pull({DdqBinary(), "pull", "--server", server.url(), "--out", d + "/got.ddq", "--ca-cert",
-             d + "/cert.pem"},
-            d + "/pull.out", d + "/pull.err");
+  Proc pull(
+      {DdqBinary(), "pull", "--server", server.url(), "--out", d + "/got.ddq", "--ca-cert", ca},
+      d + "/pull.out", d + "/pull.err");
   ASSERT_TRUE(pull.Wait(60));
   ASSERT_EQ(pull.exit_code(), 0) << pull.err();
   EXPECT_TRUE(testing::ReadFile(d + "/got.ddq") == snap);

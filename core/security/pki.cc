@@ -1,0 +1,274 @@
+#include "core/security/pki.h"
+
+#include <openssl/bio.h>
+#include <openssl/ec.h>
+#include <openssl/err.h>
+#include <openssl/evp.h>
+#include <openssl/pem.h>
+#include <openssl/pkcs7.h>
+#include <openssl/x509.h>
+#include <openssl/x509v3.h>
+
+#include <ctime>
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+
+#include "core/io/files.h"
+
+namespace ddq::pki {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* const kTransitions = "ddq/transitions";
+const char* const kEpisodes = "ddq/episodes";
+const char* const kWeights = "ddq/weights";
+const char* const kStatus = "ddq/learner_status";
+
+struct Free {
+  void operator()(EVP_PKEY* p) const { EVP_PKEY_free(p); }
+  void operator()(X509* p) const { X509_free(p); }
+  void operator()(BIO* p) const { BIO_free(p); }
+  void operator()(PKCS7* p) const { PKCS7_free(p); }
+};
+using Key = std::unique_ptr<EVP_PKEY, Free>;
+using Cert = std::unique_ptr<X509, Free>;
+using Bio = std::unique_ptr<BIO, Free>;
+
+// The newest libcrypto error, for a message.
+[[noreturn]] void Fail(const std::string& what) {
+  char buf[256] = "";
+  ERR_error_string_n(ERR_get_error(), buf, sizeof buf);
+  throw std::runtime_error("pki: " + what + (buf[0] ? std::string(": ") + buf : std::string()));
+}
+
+Key NewKey() {
+  Key k(EVP_EC_gen("P-256"));
+  if (!k) Fail("cannot generate an EC P-256 key");
+  return k;
+}
+
+void AddExt(X509* cert, X509* issuer, int nid, const std::string& value) {
+  X509V3_CTX ctx;
+  X509V3_set_ctx_nodb(&ctx);
+  X509V3_set_ctx(&ctx, issuer, cert, nullptr, nullptr, 0);
+  X509_EXTENSION* ext = X509V3_EXT_conf_nid(nullptr, &ctx, nid, value.c_str());
+  if (!ext || !X509_add_ext(cert, ext, -1)) {
+    X509_EXTENSION_free(ext);
+    Fail("cannot add the extension " + value);
+  }
+  X509_EXTENSION_free(ext);
+}
+
+// "CN=ddq-learner,O=ddq" (RFC 2253: the last RDN first) -> O=ddq, then CN=ddq-learner.
+void SetSubject(X509* cert, const std::string& rfc2253) {
+  std::vector<std::pair<std::string, std::string>> rdns;
+  size_t start = 0;
+  while (start < rfc2253.size()) {
+    const size_t comma = rfc2253.find(',', start);
+    const std::string part = rfc2253.substr(start, comma - start);
+    const size_t eq = part.find('=');
+    if (eq == std::string::npos) Fail("bad subject " + rfc2253);
+    rdns.emplace_back(part.substr(0, eq), part.substr(eq + 1));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  X509_NAME* name = X509_get_subject_name(cert);
+  for (auto it = rdns.rbegin(); it != rdns.rend(); ++it)
+    if (!X509_NAME_add_entry_by_txt(name, it->first.c_str(), MBSTRING_ASC,
+                                    reinterpret_cast<const unsigned char*>(it->second.c_str()), -1,
+                                    -1, 0))
+      Fail("bad subject " + rfc2253);
+}
+
+// A certificate for `key`, issued by (issuer, issuer_key), or self-signed when issuer is null.
+Cert MakeCert(EVP_PKEY* key, const std::string& subject, X509* issuer, EVP_PKEY* issuer_key,
+              long serial, int days, const std::vector<std::string>& alt_names) {
+  Cert c(X509_new());
+  if (!c) Fail("cannot allocate a certificate");
+  X509_set_version(c.get(), 2);
+  ASN1_INTEGER_set(X509_get_serialNumber(c.get()), serial);
+  X509_gmtime_adj(X509_getm_notBefore(c.get()), 0);
+  X509_gmtime_adj(X509_getm_notAfter(c.get()), long(days) * 86400);
+  X509_set_pubkey(c.get(), key);
+  SetSubject(c.get(), subject);
+  X509* signer = issuer ? issuer : c.get();
+  X509_set_issuer_name(c.get(), X509_get_subject_name(signer));
+  const bool ca = issuer == nullptr;
+  AddExt(c.get(), signer, NID_basic_constraints, ca ? "critical,CA:TRUE" : "critical,CA:FALSE");
+  AddExt(c.get(), signer, NID_key_usage,
+         ca ? "critical,digitalSignature,keyCertSign,cRLSign"
+            : "critical,digitalSignature,keyAgreement");
+  AddExt(c.get(), signer, NID_subject_key_identifier, "hash");
+  if (!ca) AddExt(c.get(), signer, NID_authority_key_identifier, "keyid:always");
+  if (!alt_names.empty()) {
+    std::string san;
+    for (const std::string& n : alt_names) san += (san.empty() ? "" : ",") + n;
+    AddExt(c.get(), signer, NID_subject_alt_name, san);
+    AddExt(c.get(), signer, NID_ext_key_usage, "serverAuth");
+  }
+  if (!X509_sign(c.get(), issuer ? issuer_key : key, EVP_sha256()))
+    Fail("cannot sign the certificate of " + subject);
+  return c;
+}
+
+std::string BioText(BIO* b) {
+  char* data = nullptr;
+  const long n = BIO_get_mem_data(b, &data);
+  return std::string(data, size_t(n));
+}
+
+std::string KeyPem(EVP_PKEY* k) {
+  Bio b(BIO_new(BIO_s_mem()));
+  if (!PEM_write_bio_PrivateKey(b.get(), k, nullptr, nullptr, 0, nullptr, nullptr))
+    Fail("cannot write a key");
+  return BioText(b.get());
+}
+
+std::string CertPem(X509* c) {
+  Bio b(BIO_new(BIO_s_mem()));
+  if (!PEM_write_bio_X509(b.get(), c)) Fail("cannot write a certificate");
+  return BioText(b.get());
+}
+
+// `text` signed by the CA as S/MIME, clear-signed (what `openssl smime -sign -text` writes).
+std::string SmimeSign(const std::string& text, X509* ca, EVP_PKEY* ca_key) {
+  const int flags = PKCS7_DETACHED | PKCS7_TEXT;
+  Bio in(BIO_new_mem_buf(text.data(), int(text.size())));
+  std::unique_ptr<PKCS7, Free> p7(PKCS7_sign(ca, ca_key, nullptr, in.get(), flags));
+  if (!p7) Fail("cannot sign a document");
+  Bio again(BIO_new_mem_buf(text.data(), int(text.size())));
+  Bio out(BIO_new(BIO_s_mem()));
+  if (!SMIME_write_PKCS7(out.get(), p7.get(), again.get(), flags)) Fail("cannot write S/MIME");
+  return BioText(out.get());
+}
+
+std::string IsoUtc(std::time_t t) {
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  return buf;
+}
+
+std::string Topics(const std::vector<std::string>& names, const std::string& indent) {
+  std::string s = indent + "<topics>\n";
+  for (const std::string& n : names) s += indent + "  <topic>" + n + "</topic>\n";
+  return s + indent + "</topics>\n";
+}
+
+const char* const kXmlHead =
+    "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+    "<dds xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\"\n";
+
+}  // namespace
+
+std::vector<Role> Roles(const PkiOptions& o) {
+  const int t = o.training_domain, r = o.robots_domain;
+  const std::vector<std::string> robot_inputs = {"rt/robot*/pose", "rt/robot*/enable",
+                                                 "rt/team*/layout", "rt/estop", "rt/estop_reset"};
+  return {
+      {"learner",
+       "CN=ddq-learner,O=ddq",
+       {{t, {kWeights, kStatus}, {kTransitions, kEpisodes, kStatus}}}},
+      {"actor", "CN=ddq-actor,O=ddq", {{t, {kTransitions, kEpisodes}, {kWeights, kStatus}}}},
+      // `ddq train` reads the status for its progress line and its stall check.
+      {"launcher", "CN=ddq-launcher,O=ddq", {{t, {}, {kStatus}}}},
+      {"bridge",
+       "CN=ddq-bridge,O=ddq",
+       {{t, {}, {kWeights, kStatus}},
+        {r, {"rt/robot*/cmd_vel", "rt/bridge/status"}, robot_inputs}}},
+      // The twin stands for the robots, their camera and the operator's e-stop.
+      {"twin", "CN=ddq-twin,O=ddq", {{r, robot_inputs, {"rt/robot*/cmd_vel", "rt/bridge/status"}}}},
+      {"model-server", "CN=ddq-model-server,O=ddq", {}},
+  };
+}
+
+std::string GovernanceXml(const PkiOptions& o) {
+  std::string s = std::string(kXmlHead) +
+                  "     xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/"
+                  "20170901/omg_shared_ca_governance.xsd\">\n"
+                  "  <domain_access_rules>\n";
+  for (int domain : {o.training_domain, o.robots_domain}) {
+    s += "    <domain_rule>\n"
+         "      <domains><id>" +
+         std::to_string(domain) +
+         "</id></domains>\n"
+         "      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>\n"
+         "      <enable_join_access_control>true</enable_join_access_control>\n"
+         "      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>\n"
+         "      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>\n"
+         "      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>\n"
+         "      <topic_access_rules>\n"
+         "        <topic_rule>\n"
+         "          <topic_expression>*</topic_expression>\n"
+         "          <enable_discovery_protection>true</enable_discovery_protection>\n"
+         "          <enable_liveliness_protection>true</enable_liveliness_protection>\n"
+         "          <enable_read_access_control>true</enable_read_access_control>\n"
+         "          <enable_write_access_control>true</enable_write_access_control>\n"
+         "          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>\n"
+         "          <data_protection_kind>ENCRYPT</data_protection_kind>\n"
+         "        </topic_rule>\n"
+         "      </topic_access_rules>\n"
+         "    </domain_rule>\n";
+    if (o.robots_domain == o.training_domain) break;
+  }
+  return s + "  </domain_access_rules>\n</dds>\n";
+}
+
+std::string PermissionsXml(const PkiOptions& o, const std::string& not_before,
+                           const std::string& not_after) {
+  std::string s = std::string(kXmlHead) +
+                  "     xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/"
+                  "20170901/omg_shared_ca_permissions.xsd\">\n"
+                  "  <permissions>\n";
+  for (const Role& role : Roles(o)) {
+    s += "    <grant name=\"" + role.name + "\">\n      <subject_name>" + role.subject +
+         "</subject_name>\n      <validity>\n        <not_before>" + not_before +
+         "</not_before>\n        <not_after>" + not_after + "</not_after>\n      </validity>\n";
+    for (const TopicRule& rule : role.rules) {
+      s += "      <allow_rule>\n        <domains><id>" + std::to_string(rule.domain) +
+           "</id></domains>\n";
+      if (!rule.publish.empty())
+        s += "        <publish>\n" + Topics(rule.publish, "          ") + "        </publish>\n";
+      if (!rule.subscribe.empty())
+        s += "        <subscribe>\n" + Topics(rule.subscribe, "          ") +
+             "        </subscribe>\n";
+      s += "      </allow_rule>\n";
+    }
+    s += "      <default>DENY</default>\n    </grant>\n";
+  }
+  return s + "  </permissions>\n</dds>\n";
+}
+
+void InitPki(const std::string& dir, const PkiOptions& o) {
+  if (fs::exists(dir + "/ca.key.pem") || fs::exists(dir + "/ca.cert.pem"))
+    throw std::runtime_error("pki: " + dir +
+                             " holds a CA already; a new one would orphan every identity it "
+                             "issued (use another directory, or delete it first)");
+  fs::create_directories(dir);
+  const Key ca_key = NewKey();
+  const Cert ca = MakeCert(ca_key.get(), "CN=ddq-ca,O=ddq", nullptr, nullptr, 1, o.days, {});
+  WriteFileAtomic(dir + "/ca.key.pem", {KeyPem(ca_key.get())}, 0600);
+  WriteFileAtomic(dir + "/ca.cert.pem", {CertPem(ca.get())});
+  long serial = 2;
+  for (const Role& role : Roles(o)) {
+    const Key key = NewKey();
+    const Cert cert =
+        MakeCert(key.get(), role.subject, ca.get(), ca_key.get(), serial++, o.days,
+                 role.name == "model-server" ? o.server_names : std::vector<std::string>{});
+    WriteFileAtomic(dir + "/" + role.name + ".key.pem", {KeyPem(key.get())}, 0600);
+    WriteFileAtomic(dir + "/" + role.name + ".cert.pem", {CertPem(cert.get())});
+  }
+  const std::time_t now = std::time(nullptr);
+  const std::string governance = GovernanceXml(o);
+  const std::string permissions =
+      PermissionsXml(o, IsoUtc(now), IsoUtc(now + std::time_t(o.days) * 86400));
+  WriteFileAtomic(dir + "/governance.xml", {governance});
+  WriteFileAtomic(dir + "/governance.p7s", {SmimeSign(governance, ca.get(), ca_key.get())});
+  WriteFileAtomic(dir + "/permissions.xml", {permissions});
+  WriteFileAtomic(dir + "/permissions.p7s", {SmimeSign(permissions, ca.get(), ca_key.get())});
+}
+
+}  // namespace ddq::pki
