@@ -308,6 +308,9 @@ void RegisterTrain(CLI::App& app) {
     std::vector<std::string> learner_args = {
         "ddq",   "learner", "--config", launch, "--out", *out, *fresh ? "--fresh" : "--resume",
         "--json"};
+    // With DDS Security each child speaks as its own role (docs/SECURITY.md).
+    const bool secure = !cfg.dds.security_dir.empty();
+    if (secure) learner_args.insert(learner_args.end(), {"--set", "dds.security_role=learner"});
     if (!*no_server && server.Start(launcher, *out, *server_listen)) {
       learner_args.insert(learner_args.end(), {"--model-server", server.url,
                                                "--model-server-token-file", server.token_file});
@@ -355,18 +358,26 @@ void RegisterTrain(CLI::App& app) {
       if (!run) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     if (run) {
-      for (int i = 0; i < n; ++i, ++actors_running)
-        launcher.Start(
-            "actor " + std::to_string(i),
-            {"ddq", "actor", "--config", launch, "--set", "service.run_id=" + run->run_id, "--set",
-             fmt::format("service.learner_id={:016x}", run->learner_id), "--id", std::to_string(i),
-             "--actors", std::to_string(n), "--json"},
-            *out + "/logs/actor" + std::to_string(i) + ".json");
+      for (int i = 0; i < n; ++i, ++actors_running) {
+        std::vector<std::string> args = {
+            "ddq",      "actor",
+            "--config", launch,
+            "--set",    "service.run_id=" + run->run_id,
+            "--set",    fmt::format("service.learner_id={:016x}", run->learner_id),
+            "--id",     std::to_string(i),
+            "--actors", std::to_string(n),
+            "--json"};
+        if (secure) args.insert(args.end(), {"--set", "dds.security_role=actor"});
+        launcher.Start("actor " + std::to_string(i), args,
+                       *out + "/logs/actor" + std::to_string(i) + ".json");
+      }
       spdlog::info(
           "train: run '{}': learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
           run->run_id, learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile), *out);
     }
-    dds::Participant participant(cfg.dds, "ddq-train");
+    DdsDef own = cfg.dds;
+    if (secure) own.security_role = "launcher";
+    dds::Participant participant(own, "ddq-train");
     dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
         participant, dds::kStatusTopic, dds::Channel::kStatus);
     wire::LearnerStatus last;

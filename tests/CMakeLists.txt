@@ -76,3 +76,4 @@ add_test(NAME deploy_units_verify
          COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy_units_test.sh ${PROJECT_SOURCE_DIR}
                  $<TARGET_FILE:ddq>)
 set_tests_properties(deploy_units_verify PROPERTIES SKIP_RETURN_CODE 77)
+ddq_add_test(security_dds_tests SOURCES security_dds_test.cc LIBS ddq_dds ddq_security ddq_idl)

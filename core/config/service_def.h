@@ -22,6 +22,8 @@ struct DdsDef {
   int discovery_server_id = 0;
   std::string interfaces = "127.0.0.1";
   bool shared_memory = true;
+  std::string security_dir;
+  std::string security_role;
 };
 
 // The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
@@ -42,6 +44,12 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
   v.Field("interfaces", d.interfaces, {},
           "comma-separated IPv4 allow-list for UDP (cluster; local uses 127.0.0.1)");
   v.Field("shared_memory", d.shared_memory, "also use the shared-memory transport");
+  // DDS Security (docs/SECURITY.md): the files of `ddq pki init`, and this process's identity.
+  v.Field("security_dir", d.security_dir, {},
+          "DDS Security: the directory `ddq pki init` wrote (\"\" = no security)");
+  v.Field("security_role", d.security_role, {},
+          "DDS Security: this process's identity in security_dir (learner, actor, launcher, "
+          "bridge, twin)");
 }
 void ValidateDdsDef(const DdsDef& def);
 // "a.b.c.d,e.f.g.h" -> {"a.b.c.d", "e.f.g.h"}; throws ConfigError naming dds.interfaces.

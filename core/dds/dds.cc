@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <filesystem>
 #include <random>
 
 namespace ddq::dds {
@@ -24,6 +25,32 @@ namespace {
 
 // Participants on one host find each other through up to this many loopback ports.
 constexpr uint32_t kLoopbackPeers = 64;
+
+// Fast DDS's built-in security plugins on the files of `ddq pki init` (core/security/pki.h).
+// Every file is checked here, so that a missing one is named, not a bare refusal later.
+void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
+  if (def.security_role.empty())
+    throw std::runtime_error("dds.security_dir is set but dds.security_role is not");
+  const std::string dir = std::filesystem::absolute(def.security_dir).string();
+  const std::string role = def.security_role;
+  for (const std::string& f : {std::string("ca.cert.pem"), role + ".cert.pem", role + ".key.pem",
+                               std::string("governance.p7s"), std::string("permissions.p7s")})
+    if (!std::filesystem::is_regular_file(dir + "/" + f))
+      throw std::runtime_error("DDS Security: " + dir + "/" + f + " is missing (dds.security_dir " +
+                               def.security_dir + ", dds.security_role " + role +
+                               "; `ddq pki init` makes the files)");
+  const std::string file = "file://" + dir + "/";
+  auto& p = q->properties().properties();
+  p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file + "ca.cert.pem");
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file + role + ".cert.pem");
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + role + ".key.pem");
+  p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file + "ca.cert.pem");
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + "governance.p7s");
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + "permissions.p7s");
+  p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
 
 fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name,
                                               int participant_id) {
@@ -75,6 +102,7 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
     b.discovery_config.m_DiscoveryServers.push_back(server);
   }
   t.user_transports.push_back(udp);
+  if (!def.security_dir.empty()) AddSecurity(def, &q);
   return q;
 }
 

@@ -1,0 +1,161 @@
+// DDS Security with the files of `ddq pki init`, on real participants (shared memory and
+// loopback, domains 173-175 of this file's own): an authenticated learner and actor talk; a
+// participant with no certificate hears nothing and is heard by no one; an actor's identity
+// cannot write the learner's topics.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "core/config/run_config.h"
+#include "core/dds/dds.h"
+#include "core/security/pki.h"
+#include "trainingPubSubTypes.h"
+
+namespace ddq {
+namespace {
+
+namespace fs = std::filesystem;
+using Status = dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType>;
+using StatusOut = dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType>;
+
+struct SecureDomain {
+  explicit SecureDomain(int domain) {
+    dir = (fs::temp_directory_path() /
+           ("ddq_secdds_" + std::to_string(getpid()) + "_" + std::to_string(domain)))
+              .string();
+    fs::remove_all(dir);
+    pki::PkiOptions o;
+    o.training_domain = domain;
+    o.robots_domain = domain;
+    pki::InitPki(dir, o);
+    plain.domain = domain;
+  }
+  ~SecureDomain() { fs::remove_all(dir); }
+  DdsDef As(const std::string& role) const {
+    DdsDef d = plain;
+    d.security_dir = dir;
+    d.security_role = role;
+    return d;
+  }
+  std::string dir;
+  DdsDef plain;
+};
+
+template <class Pred>
+bool WaitFor(Pred pred, double seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return pred();
+}
+
+TEST(SecureDds, AuthenticatedRolesTalkAndAnUnauthenticatedPeerIsNotHeard) {
+  const SecureDomain d(173);
+  dds::Participant learner(d.As("learner"), "learner");
+  dds::Participant actor(d.As("actor"), "actor");
+  StatusOut out(learner, dds::kStatusTopic, dds::Channel::kStatus);
+  Status in(actor, dds::kStatusTopic, dds::Channel::kStatus, 16);
+  ASSERT_TRUE(WaitFor([&] { return out.matched() > 0 && in.matched() > 0; }, 20))
+      << "the authenticated learner and actor did not match";
+  wire::LearnerStatus s;
+  s.episodes(7);
+  ASSERT_TRUE(out.Write(s));
+  wire::LearnerStatus got;
+  ASSERT_TRUE(WaitFor([&] { return in.Take(&got); }, 10));
+  EXPECT_EQ(got.episodes(), 7u);
+
+  // No certificate: it joins the domain, but no secure endpoint matches it, either way. First
+  // a reader alone (it would match the learner's writer), then a writer alone.
+  {
+    dds::Participant eavesdropper(d.plain, "eavesdropper");
+    Status spy(eavesdropper, dds::kStatusTopic, dds::Channel::kStatus, 16);
+    for (int k = 0; k < 20; ++k) {
+      s.episodes(100 + uint64_t(k));
+      out.Write(s);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    EXPECT_EQ(spy.matched(), 0u);
+    EXPECT_FALSE(spy.Take(&got)) << "the unauthenticated peer read the learner's status";
+    while (in.Take(&got)) {
+    }
+  }
+  dds::Participant intruder(d.plain, "intruder");
+  StatusOut fake(intruder, dds::kStatusTopic, dds::Channel::kStatus);
+  wire::LearnerStatus finished;
+  finished.state(wire::LEARNER_FINISHED);
+  for (int k = 0; k < 20; ++k) {
+    fake.Write(finished);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(fake.matched(), 0u);
+  s.episodes(8);
+  ASSERT_TRUE(out.Write(s));
+  ASSERT_TRUE(WaitFor([&] { return in.Take(&got); }, 10));
+  EXPECT_EQ(got.episodes(), 8u);
+  EXPECT_NE(got.state(), wire::LEARNER_FINISHED);
+  EXPECT_FALSE(in.Take(&got)) << "the unauthenticated peer's status arrived";
+}
+
+TEST(SecureDds, AnActorsIdentityCannotPublishTheLearnersTopics) {
+  const SecureDomain d(174);
+  dds::Participant actor(d.As("actor"), "actor");
+  EXPECT_THROW(StatusOut(actor, dds::kStatusTopic, dds::Channel::kStatus), std::runtime_error);
+  EXPECT_THROW((dds::Writer<wire::Weights, wire::WeightsPubSubType>(actor, dds::kWeightsTopic,
+                                                                    dds::Channel::kWeights)),
+               std::runtime_error);
+  // What it may publish, it can.
+  EXPECT_NO_THROW((dds::Writer<wire::EpisodeStats, wire::EpisodeStatsPubSubType>(
+      actor, dds::kEpisodesTopic, dds::Channel::kEvents, 8)));
+}
+
+// An intruder with a complete PKI of its own (its CA, a "learner" identity that may publish
+// weights and status): its certificate does not chain to the run's CA, so nothing matches it.
+TEST(SecureDds, AnIdentityFromAnotherCaIsNotMatched) {
+  const SecureDomain d(176);
+  pki::PkiOptions o;
+  o.training_domain = o.robots_domain = 176;
+  const std::string rogue_dir = d.dir + "_rogue";
+  fs::remove_all(rogue_dir);
+  pki::InitPki(rogue_dir, o);
+  DdsDef impostor = d.plain;
+  impostor.security_dir = rogue_dir;
+  impostor.security_role = "learner";
+  dds::Participant actor(d.As("actor"), "actor");
+  Status in(actor, dds::kStatusTopic, dds::Channel::kStatus, 16);
+  dds::Participant intruder(impostor, "intruder");
+  StatusOut fake(intruder, dds::kStatusTopic, dds::Channel::kStatus);
+  dds::Writer<wire::Weights, wire::WeightsPubSubType> weights(intruder, dds::kWeightsTopic,
+                                                              dds::Channel::kWeights);
+  wire::LearnerStatus finished;
+  finished.state(wire::LEARNER_FINISHED);
+  for (int k = 0; k < 20; ++k) {
+    fake.Write(finished);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(fake.matched(), 0u);
+  EXPECT_EQ(weights.matched(), 0u);
+  EXPECT_EQ(in.matched(), 0u);
+  wire::LearnerStatus got;
+  EXPECT_FALSE(in.Take(&got)) << "a status from another CA's identity arrived";
+  fs::remove_all(rogue_dir);
+}
+
+TEST(SecureDds, AMissingFileIsNamed) {
+  const SecureDomain d(175);
+  fs::remove(d.dir + "/actor.key.pem");
+  try {
+    dds::Participant p(d.As("actor"), "actor");
+    FAIL() << "a participant started without its key";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("actor.key.pem is missing"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace ddq
