@@ -22,3 +22,4 @@ target_link_libraries(ddq_model_server PUBLIC ddq_model_store
                               OpenSSL::Crypto spdlog::spdlog ddq_flags)
 
 ddq_add_test(model_store_tests SOURCES store_test.cc LIBS ddq_model_store ddq_io ddq_proto)
+ddq_add_test(model_server_unit_tests SOURCES server_test.cc LIBS ddq_model_server)

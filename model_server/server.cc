@@ -8,6 +8,7 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -38,14 +39,19 @@ constexpr std::array<double, 12> kLatencyBuckets = {0.0005, 0.001, 0.0025, 0.005
 thread_local Clock::time_point tl_start;
 thread_local const char* tl_route = "other";
 
+// Text from a request (a path, a query name) may be any bytes: invalid UTF-8 is written as
+// U+FFFD, where a plain dump() would throw out of the handler and end the server (found by
+// tests/fuzz's fuzz_http: a GET of a path with a 0xA2 byte).
+std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
 void Error(httplib::Response& res, int status, const std::string& message) {
   res.status = status;
-  res.set_content(json({{"error", message}}).dump() + "\n", "application/json");
+  res.set_content(Dump(json({{"error", message}})) + "\n", "application/json");
 }
 
 void Json(httplib::Response& res, int status, const json& j) {
   res.status = status;
-  res.set_content(j.dump() + "\n", "application/json");
+  res.set_content(Dump(j) + "\n", "application/json");
 }
 
 // Constant-time: both sides are hashed to 32 bytes first, so neither the token's content nor its
@@ -93,6 +99,48 @@ void RaiseListenBacklog(int port, int backlog) {
     if (bound == port) ::listen(fd, backlog);
   }
 }
+
+// One request's bytes in, the response's bytes out: a connection without a socket.
+class MemoryStream : public httplib::Stream {
+ public:
+  explicit MemoryStream(const std::string& in) : in_(in) {}
+  bool is_readable() const override { return pos_ < in_.size(); }
+  bool is_writable() const override { return true; }
+  ssize_t read(char* ptr, size_t size) override {
+    const size_t n = std::min(size, in_.size() - pos_);
+    std::memcpy(ptr, in_.data() + pos_, n);
+    pos_ += n;
+    return ssize_t(n);
+  }
+  ssize_t write(const char* ptr, size_t size) override {
+    out_.append(ptr, size);
+    return ssize_t(size);
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    ip = "127.0.0.1";
+    port = 0;
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override {
+    ip = "127.0.0.1";
+    port = 0;
+  }
+  socket_t socket() const override { return INVALID_SOCKET; }
+  const std::string& out() const { return out_; }
+
+ private:
+  const std::string& in_;
+  size_t pos_ = 0;
+  std::string out_;
+};
+
+// httplib::Server::process_request is protected; a pointer to it taken in a derived class may
+// be called on any Server.
+struct RequestProcessor : httplib::Server {
+  static bool Process(httplib::Server& s, httplib::Stream& strm) {
+    bool closed = false;
+    return (s.*&RequestProcessor::process_request)(strm, true, closed, nullptr);
+  }
+};
 
 }  // namespace
 
@@ -146,7 +194,7 @@ struct ModelServer::Impl {
       if (!ValidSnapshotId(id)) {
         Error(res, 400,
               "invalid snapshot id (want latest, best, a store id or a sha256): " +
-                  json(id.substr(0, 80)).dump());
+                  Dump(json(id.substr(0, 80))));
         return httplib::Server::HandlerResponse::Handled;
       }
     } else if (req.path.find('\0') != std::string::npos ||
@@ -304,7 +352,7 @@ struct ModelServer::Impl {
         limit = *v;
       } else {
         return Error(res, 400,
-                     "bad query parameter " + json(name).dump() + " (offset >= 0, limit 1-" +
+                     "bad query parameter " + Dump(json(name)) + " (offset >= 0, limit 1-" +
                          std::to_string(kMaxListLimit) + ")");
       }
     }
@@ -323,7 +371,7 @@ struct ModelServer::Impl {
       if (name == "pin" && (value == "1" || value == "true")) {
         pin = true;
       } else if (!(name == "pin" && (value == "0" || value == "false"))) {
-        return Error(res, 400, "bad query parameter " + json(name).dump() + " (pin=0|1)");
+        return Error(res, 400, "bad query parameter " + Dump(json(name)) + " (pin=0|1)");
       }
     }
     if (req.body.empty()) return Error(res, 400, "empty body: send the snapshot file");
@@ -445,6 +493,7 @@ ModelServer::ModelServer(ModelServerOptions options)
   m.http->set_read_timeout(10, 0);
   m.http->set_write_timeout(10, 0);
   m.Routes();
+  if (!m.o.listen) return;
   if (m.o.port == 0) {
     m.port = m.http->bind_to_any_port(m.o.host);
   } else {
@@ -472,5 +521,11 @@ void ModelServer::Stop() {
 }
 
 SnapshotStore& ModelServer::store() { return impl_->store; }
+
+std::string ModelServer::HandleRequestBytes(const std::string& request) {
+  MemoryStream stream(request);
+  RequestProcessor::Process(*impl_->http, stream);
+  return stream.out();
+}
 
 }  // namespace ddq

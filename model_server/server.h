@@ -34,6 +34,8 @@ struct ModelServerOptions {
   RetentionPolicy retention;
   size_t max_header_bytes = 16 << 10;  // all request headers together; more is a 431
   size_t max_body_bytes = SnapshotStore::kMaxSnapshotBytes;  // a larger push is a 413
+  // false: no socket at all; requests come only through HandleRequestBytes (the fuzz target).
+  bool listen = true;
 };
 
 class ModelServer {
@@ -53,6 +55,11 @@ class ModelServer {
   void Stop();
 
   SnapshotStore& store();
+
+  // Answers one HTTP/1.1 request given as its raw bytes (request line, headers, body) through
+  // the same routes, limits and handlers as a connection would, without a socket; returns the
+  // raw response bytes. For the fuzz target (tests/fuzz) and tests; plain HTTP only.
+  std::string HandleRequestBytes(const std::string& request);
 
  private:
   struct Impl;

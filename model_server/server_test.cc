@@ -1,0 +1,56 @@
+// The model server's request handling without a socket (ModelServer::HandleRequestBytes, what
+// tests/fuzz's fuzz_http drives), and the regressions that fuzzer found.
+#include "model_server/server.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+namespace ddq {
+namespace {
+
+class ServerBytes : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = (std::filesystem::temp_directory_path() / "ddq-server-test-XXXXXX").string();
+    ASSERT_NE(mkdtemp(dir_.data()), nullptr);
+    ModelServerOptions o;
+    o.store_dir = dir_ + "/store";
+    o.listen = false;
+    server_ = std::make_unique<ModelServer>(o);
+  }
+  void TearDown() override {
+    server_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  std::string Get(const std::string& target) {
+    return server_->HandleRequestBytes("GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  }
+  std::string dir_;
+  std::unique_ptr<ModelServer> server_;
+};
+
+TEST_F(ServerBytes, AnswersWithoutASocket) {
+  const std::string r = Get("/healthz");
+  EXPECT_EQ(r.rfind("HTTP/1.1 200", 0), 0u) << r;
+  EXPECT_NE(r.find("\"status\":\"ok\""), std::string::npos) << r;
+}
+
+// Regression (fuzz_http): the 404 for a path with a byte that is not UTF-8 threw
+// nlohmann::json's type_error out of the error handler, which ended the whole server: one
+// unauthenticated GET took it down. Each place that echoes request text is covered.
+TEST_F(ServerBytes, RequestTextThatIsNotUtf8GetsARefusalNotACrash) {
+  std::string r =
+      Get("/v1/snaps/m\xa2\xa2"
+          "eta");
+  EXPECT_EQ(r.rfind("HTTP/1.1 404", 0), 0u) << r;
+  EXPECT_NE(r.find("no route GET /v1/snaps/m\xef\xbf\xbd"), std::string::npos) << r;
+  r = Get("/v1/snapshots/\xa2/meta");
+  EXPECT_EQ(r.rfind("HTTP/1.1 400", 0), 0u) << r;
+  r = Get("/v1/snapshots?\xa2=1");
+  EXPECT_EQ(r.rfind("HTTP/1.1 400", 0), 0u) << r;
+}
+
+}  // namespace
+}  // namespace ddq
