@@ -41,7 +41,9 @@ void SaveAgentState(const DynaQAgent& a, bool with_replay, pb::Checkpoint* c) {
   c->set_planning_updates(a.planning_updates());
 }
 
-void RestoreAgentState(const pb::Checkpoint& c, DynaQAgent* a) {
+namespace {
+
+void RestoreAgentStateUnwrapped(const pb::Checkpoint& c, DynaQAgent* a) {
   if (c.rng_state_size() != 16)
     throw SnapshotError("checkpoint", "RNG state does not match this run");
   LoadNet(c.q(), &a->q().q(), &a->q().optimizer(), "q");
@@ -60,8 +62,27 @@ void RestoreAgentState(const pb::Checkpoint& c, DynaQAgent* a) {
   if (c.replay().empty())
     throw SnapshotError("checkpoint", "holds no replay buffer (train.checkpoint_replay was off)");
   a->replay().Restore(c.replay());
+  if (const std::string why = a->replay().Check(a->q().q().out_dim()); !why.empty())
+    throw SnapshotError("checkpoint", why);
   a->q().set_updates(c.q_updates());
   a->set_planning_updates(c.planning_updates());
+}
+
+}  // namespace
+
+void RestoreAgentState(const pb::Checkpoint& c, DynaQAgent* a) {
+  // The pieces' own refusals (Adam::ImportState, ReplayBuffer::Restore, the networks' loads)
+  // are std::runtime_error or std::logic_error; callers catch SnapshotError (found by tests/fuzz's
+  // checkpoint target: a corrupt Adam step count escaped the resume as a plain runtime_error).
+  try {
+    RestoreAgentStateUnwrapped(c, a);
+  } catch (const SnapshotError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw SnapshotError("checkpoint", e.what());
+  } catch (const std::logic_error& e) {
+    throw SnapshotError("checkpoint", e.what());
+  }
 }
 
 void SaveCurves(const std::vector<EpisodeRecord>& history, const std::vector<EvalPoint>& evals,

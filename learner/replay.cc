@@ -133,4 +133,13 @@ void ReplayBuffer::Restore(const std::string& bytes) {
   if (r.pos != bytes.size()) throw std::runtime_error("replay state has trailing bytes");
 }
 
+std::string ReplayBuffer::Check(int num_actions) const {
+  for (int slot = 0; slot < size_; ++slot)
+    if (action_[size_t(slot)] < 0 || action_[size_t(slot)] >= num_actions)
+      return "replay slot " + std::to_string(slot) + " has action " +
+             std::to_string(action_[size_t(slot)]) + ", outside [0, " +
+             std::to_string(num_actions) + ")";
+  return "";
+}
+
 }  // namespace ddq

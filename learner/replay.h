@@ -49,6 +49,10 @@ class ReplayBuffer {
   // Bit-exact serialisation for checkpoints; Restore throws std::runtime_error on a mismatch.
   std::string Serialize() const;
   void Restore(const std::string& bytes);
+  // "" when every stored transition's action is in [0, num_actions), else why not. A restored
+  // buffer is data from a file: an action outside the Q-network's outputs would only be found
+  // by the first update that samples it (found by tests/fuzz's checkpoint target).
+  std::string Check(int num_actions) const;
 
  private:
   int capacity_;

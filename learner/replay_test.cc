@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <set>
 
 namespace ddq {
@@ -38,6 +39,23 @@ TEST(Replay, RingKeepsTheNewestCapacityTransitions) {
     seen.insert(tag);
   }
   EXPECT_EQ(seen.size(), 5u);  // uniform sampling reaches every slot
+}
+
+// Regression (tests/fuzz, fuzz_checkpoint): a checkpoint whose replay held action -1832808004
+// was restored, and the first Q update threw std::out_of_range out of the trainer.
+TEST(Replay, CheckRefusesAnActionOutsideTheNetworksOutputs) {
+  ReplayBuffer rb(4);
+  for (int t = 0; t < 3; ++t) AddTagged(rb, float(t));
+  EXPECT_EQ(rb.Check(9), "");
+  EXPECT_NE(rb.Check(2), "");  // the third transition's action is 2
+  std::string bytes = rb.Serialize();
+  // The action column sits before the rectangles at the end; put -5 in slot 0's action.
+  const size_t action0 = bytes.size() - 4 * sizeof(StaticRectSet) - 4 * sizeof(int32_t);
+  const int32_t bad = -5;
+  std::memcpy(&bytes[action0], &bad, sizeof(bad));
+  ReplayBuffer restored(4);
+  restored.Restore(bytes);
+  EXPECT_NE(restored.Check(9).find("action -5"), std::string::npos) << restored.Check(9);
 }
 
 TEST(Replay, SerializeRestoresExactlyAndRefusesMismatch) {

@@ -57,6 +57,9 @@ class SyncTrainer {
   pb::Snapshot MakeSnapshot() const;
   pb::Checkpoint MakeCheckpoint() const;
   void RestoreCheckpoint(const pb::Checkpoint& ckpt);
+  // One decision step of every arena and the learning it triggers (Run's loop body, without
+  // the episode-boundary work), e.g. to train on a just-restored state (tests/fuzz).
+  void Step();
   void SaveCheckpoint();
 
   const DdqConfig& config() const { return cfg_; }
@@ -82,7 +85,6 @@ class SyncTrainer {
     std::vector<EpisodeStats> pending_;
   };
 
-  void Step();
   void AtEpisodeBoundary();
   const VecArena& vec() const { return actor_.arenas(); }
 

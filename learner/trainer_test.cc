@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -166,6 +167,38 @@ TEST(Trainer, EveryEvalMetricHasItsSnapshotFieldAndASummary) {
   EXPECT_EQ(names.size(), 7u);
   EXPECT_DOUBLE_EQ(m.achievement_rate, 0.5);
   EXPECT_DOUBLE_EQ(m.mean_reward, -50.0);
+}
+
+// Regressions (tests/fuzz, fuzz_checkpoint): checkpoints that pass the envelope's checksum but
+// hold a bad optimiser state or a replay action outside the network's outputs. The first
+// escaped RestoreCheckpoint as a plain std::runtime_error, past callers that catch
+// SnapshotError; the second was restored, and the next Q update threw std::out_of_range.
+TEST(Trainer, RestoreRefusesACorruptOptimiserOrReplayAsASnapshotError) {
+  SyncTrainer t(Config(8, {"run.arenas=1", "learner.learning_starts=4", "learner.batch_size=4",
+                           "learner.model_batch_size=4", "learner.replay_capacity=64"}),
+                "");
+  for (int k = 0; k < 20; ++k) t.Step();
+  const pb::Checkpoint good = t.MakeCheckpoint();
+  pb::Checkpoint bad_adam = good;
+  bad_adam.mutable_q()->set_adam(1, -1.0f);  // a step-count chunk
+  EXPECT_THROW(t.RestoreCheckpoint(bad_adam), SnapshotError);
+  pb::Checkpoint bad_action = good;
+  std::string replay = bad_action.replay();
+  // Slot 0's action: the action column sits before the capacity x StaticRectSet rectangles.
+  const int capacity = t.config().learner.replay_capacity;
+  const size_t action0 =
+      replay.size() - size_t(capacity) * sizeof(StaticRectSet) - size_t(capacity) * sizeof(int32_t);
+  const int32_t huge = 1 << 30;
+  std::memcpy(&replay[action0], &huge, sizeof(huge));
+  bad_action.set_replay(replay);
+  try {
+    t.RestoreCheckpoint(bad_action);
+    ADD_FAILURE() << "a replay action of 2^30 was restored";
+  } catch (const SnapshotError& e) {
+    EXPECT_NE(std::string(e.what()).find("action 1073741824"), std::string::npos) << e.what();
+  }
+  t.RestoreCheckpoint(good);  // and the good one still restores
+  t.Step();
 }
 
 TEST(Trainer, ResumeIsBitExact) {
