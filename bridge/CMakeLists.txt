@@ -29,7 +29,7 @@ ddq_add_test(bridge_core_tests SOURCES bridge_core_test.cc LIBS ddq_bridge_core 
 
 # ddq_bridge: `ddq bridge` on the robots' ROS 2 topics, and where its policy comes from (a file,
 # the model server, the training domain's weights).
-add_library(ddq_bridge STATIC bridge_node.cc policy_feed.cc)
+add_library(ddq_bridge STATIC bridge_node.cc policy_feed.cc ros2_inputs.cc)
 target_include_directories(ddq_bridge PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_bridge PUBLIC ddq_bridge_core ddq_config
                       PRIVATE ddq_ros2_idl ddq_dds ddq_model_client spdlog::spdlog ddq_flags)

@@ -12,6 +12,7 @@
 #include "PoseStampedPubSubTypes.h"
 #include "TwistPubSubTypes.h"
 #include "bridge/ros2_header.h"
+#include "bridge/ros2_inputs.h"
 #include "core/dds/dds.h"
 
 namespace ddq {
@@ -31,40 +32,6 @@ template <class T, class P>
 using Writer = dds::Writer<T, P>;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
-
-bool Finite(double v) { return std::isfinite(v); }
-
-// A layout message as a FieldLayout; empty string when valid, else why not.
-std::string FromMessage(const ddq_msgs::msg::Layout& m, FieldLayout* out) {
-  FieldLayout f;
-  f.width = m.field_width();
-  f.height = m.field_height();
-  if (!Finite(f.width) || !Finite(f.height) || f.width <= 0 || f.height <= 0)
-    return "the field's size is not a positive number";
-  auto rect = [&](const ddq_msgs::msg::Rect& r, Obb* b) {
-    if (!Finite(r.center_x()) || !Finite(r.center_y()) || !Finite(r.length()) ||
-        !Finite(r.width()) || !Finite(r.angle()) || r.length() <= 0 || r.width() <= 0)
-      return false;
-    *b = {{float(r.center_x()), float(r.center_y())},
-          {float(r.length() / 2), float(r.width() / 2)},
-          float(r.angle())};
-    return true;
-  };
-  for (size_t b = 0; b < size_t(kNumBoxes); ++b)
-    if (!rect(m.boxes()[b], &f.rects[b])) return "box " + std::to_string(b) + " is not a rectangle";
-  for (size_t k = 0; k < size_t(kNumObstacles); ++k)
-    if (!rect(m.obstacles()[k], &f.rects[size_t(kNumBoxes) + k]))
-      return "obstacle " + std::to_string(k) + " is not a rectangle";
-  for (size_t j = 0; j < size_t(kNumTargets); ++j) {
-    const auto& p = m.targets()[j];
-    if (!Finite(p.x()) || !Finite(p.y()) || p.x() < 0 || p.y() < 0 || p.x() > f.width ||
-        p.y() > f.height)
-      return "target " + std::to_string(j) + " is not inside the field";
-    f.targets[j] = {float(p.x()), float(p.y())};
-  }
-  *out = f;
-  return "";
-}
 
 bool SameLayout(const FieldLayout& a, const FieldLayout& b) {
   if (a.width != b.width || a.height != b.height) return false;
@@ -212,7 +179,6 @@ struct BridgeNode::Impl {
   // is driven, so a pose's latency to its Twist is the team's own work, not the whole fleet's.
   void TakeTeamInputs(size_t t, Clock::time_point now) {
     Bool b;
-    const float far = 1.0f;  // metres outside the field where a pose is clearly wrong
     for (size_t k = t * kNumRobots; k < (t + 1) * kNumRobots; ++k) {
       Robot& r = robots[k];
       r.pose_this_tick = false;
@@ -223,17 +189,10 @@ struct BridgeNode::Impl {
         }
       PoseStamped p;
       while (r.pose_in->Take(&p)) {
-        const auto& q = p.pose().orientation();
-        const double x = p.pose().position().x(), y = p.pose().position().y();
-        const double norm =
-            std::sqrt(q.x() * q.x() + q.y() * q.y() + q.z() * q.z() + q.w() * q.w());
-        const double w = cfg.arena.field_width, h = cfg.arena.field_height;
-        if (!Finite(x) || !Finite(y) || !Finite(norm) || std::abs(norm - 1) > 0.1 || x < -far ||
-            y < -far || x > w + far || y > h + far) {
+        if (!PoseFromMessage(p, cfg.arena.field_width, cfg.arena.field_height, &r.pose)) {
           ++counters.poses_invalid;
           continue;
         }
-        r.pose = {{float(x), float(y)}, YawOf(q.x(), q.y(), q.z(), q.w())};
         r.have_pose = r.pose_this_tick = true;
         r.pose_time = now;
         r.taken = Clock::now();
@@ -245,7 +204,7 @@ struct BridgeNode::Impl {
     ddq_msgs::msg::Layout m;
     while (team.layout_in->Take(&m)) {
       FieldLayout f;
-      const std::string why = FromMessage(m, &f);
+      const std::string why = LayoutFromMessage(m, &f);
       if (!why.empty()) {
         ++counters.layouts_invalid;
         spdlog::warn("bridge: refused team {}'s layout: {}", t, why);
