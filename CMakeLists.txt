@@ -16,6 +16,8 @@ endif()
 option(DDQ_NATIVE "Tune for the build machine's CPU (-march=native)" ON)
 option(DDQ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(DDQ_WERROR "Treat warnings as errors" ON)
+option(DDQ_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; ASan + UBSan everywhere)" OFF)
+option(DDQ_TSAN "Build with ThreadSanitizer" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -37,6 +39,29 @@ if(DDQ_SANITIZE)
                                              # Eigen's AVX-512 intrinsics under -fsanitize.
                                              -Wno-maybe-uninitialized)
   target_link_options(ddq_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+# The fuzz build instruments every target, the generated wire code included, for coverage and
+# ASan + UBSan; only the fuzz binaries link libFuzzer itself (tests/fuzz/CMakeLists.txt).
+if(DDQ_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DDQ_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++): libFuzzer is clang's")
+  endif()
+  if(DDQ_SANITIZE OR DDQ_TSAN)
+    message(FATAL_ERROR "DDQ_FUZZ brings its own sanitizers: leave DDQ_SANITIZE and DDQ_TSAN off")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# ThreadSanitizer on every target. Fast DDS, protobuf and the other system libraries stay
+# uninstrumented; scripts/tsan.supp names the third-party frames that need it.
+if(DDQ_TSAN)
+  if(DDQ_SANITIZE)
+    message(FATAL_ERROR "DDQ_TSAN and DDQ_SANITIZE (ASan) cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -89,3 +114,6 @@ add_subdirectory(model_server)
 add_subdirectory(bridge)
 add_subdirectory(deploy)
 add_subdirectory(tests)
+if(DDQ_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
