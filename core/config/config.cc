@@ -174,15 +174,22 @@ void ConfigSchema::ApplyYamlText(const std::string& text, const std::string& ori
   }
   if (root.IsNull()) return;
   if (!root.IsMap()) throw ConfigError(origin + ": top level must be a map of sections");
+  // A key that is a list or a map (`? [a, b]: 1`) has no text; as<string> would throw YAML's
+  // own exception past every caller's ConfigError (found by tests/fuzz's fuzz_yaml).
+  auto name = [&](const YAML::Node& key) {
+    if (!key.IsScalar())
+      throw ConfigError(origin + ": a key must be a plain name, not a list or map");
+    return key.Scalar();
+  };
   for (const auto& sec : root) {
-    const std::string sname = sec.first.as<std::string>();
+    const std::string sname = name(sec.first);
     if (FindSection(sname) == nullptr)
       throw ConfigError(origin + ": unknown config section '" + sname + "'");
     if (sec.second.IsNull()) continue;
     if (!sec.second.IsMap())
       throw ConfigError(origin + ": config section '" + sname + "' must be a map");
     for (const auto& kv : sec.second) {
-      const std::string key = sname + "." + kv.first.as<std::string>();
+      const std::string key = sname + "." + name(kv.first);
       if (!kv.second.IsScalar())
         throw ConfigError(origin + ": config key '" + key + "' must be a scalar value");
       try {

@@ -94,6 +94,12 @@ TEST(Config, YamlFileErrors) {
   EXPECT_NE(e.find("YAML syntax error"), std::string::npos) << e;
   e = ErrorOf([&] { LoadConfig("/nonexistent/ddq.yaml", {}); });
   EXPECT_NE(e.find("/nonexistent/ddq.yaml"), std::string::npos) << e;
+  // Regression (tests/fuzz, fuzz_yaml): a key that is a list or a map, as a section or as a
+  // field, threw YAML::TypedBadConversion instead of a ConfigError.
+  for (const char* text : {"? [arena]\n: 1\n", "arena:\n  ? {a: 1}\n  : 2\n"}) {
+    e = ErrorOf([&] { LoadConfigText(text, "k.yaml"); });
+    EXPECT_NE(e.find("a key must be a plain name"), std::string::npos) << text << ": " << e;
+  }
 }
 
 TEST(Config, ResolvedYamlRoundTrips) {

@@ -35,9 +35,16 @@ Vec2 Pair(const YAML::Node& n, const std::string& where) {
   return {float(Number(n[0], where + "[0]")), float(Number(n[1], where + "[1]"))};
 }
 
+// A map key as text. A key that is itself a list or a map (`? [a, b]: 1`) has none: as<string>
+// would throw YAML's own exception past every caller's ConfigError (found by tests/fuzz).
+std::string Key(const YAML::Node& key, const std::string& where) {
+  if (!key.IsScalar()) Fail(where, "a key must be a plain name, not a list or a map");
+  return key.Scalar();
+}
+
 void OnlyKeys(const YAML::Node& n, const std::vector<std::string>& keys, const std::string& where) {
   for (const auto& kv : n) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = Key(kv.first, where);
     if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
       std::string list;
       for (const auto& want : keys) list += (list.empty() ? "" : ", ") + want;
@@ -116,7 +123,7 @@ std::vector<NamedLayout> ParseLayouts(const ArenaDef& def, const std::string& ya
     return out;
   }
   for (const auto& kv : root) {
-    const std::string name = kv.first.as<std::string>();
+    const std::string name = Key(kv.first, origin);
     out.push_back({name, OneLayout(def, kv.second, origin + ": " + name + ".")});
   }
   return out;

@@ -120,6 +120,10 @@ TEST(LayoutFile, RefusesMalformedFieldsByName) {
   EXPECT_NE(ErrorOf("[1, 2, 3]").find("must hold a layout"), std::string::npos);
   EXPECT_NE(ErrorOf("boxes: [").find("not valid YAML"), std::string::npos);
   EXPECT_THROW(LoadLayouts(ArenaDef{}, "/nonexistent/layouts.yaml"), ConfigError);
+  // Regression (fuzz_yaml): a key that is a list or a map threw YAML::TypedBadConversion.
+  EXPECT_NE(ErrorOf("? [a, b]\n: 1\n").find("a key must be a plain name"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "? {x: 1}\n: 2\n").find("a key must be a plain name"),
+            std::string::npos);
   // A named layout's errors name it.
   EXPECT_NE(ErrorOf("lab:\n  boxes: []\n").find("f.yaml: lab.boxes"), std::string::npos);
 }

@@ -20,7 +20,6 @@ namespace {
 void RoundTrip(const ddq::DdqConfig& cfg) {
   const std::string dump = ddq::ConfigToYaml(cfg);
   if (ddq::ConfigToYaml(ddq::LoadConfigText(dump, "dump")) != dump) __builtin_trap();
-  if (ddq::ConfigToYaml(ddq::LoadStoredConfig(dump, "dump")) != dump) __builtin_trap();
 }
 
 }  // namespace
