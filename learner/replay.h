@@ -51,6 +51,10 @@ class ReplayBuffer {
   void Restore(const std::string& bytes);
   // Serialize().size() for a buffer of `capacity`, whatever it holds (the whole ring is written).
   static uint64_t SerializedBytes(int capacity);
+  // "" when every stored transition's action is in [0, num_actions), else why not. A restored
+  // buffer is data from a file: an action outside the Q-network's outputs would only be found
+  // by the first update that samples it (found by tests/fuzz's checkpoint target).
+  std::string Check(int num_actions) const;
 
  private:
   int capacity_;
