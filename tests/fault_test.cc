@@ -1,6 +1,7 @@
 // Fault tolerance with real processes (issue: "Faults"): bin/ddq learner and actors started,
 // killed with -9 and restarted; a corrupted checkpoint; two hosts in network namespaces. Each
-// test uses a DDS domain of its own (130-139), so parallel ctest runs never meet.
+// test uses a DDS domain of its own (130-135 and 140; train_test.cc has 136-139), so parallel
+// ctest runs never meet.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -494,7 +495,7 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
 // actor is frozen with SIGSTOP, and `train` stops the run after service.stall_seconds instead
 // of printing the same progress line for ever. The frozen actor is stopped too.
 TEST(Fault, TrainEndsARunThatMakesNoProgress) {
-  const int domain = 136;
+  const int domain = 140;
   const std::string d = TempDir("stall");
   Proc train(Cmd({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
                  Cmd(Common(domain), {"train.episodes=100000000", "service.stall_seconds=5"})),

@@ -30,7 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Domains 120-129 belong to this file (fault_test.cc has 130-149): parallel ctest runs
+// Domains 120-129 belong to this file (fault_test.cc has 130-135 and 140): parallel ctest runs
 // never hear each other.
 DdqConfig SmallConfig(int domain, int episodes) {
   return LoadConfig(
