@@ -54,6 +54,16 @@ bool WaitFor(Pred pred, double seconds) {
   return pred();
 }
 
+// What an intruder writes: a finished status every 100 ms for 2 s (time enough to be matched).
+void WriteFinishedFor2s(StatusOut& out) {
+  wire::LearnerStatus finished;
+  finished.state(wire::LEARNER_FINISHED);
+  for (int k = 0; k < 20; ++k) {
+    out.Write(finished);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
 TEST(SecureDds, AuthenticatedRolesTalkAndAnUnauthenticatedPeerIsNotHeard) {
   const SecureDomain d(173);
   dds::Participant learner(d.As("learner"), "learner");
@@ -86,12 +96,7 @@ TEST(SecureDds, AuthenticatedRolesTalkAndAnUnauthenticatedPeerIsNotHeard) {
   }
   dds::Participant intruder(d.plain, "intruder");
   StatusOut fake(intruder, dds::kStatusTopic, dds::Channel::kStatus);
-  wire::LearnerStatus finished;
-  finished.state(wire::LEARNER_FINISHED);
-  for (int k = 0; k < 20; ++k) {
-    fake.Write(finished);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  WriteFinishedFor2s(fake);
   EXPECT_EQ(fake.matched(), 0u);
   s.episodes(8);
   ASSERT_TRUE(out.Write(s));
@@ -137,12 +142,7 @@ TEST(SecureDds, AnIdentityFromAnotherCaIsNotMatched) {
   StatusOut fake(intruder, dds::kStatusTopic, dds::Channel::kStatus);
   dds::Writer<wire::Weights, wire::WeightsPubSubType> weights(intruder, dds::kWeightsTopic,
                                                               dds::Channel::kWeights);
-  wire::LearnerStatus finished;
-  finished.state(wire::LEARNER_FINISHED);
-  for (int k = 0; k < 20; ++k) {
-    fake.Write(finished);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  WriteFinishedFor2s(fake);
   EXPECT_EQ(fake.matched(), 0u);
   EXPECT_EQ(weights.matched(), 0u);
   EXPECT_EQ(in.matched(), 0u);
