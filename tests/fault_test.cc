@@ -425,7 +425,7 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
   const int domain = 135;
   const std::string d = TempDir("foreign");
   Proc train(Cmd({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
-                 Cmd(Common(domain), {"train.episodes=80"})),
+                 Cmd(Common(domain), {"train.episodes=400"})),
              d + "/t.out", d + "/t.err");
   const nlohmann::json run = WaitForRunFile(d + "/run", train);
   ASSERT_FALSE(run.empty()) << train.err();
@@ -443,6 +443,7 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
   Rng rng(5);
   const nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
   int rounds = 0;
+  int matched = 0;  // the run's readers of episodes the intruder reached
   // Bounded: at most 3000 rounds of 7 samples, 20 ms apart, while the run lasts.
   for (; rounds < 3000 && train.running(); ++rounds) {
     wire::LearnerStatus finished;
@@ -473,13 +474,16 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
       e.actor_id(id);
       ew.Write(e);
     }
+    matched = std::max(matched, ew.matched());
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ASSERT_TRUE(train.Wait(300 * kSlow)) << train.err();
   ASSERT_EQ(train.exit_code(), 0) << train.err();
   RecordProperty("intruder_rounds", std::to_string(rounds));
+  ASSERT_GT(matched, 0) << "the intruder never reached the run's episode readers in " << rounds
+                        << " rounds";
   const auto j = nlohmann::json::parse(train.out());
-  EXPECT_EQ(j["episodes"], 80);
+  EXPECT_EQ(j["episodes"], 400);
   EXPECT_EQ(j["run_id"], run_id);
   EXPECT_EQ(j["state"], "finished");
   EXPECT_GT(j["episodes_foreign"].get<uint64_t>(), 0u);
