@@ -17,6 +17,7 @@
 #include "bridge/bridge_node.h"
 #include "bridge/field_layout.h"
 #include "bridge/twin/twin_node.h"
+#include "core/base/clock.h"
 #include "core/dds/dds.h"
 #include "core/io/sha256.h"
 #include "core/policy/q_policy.h"
@@ -438,10 +439,6 @@ class BenchCamera {
       cmds_;
   uint64_t commands_ = 0;
 };
-
-double MonotonicSeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 double ThreadCpuSeconds() {
   timespec ts{};

@@ -187,7 +187,16 @@ void RegisterTwin(CLI::App& app) {
         cfg.twin.pose_hz);
     node.Run(stop, a->seconds);
     const TwinCounters& k = node.counters();
+    // How far the robot that moved most is from where its layout started it: 0 means no
+    // robot was driven (the security test's check that no intruder moved one).
+    double travel = 0;
+    for (int t = 0; t < a->teams; ++t) {
+      const TwinTeamTruth truth = node.Truth(t);
+      for (int r = 0; r < kNumRobots; ++r)
+        travel = std::max(travel, double(Distance(truth.positions[r], truth.layout.starts[r])));
+    }
     PrintMetrics({{"robots", node.robots()},
+                  {"max_travel_m", travel},
                   {"ros_domain", ros.domain},
                   {"ticks", k.ticks},
                   {"commands", k.commands},

@@ -16,7 +16,9 @@ bool IsIpv4(const std::string& s) {
 }
 }  // namespace
 
-std::vector<std::string> ParseInterfaces(const std::string& list) {
+namespace {
+// "a, b,c" -> {"a", "b", "c"}, every item an IPv4 address, else a ConfigError naming `key`.
+std::vector<std::string> ParseIpv4List(const std::string& list, const char* key) {
   std::vector<std::string> out;
   size_t start = 0;
   while (start <= list.size()) {
@@ -26,11 +28,22 @@ std::vector<std::string> ParseInterfaces(const std::string& list) {
     while (!item.empty() && item.front() == ' ') item.erase(item.begin());
     while (!item.empty() && item.back() == ' ') item.pop_back();
     if (!IsIpv4(item))
-      throw ConfigError("config key 'dds.interfaces': '" + item + "' is not an IPv4 address");
+      throw ConfigError(std::string("config key '") + key + "': '" + item +
+                        "' is not an IPv4 address");
     out.push_back(item);
     start = end + 1;
   }
   return out;
+}
+}  // namespace
+
+std::vector<std::string> ParseInterfaces(const std::string& list) {
+  return ParseIpv4List(list, "dds.interfaces");
+}
+
+std::vector<std::string> ParseInitialPeers(const std::string& list) {
+  if (list.empty()) return {};
+  return ParseIpv4List(list, "dds.initial_peers");
 }
 
 std::pair<std::string, int> ParseHostPort(const std::string& s) {
@@ -50,6 +63,7 @@ std::pair<std::string, int> ParseHostPort(const std::string& s) {
 void ValidateDdsDef(const DdsDef& d) {
   ParseInterfaces(d.interfaces);
   ParseHostPort(d.discovery_server);
+  ParseInitialPeers(d.initial_peers);
 }
 
 uint64_t LearnerIdOf(const ServiceDef& d) {

@@ -21,6 +21,7 @@ struct DdsDef {
   std::string discovery_server = "127.0.0.1:11811";
   int discovery_server_id = 0;
   std::string interfaces = "127.0.0.1";
+  std::string initial_peers;
   bool shared_memory = true;
   std::string security_dir;
   std::string security_role;
@@ -43,6 +44,12 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
   // always added); "local" uses 127.0.0.1 only, whatever this says.
   v.Field("interfaces", d.interfaces, {},
           "comma-separated IPv4 allow-list for UDP (cluster; local uses 127.0.0.1)");
+  // "cluster" with initial peers: SIMPLE discovery by unicast to these hosts, and no multicast
+  // at all. The secure cluster profile needs it: Fast DDS 2.9 cannot run its discovery server
+  // together with DDS Security (2.10 can).
+  v.Field("initial_peers", d.initial_peers, {},
+          "cluster: comma-separated IPv4 addresses of the other hosts, discovered by unicast "
+          "instead of through discovery_server (\"\" = use the discovery server)");
   v.Field("shared_memory", d.shared_memory, "also use the shared-memory transport");
   // DDS Security (docs/SECURITY.md): the files of `ddq pki init`, and this process's identity.
   v.Field("security_dir", d.security_dir, {},
@@ -54,6 +61,8 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
 void ValidateDdsDef(const DdsDef& def);
 // "a.b.c.d,e.f.g.h" -> {"a.b.c.d", "e.f.g.h"}; throws ConfigError naming dds.interfaces.
 std::vector<std::string> ParseInterfaces(const std::string& list);
+// The same for dds.initial_peers ("" -> none).
+std::vector<std::string> ParseInitialPeers(const std::string& list);
 // "host:port" -> (host, port); throws ConfigError naming dds.discovery_server.
 std::pair<std::string, int> ParseHostPort(const std::string& s);
 

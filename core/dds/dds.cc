@@ -4,13 +4,16 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/config.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <netinet/in.h>
+#include <spdlog/spdlog.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <filesystem>
 #include <random>
 
@@ -25,6 +28,11 @@ namespace {
 
 // Participants on one host find each other through up to this many loopback ports.
 constexpr uint32_t kLoopbackPeers = 64;
+
+// Fast DDS 2.9 cannot combine its discovery server with the security plugins (2.10 can).
+constexpr bool kDiscoveryServerWithSecurity = FASTRTPS_VERSION_MAJOR > 2 ||
+                                              (FASTRTPS_VERSION_MAJOR == 2 &&
+                                               FASTRTPS_VERSION_MINOR >= 10);
 
 // Fast DDS's built-in security plugins on the files of `ddq pki init` (core/security/pki.h).
 // Every file is checked here, so that a missing one is named, not a bare refusal later.
@@ -50,6 +58,22 @@ void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
   p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + "governance.p7s");
   p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + "permissions.p7s");
   p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+// The cluster profile's discovery: a client of the discovery server at dds.discovery_server.
+void AddDiscoveryServer(const DdsDef& def, eprosima::fastrtps::rtps::BuiltinAttributes* b) {
+  const auto [host, port] = ParseHostPort(def.discovery_server);
+  eprosima::fastdds::rtps::RemoteServerAttributes server;
+  if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
+                                                                     server.guidPrefix))
+    throw std::runtime_error("dds.discovery_server_id " + std::to_string(def.discovery_server_id) +
+                             " has no default GUID prefix");
+  frtps::Locator_t loc;
+  frtps::IPLocator::setIPv4(loc, host);
+  loc.port = uint32_t(port);
+  server.metatrafficUnicastLocatorList.push_back(loc);
+  b->discovery_config.discoveryProtocol = frtps::DiscoveryProtocol_t::CLIENT;
+  b->discovery_config.m_DiscoveryServers.push_back(server);
 }
 
 fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::string& name,
@@ -87,24 +111,50 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
     for (const std::string& ip : ParseInterfaces(def.interfaces))
       if (ip != "127.0.0.1") udp->interfaceWhiteList.push_back(ip);
-    const auto [host, port] = ParseHostPort(def.discovery_server);
-    eprosima::fastdds::rtps::RemoteServerAttributes server;
-    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
-                                                                       server.guidPrefix))
-      throw std::runtime_error("dds.discovery_server_id " +
-                               std::to_string(def.discovery_server_id) +
-                               " has no default GUID prefix");
-    frtps::Locator_t loc;
-    frtps::IPLocator::setIPv4(loc, host);
-    loc.port = uint32_t(port);
-    server.metatrafficUnicastLocatorList.push_back(loc);
-    b.discovery_config.discoveryProtocol = frtps::DiscoveryProtocol_t::CLIENT;
-    b.discovery_config.m_DiscoveryServers.push_back(server);
+    const std::vector<std::string> peers = ParseInitialPeers(def.initial_peers);
+    if (!peers.empty()) {
+      // SIMPLE discovery by unicast only: announcements go to the well-known ports of the first
+      // kLoopbackPeers participants on each peer and on this host (127.0.0.1, for the
+      // processes next to this one), and a metatraffic locator of our own (any allowed
+      // address, the well-known port) means Fast DDS opens no multicast locator.
+      std::vector<std::string> hosts = {"127.0.0.1"};
+      for (const std::string& ip : peers)
+        if (ip != "127.0.0.1") hosts.push_back(ip);
+      for (const std::string& ip : hosts) {
+        frtps::Locator_t peer;
+        frtps::IPLocator::setIPv4(peer, ip);
+        b.initialPeersList.push_back(peer);
+      }
+      frtps::Locator_t any;
+      any.kind = LOCATOR_KIND_UDPv4;
+      any.port = 0;
+      b.metatrafficUnicastLocatorList.push_back(any);
+    } else {
+      if (!def.security_dir.empty() && !kDiscoveryServerWithSecurity)
+        throw std::runtime_error(
+            "dds.security_dir with dds.profile=cluster needs dds.initial_peers: Fast DDS " +
+            std::string(FASTRTPS_VERSION_STR) +
+            " cannot run a discovery server together with DDS Security (that needs 2.10 or "
+            "later); list the other hosts' addresses in dds.initial_peers (docs/SECURITY.md)");
+      AddDiscoveryServer(def, &b);
+    }
   }
   t.user_transports.push_back(udp);
   if (!def.security_dir.empty()) AddSecurity(def, &q);
   return q;
 }
+
+// Fast DDS's log entries as spdlog lines: "Fast DDS SECURITY: <message> (<function>)".
+class SpdlogConsumer : public fdds::LogConsumer {
+ public:
+  void Consume(const fdds::Log::Entry& e) override {
+    const auto level = e.kind == fdds::Log::Kind::Error     ? spdlog::level::err
+                       : e.kind == fdds::Log::Kind::Warning ? spdlog::level::warn
+                                                            : spdlog::level::info;
+    spdlog::log(level, "Fast DDS {}: {} ({})", e.context.category ? e.context.category : "",
+                e.message, e.context.function ? e.context.function : "");
+  }
+};
 
 // RTPS well-known ports (PB 7400, DG 250, PG 2, d1 10, d3 11) of participant `id`.
 bool PortFree(int port) {
@@ -215,6 +265,10 @@ Participant::Participant(const DdsDef& def, const std::string& name) {
     eprosima::fastrtps::LibrarySettingsAttributes lib;
     lib.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
     eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(lib);
+    // Fast DDS's own log goes to stdout by default, where it would break `--json` output:
+    // it goes to spdlog (stderr) instead.
+    fdds::Log::ClearConsumers();
+    fdds::Log::RegisterConsumer(std::make_unique<SpdlogConsumer>());
     return true;
   }();
   (void)intraprocess_off;

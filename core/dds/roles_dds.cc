@@ -4,15 +4,12 @@
 
 #include <chrono>
 
+#include "core/base/clock.h"
 #include "core/dds/codec.h"
 #include "core/dds/wire_check.h"
 
 namespace ddq {
 namespace {
-
-double MonotonicSeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 // The first few of a kind, then every 1000th: an intruder must not fill the disk with logs.
 bool WorthLogging(uint64_t count) { return count <= 5 || count % 1000 == 0; }
