@@ -76,4 +76,17 @@ add_test(NAME deploy_units_verify
          COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy_units_test.sh ${PROJECT_SOURCE_DIR}
                  $<TARGET_FILE:ddq>)
 set_tests_properties(deploy_units_verify PROPERTIES SKIP_RETURN_CODE 77)
-ddq_add_test(security_dds_tests SOURCES security_dds_test.cc LIBS ddq_dds ddq_security ddq_idl)
+ddq_add_test(security_dds_tests SOURCES security_dds_test.cc
+             LIBS ddq_dds ddq_security ddq_idl ddq_ros2_idl)
+
+# The network-namespace security test (issue 19 §1) and its intruder, a helper of its own.
+add_executable(dds_intruder dds_intruder.cc)
+target_link_libraries(dds_intruder PRIVATE ddq_dds ddq_policy ddq_idl ddq_ros2_idl ddq_config
+                                           nlohmann_json::nlohmann_json ddq_flags)
+if(DDQ_SANITIZE)
+  target_sources(dds_intruder PRIVATE ${PROJECT_SOURCE_DIR}/tests/sanitizer_options.cc)
+endif()
+set_target_properties(dds_intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+ddq_add_test(security_netns_tests SOURCES security_netns_test.cc
+             LIBS nlohmann_json::nlohmann_json)
+add_dependencies(security_netns_tests ddq dds_intruder)

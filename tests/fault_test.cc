@@ -20,6 +20,7 @@
 #include "core/dds/wire_check.h"
 #include "core/io/snapshot_io.h"
 #include "core/policy/q_policy.h"
+#include "netns_util.h"
 #include "proc_util.h"
 #include "trainingPubSubTypes.h"
 
@@ -272,44 +273,7 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
   fs::remove_all(d);
 }
 
-// Two network namespaces joined by a veth pair, 198.51.100.1 in `a` and .2 in `b` (TEST-NET-2,
-// never routed off this box), loopback up in both and IPv6 off on the veth (so the kernel's own
-// neighbour discovery sends nothing); both deleted when it goes. `made` is false where
-// namespaces cannot be created (not root, no iproute2): the test skips.
-struct VethPair {
-  explicit VethPair(const std::string& letters) {
-    const std::string tag = std::to_string(getpid() % 100000);
-    a = "ddq" + letters.substr(0, 1) + tag, b = "ddq" + letters.substr(1, 1) + tag;
-    va = "dq" + letters.substr(0, 1) + tag, vb = "dq" + letters.substr(1, 1) + tag;
-    if (testing::Sh("ip netns add " + a + " 2>/dev/null") != 0) return;
-    made = testing::Sh("ip netns add " + b) == 0;
-    for (const auto& [ns, dev, ip] : {std::tuple{a, va, "198.51.100.1"}, {b, vb, "198.51.100.2"}})
-      set_up = set_up && made &&
-               testing::Sh((ns == a ? "ip link add " + va + " type veth peer name " + vb + " && "
-                                    : std::string()) +
-                           "ip link set " + dev + " netns " + ns + " && ip netns exec " + ns +
-                           " sysctl -qw net.ipv6.conf." + dev + ".disable_ipv6=1 && ip -n " + ns +
-                           " addr add " + ip + "/24 dev " + dev + " && ip -n " + ns + " link set " +
-                           dev + " up && ip -n " + ns + " link set lo up") == 0;
-  }
-  ~VethPair() {
-    testing::Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null");
-  }
-  // `cmd` run inside namespace `ns` (ip netns exec execs: the pid is the command's).
-  static std::vector<std::string> In(const std::string& ns, std::vector<std::string> cmd) {
-    cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
-    return cmd;
-  }
-  // The kernel's packet counter of `dev` in `ns` ("tx" or "rx").
-  static uint64_t Packets(const std::string& ns, const std::string& dev, const char* dir) {
-    const std::string path = testing::FreshDir("fault", "count") + "/n";
-    testing::Sh("ip netns exec " + ns + " cat /sys/class/net/" + dev + "/statistics/" + dir +
-                "_packets > " + path);
-    return std::stoull(testing::ReadFile(path));
-  }
-  std::string a, b, va, vb;
-  bool made = false, set_up = true;
-};
+using testing::VethPair;
 
 // Two hosts: the learner and the discovery server in one network namespace, an actor in
 // another, joined by a veth pair.
@@ -323,7 +287,7 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   const std::vector<std::string> cluster = {"dds.profile=cluster",
                                             "dds.discovery_server=198.51.100.1:11811",
                                             "dds.shared_memory=false", "train.episodes=60"};
-  const auto in = VethPair::In;
+  const auto in = testing::InNetns;
   // The server binary itself, not the `fastdds discovery` wrapper: the wrapper would leave its
   // child running when it is signalled (ip netns exec execs, so the pid is the server's).
   Proc server(in(a, {"fast-discovery-server", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}),

@@ -1,5 +1,5 @@
 // DDS Security with the files of `ddq pki init`, on real participants (shared memory and
-// loopback, domains 173-175 of this file's own): an authenticated learner and actor talk; a
+// loopback, domains 173-176 and 179 of this file's own): an authenticated learner and actor talk; a
 // participant with no certificate hears nothing and is heard by no one; an actor's identity
 // cannot write the learner's topics.
 #include <gtest/gtest.h>
@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "TwistPubSubTypes.h"
 #include "core/config/run_config.h"
 #include "core/dds/dds.h"
 #include "core/security/pki.h"
@@ -149,6 +150,47 @@ TEST(SecureDds, AnIdentityFromAnotherCaIsNotMatched) {
   wire::LearnerStatus got;
   EXPECT_FALSE(in.Take(&got)) << "a status from another CA's identity arrived";
   fs::remove_all(rogue_dir);
+}
+
+// The robots' domain under security: the bridge's commands reach a robot (the twin's identity),
+// and no other identity can even create a cmd_vel writer.
+TEST(SecureDds, OnTheRobotsDomainOnlyTheBridgeCanCommandARobot) {
+  const SecureDomain d(179);
+  using Twist = geometry_msgs::msg::Twist;
+  using TwistType = geometry_msgs::msg::TwistPubSubType;
+  const std::string topic = "rt/robot0/cmd_vel";
+  dds::Participant bridge(d.As("bridge"), "bridge");
+  dds::Participant robot(d.As("twin"), "robot");
+  dds::Writer<Twist, TwistType> cmd(bridge, topic, dds::Channel::kRos2, 10);
+  dds::Reader<Twist, TwistType> in(robot, topic, dds::Channel::kRos2, 10);
+  ASSERT_TRUE(WaitFor([&] { return cmd.matched() > 0 && in.matched() > 0; }, 20))
+      << "the bridge and the robot did not match";
+  Twist t;
+  t.linear().x(0.25);
+  ASSERT_TRUE(cmd.Write(t));
+  Twist got;
+  ASSERT_TRUE(WaitFor([&] { return in.Take(&got); }, 10));
+  EXPECT_EQ(got.linear().x(), 0.25);
+  for (const char* role : {"twin", "actor", "learner"}) {
+    dds::Participant other(d.As(role), role);
+    EXPECT_THROW((dds::Writer<Twist, TwistType>(other, topic, dds::Channel::kRos2, 10)),
+                 std::runtime_error)
+        << role << " may write cmd_vel";
+  }
+}
+
+// Fast DDS 2.9.1 cannot run a discovery server with security: the cluster profile must be
+// given initial peers, and says so.
+TEST(SecureDds, TheSecureClusterProfileNeedsInitialPeers) {
+  const SecureDomain d(175);
+  DdsDef def = d.As("actor");
+  def.profile = DdsProfile::kCluster;
+  try {
+    dds::Participant p(def, "actor");
+    FAIL() << "a secure discovery-server client was started";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("needs dds.initial_peers"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SecureDds, AMissingFileIsNamed) {

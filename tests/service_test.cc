@@ -23,6 +23,7 @@
 #include "core/sim/layout.h"
 #include "core/sim/vec_arena.h"
 #include "trainingPubSubTypes.h"
+#include "wire_samples.h"
 
 namespace ddq {
 namespace {
@@ -419,17 +420,7 @@ TEST(Service, OtherRunsOtherLearnersAndImpostorsAreIgnored) {
 
   // Experience: a well-formed batch and episode of another run, and an episode of this run
   // from actor id 5 (the run has 2).
-  wire::TransitionBatch b;
-  b.run_id("someone-elses-run");
-  b.actor_id(1);
-  b.count(2);
-  b.obs().assign(2 * kObsDim, 0.1f);
-  b.next_obs().assign(2 * kObsDim, 0.1f);
-  b.action() = {1, 2};
-  b.reward() = {0, 0};
-  b.terminal() = {0, 0};
-  b.layout() = {0, 0};
-  b.rects().assign(size_t(kNumBoxes + kNumObstacles) * kRectFloats, 0.2f);
+  const wire::TransitionBatch b = testing::TwoTransitions("someone-elses-run", 1);
   ASSERT_EQ(CheckTransitionBatch(b, cfg.arena.NumActions()), "");
   ASSERT_TRUE(tw.Write(b));
   wire::EpisodeStats e;
