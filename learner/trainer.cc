@@ -92,9 +92,9 @@ void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
 
 bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
   pb::Checkpoint c;
-  const auto path = checkpoints_.LoadNewest(log, &c);
+  const auto path =
+      checkpoints_.LoadNewest(log, &c, [this](const pb::Checkpoint& k) { RestoreCheckpoint(k); });
   if (!path) return false;
-  RestoreCheckpoint(c);
   log("resumed from " + *path + " at episode " + std::to_string(episodes_));
   return true;
 }

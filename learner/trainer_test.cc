@@ -284,6 +284,46 @@ TEST(Trainer, AnUnparsableNewestPayloadFallsBackToThePreviousOne) {
   EXPECT_NE(log[0].find("does not parse"), std::string::npos) << log[0];
 }
 
+// A newest checkpoint that parses but does not restore (a corrupt optimiser state, written
+// with a valid checksum): skipped for the previous one. When no checkpoint is usable, the
+// resume fails and names them, rather than start over where they are.
+TEST(Trainer, ANewestCheckpointThatDoesNotRestoreFallsBackAndNoneUsableIsAnError) {
+  const std::string dir = FreshDir("norestore");
+  {
+    SyncTrainer t(Config(32), dir);  // checkpoints at 16 and 32
+    t.Run(nullptr, nullptr);
+  }
+  const auto files = ListCheckpoints(dir);
+  ASSERT_EQ(files.size(), 2u);
+  const auto spoil = [](const std::string& path) {
+    pb::Checkpoint c;
+    ASSERT_TRUE(c.ParseFromString(ReadEnvelope(path, kCheckpointKind)));
+    c.mutable_q()->set_adam(1, -1.0f);  // a step-count chunk
+    WriteEnvelope(path, kCheckpointKind, c.SerializeAsString());
+  };
+  spoil(files[0]);
+  {
+    SyncTrainer t(Config(48), dir);
+    std::vector<std::string> log;
+    ASSERT_TRUE(t.Resume([&](const std::string& m) { log.push_back(m); }));
+    EXPECT_EQ(t.episodes(), 16u);
+    ASSERT_GE(log.size(), 2u);
+    EXPECT_NE(log[0].find(files[0]), std::string::npos) << log[0];
+    EXPECT_NE(log[0].find("does not restore"), std::string::npos) << log[0];
+  }
+  spoil(files[1]);
+  SyncTrainer t(Config(48), dir);
+  try {
+    t.Resume([](const std::string&) {});
+    ADD_FAILURE() << "a resume with no usable checkpoint went on";
+  } catch (const SnapshotError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("none is usable"), std::string::npos) << what;
+    EXPECT_NE(what.find(files[0]), std::string::npos) << what;
+    EXPECT_NE(what.find(files[1]), std::string::npos) << what;
+  }
+}
+
 TEST(Trainer, ResumeRefusesADifferentConfig) {
   const std::string dir = FreshDir("mismatch");
   {

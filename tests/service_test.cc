@@ -483,11 +483,13 @@ TEST(Service, OtherRunsOtherLearnersAndImpostorsAreIgnored) {
   // The actor still plays the real learner's weights, and has not heard of a finish.
   const ActorCounters k = running.actor_counters();
   EXPECT_FALSE(k.learner_finished);
-  EXPECT_LE(k.policy_version, running.learner_status().policy_version());
   EXPECT_LT(k.policy_version >> 20, WallMillis() + 1000);
   running.StopActor();
   running.StopLearner();
   const wire::LearnerStatus s = learner.last_status();
+  // Compared with the learner's final version: the last status seen while it ran can lag the
+  // weights the actor already has.
+  EXPECT_LE(k.policy_version, s.policy_version());
   EXPECT_EQ(s.batches_invalid(), 0u);
   EXPECT_EQ(s.batches_foreign(), 1u);
   EXPECT_EQ(s.episodes_foreign(), 2u);

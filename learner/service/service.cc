@@ -311,9 +311,9 @@ void ServiceLearner::PublishTo(const std::string& url, const std::string& token,
 
 bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) {
   pb::Checkpoint c;
-  const auto path = impl_->checkpoints.LoadNewest(log, &c);
+  const auto path = impl_->checkpoints.LoadNewest(
+      log, &c, [this](const pb::Checkpoint& k) { impl_->Restore(k); });
   if (!path) return false;
-  impl_->Restore(c);
   log("resumed from " + *path + " at episode " + std::to_string(impl_->episodes) + ", " +
       std::to_string(impl_->agent.q().updates()) + " Q updates");
   return true;
