@@ -444,31 +444,44 @@ TEST(Service, OtherRunsOtherLearnersAndImpostorsAreIgnored) {
   nn::Mlp net(QLayerSizes(cfg.learner, cfg.arena.NumActions()), rng);
   const uint64_t foreign_before = running.actor_counters().samples_foreign;
   const uint64_t rejected_before = running.actor_counters().weights_rejected;
+  // One at a time, each waited for: the status and weights channels keep only the newest
+  // sample, so two written back to back may arrive as one (seen under ThreadSanitizer).
+  const auto heard = [&](uint64_t foreign, uint64_t rejected) {
+    return WaitFor(
+        [&] {
+          const ActorCounters k = running.actor_counters();
+          return k.samples_foreign >= foreign_before + foreign &&
+                 k.weights_rejected >= rejected_before + rejected;
+        },
+        30);
+  };
+  const auto counts = [&] {
+    return std::to_string(running.actor_counters().samples_foreign - foreign_before) +
+           " foreign, " +
+           std::to_string(running.actor_counters().weights_rejected - rejected_before) +
+           " rejected";
+  };
   wire::LearnerStatus finished;
   finished.state(wire::LEARNER_FINISHED);
   finished.run_id("someone-elses-run");
   finished.learner_id(real.learner_id());
   ASSERT_TRUE(sw.Write(finished));
+  EXPECT_TRUE(heard(1, 0)) << counts();
   finished.run_id(run);
   finished.learner_id(real.learner_id() + 1);
   ASSERT_TRUE(sw.Write(finished));
+  EXPECT_TRUE(heard(2, 0)) << counts();
   wire::Weights w;
   WeightsFromMlp(net, (WallMillis() + 60000) << 20, 1, &w);
   w.run_id(run);
   w.learner_id(real.learner_id() + 1);
   ASSERT_TRUE(ww.Write(w));
+  EXPECT_TRUE(heard(3, 0)) << counts();
   WeightsFromMlp(net, (WallMillis() + 86400000) << 20, 1, &w);
   w.run_id(run);
   w.learner_id(real.learner_id());
   ASSERT_TRUE(ww.Write(w));
-  EXPECT_TRUE(WaitFor(
-      [&] {
-        const ActorCounters k = running.actor_counters();
-        return k.samples_foreign >= foreign_before + 3 && k.weights_rejected >= rejected_before + 1;
-      },
-      30))
-      << running.actor_counters().samples_foreign << " foreign, "
-      << running.actor_counters().weights_rejected << " rejected";
+  EXPECT_TRUE(heard(3, 1)) << counts();
 
   // A second process that calls itself actor 0.
   DdsActor twin(cfg, 0, 2);
