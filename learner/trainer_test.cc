@@ -243,13 +243,15 @@ TEST(Trainer, StopRequestEndsAtAnEpisodeBoundaryWithACheckpoint) {
   EXPECT_EQ(resumed.episodes(), 8u);
 }
 
+// A 32-episode run into `dir`, which checkpoints at 16 and 32; the files, newest first.
+std::vector<std::string> TrainWithTwoCheckpoints(const std::string& dir) {
+  SyncTrainer(Config(32), dir).Run(nullptr, nullptr);
+  return ListCheckpoints(dir);
+}
+
 TEST(Trainer, CorruptLatestCheckpointFallsBackToThePreviousOne) {
   const std::string dir = FreshDir("corrupt");
-  {
-    SyncTrainer t(Config(32), dir);  // checkpoints at 16 and 32
-    t.Run(nullptr, nullptr);
-  }
-  const auto files = ListCheckpoints(dir);
+  const auto files = TrainWithTwoCheckpoints(dir);
   ASSERT_EQ(files.size(), 2u);
   {
     std::fstream f(files[0], std::ios::in | std::ios::out | std::ios::binary);
@@ -268,11 +270,7 @@ TEST(Trainer, CorruptLatestCheckpointFallsBackToThePreviousOne) {
 // for the previous one, with the reason.
 TEST(Trainer, AnUnparsableNewestPayloadFallsBackToThePreviousOne) {
   const std::string dir = FreshDir("unparsable");
-  {
-    SyncTrainer t(Config(32), dir);  // checkpoints at 16 and 32
-    t.Run(nullptr, nullptr);
-  }
-  const auto files = ListCheckpoints(dir);
+  const auto files = TrainWithTwoCheckpoints(dir);
   ASSERT_EQ(files.size(), 2u);
   WriteEnvelope(files[0], kCheckpointKind, std::string(64, '\xff'));  // a valid envelope
   SyncTrainer t(Config(48), dir);
@@ -289,11 +287,7 @@ TEST(Trainer, AnUnparsableNewestPayloadFallsBackToThePreviousOne) {
 // resume fails and names them, rather than start over where they are.
 TEST(Trainer, ANewestCheckpointThatDoesNotRestoreFallsBackAndNoneUsableIsAnError) {
   const std::string dir = FreshDir("norestore");
-  {
-    SyncTrainer t(Config(32), dir);  // checkpoints at 16 and 32
-    t.Run(nullptr, nullptr);
-  }
-  const auto files = ListCheckpoints(dir);
+  const auto files = TrainWithTwoCheckpoints(dir);
   ASSERT_EQ(files.size(), 2u);
   const auto spoil = [](const std::string& path) {
     pb::Checkpoint c;
