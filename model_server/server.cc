@@ -23,6 +23,8 @@
 // breaks Eigen's headers, which use `_res` as a parameter name.
 #include <httplib.h>
 
+#include "core/metrics/http_bind.h"
+
 namespace ddq {
 namespace {
 
@@ -488,6 +490,7 @@ ModelServer::ModelServer(ModelServerOptions options)
   // Headers and body go out in separate writes: with Nagle's algorithm a small response waits
   // for the client's delayed ACK (40 ms on Linux) on every keep-alive request.
   m.http->set_tcp_nodelay(true);
+  BindExclusively(*m.http);
   m.http->set_payload_max_length(
       std::min(m.o.max_body_bytes, size_t(SnapshotStore::kMaxSnapshotBytes)));
   m.http->set_read_timeout(10, 0);

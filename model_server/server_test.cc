@@ -52,5 +52,26 @@ TEST_F(ServerBytes, RequestTextThatIsNotUtf8GetsARefusalNotACrash) {
   EXPECT_EQ(r.rfind("HTTP/1.1 400", 0), 0u) << r;
 }
 
+// httplib's default socket options include SO_REUSEPORT, with which a second server bound the
+// same fixed port and took half the connections.
+TEST(ServerPort, ASecondServerCannotBindATakenPort) {
+  std::string dir = (std::filesystem::temp_directory_path() / "ddq-server-port-XXXXXX").string();
+  ASSERT_NE(mkdtemp(dir.data()), nullptr);
+  ModelServerOptions o;
+  o.store_dir = dir + "/a";
+  o.port = 0;
+  ModelServer first(o);
+  ASSERT_GT(first.port(), 0);
+  o.store_dir = dir + "/b";
+  o.port = first.port();
+  try {
+    ModelServer second(o);
+    ADD_FAILURE() << "a second server bound port " << o.port;
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(std::to_string(o.port)), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace ddq

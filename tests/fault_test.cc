@@ -276,7 +276,8 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
 using testing::VethPair;
 
 // Two hosts: the learner and the discovery server in one network namespace, an actor in
-// another, joined by a veth pair.
+// another, joined by a veth pair. The actor names both hosts by name, as a cluster's configs do:
+// `ip netns exec` reads its /etc/hosts from /etc/netns/<namespace>/hosts.
 TEST(Fault, TwoHostsThroughADiscoveryServer) {
   const int domain = 133;
   const VethPair net("AB");
@@ -295,8 +296,14 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   Proc learner(in(a, Cmd({DdqBinary(), "learner", "--out", d + "/out", "--json"},
                          Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.1"})))),
                d + "/l.out", d + "/l.err");
-  Proc actor(in(b, Cmd({DdqBinary(), "actor", "--json"},
-                       Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.2"})))),
+  const std::string hosts_dir = "/etc/netns/" + b;
+  fs::create_directories(hosts_dir);
+  std::ofstream(hosts_dir + "/hosts") << "127.0.0.1 localhost\n198.51.100.1 ddq-learner-host\n"
+                                         "198.51.100.2 ddq-actor-host\n";
+  std::vector<std::string> by_name = {
+      "dds.profile=cluster", "dds.discovery_server=ddq-learner-host:11811",
+      "dds.interfaces=ddq-actor-host", "dds.shared_memory=false", "train.episodes=60"};
+  Proc actor(in(b, Cmd({DdqBinary(), "actor", "--json"}, Cmd(Common(domain), by_name))),
              d + "/a.out", d + "/a.err");
   // The learner ends when the actor's 60 episodes have crossed the link.
   ASSERT_TRUE(learner.Wait(120 * kSlow))
@@ -315,6 +322,7 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   EXPECT_GT(ja["weights_received"].get<uint64_t>(), 1u);
   server.Signal(SIGTERM);
   EXPECT_TRUE(server.Wait(10)) << "the discovery server did not stop";
+  fs::remove_all(hosts_dir);
   fs::remove_all(d);
 }
 

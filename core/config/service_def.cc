@@ -1,6 +1,9 @@
 #include "core/config/service_def.h"
 
 #include <arpa/inet.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 
 #include <cctype>
 
@@ -10,43 +13,65 @@ const char* Name(DdsProfile p) { return p == DdsProfile::kCluster ? "cluster" : 
 const char* Name(EpsilonSchedule e) { return e == EpsilonSchedule::kApex ? "apex" : "linear"; }
 
 namespace {
+
 bool IsIpv4(const std::string& s) {
   in_addr a{};
   return inet_pton(AF_INET, s.c_str(), &a) == 1;
 }
-}  // namespace
 
-namespace {
-// "a, b,c" -> {"a", "b", "c"}, every item an IPv4 address, else a ConfigError naming `key`.
-std::vector<std::string> ParseIpv4List(const std::string& list, const char* key) {
+// A host name as RFC 1123 spells one: dot-separated labels of letters, digits and '-', none
+// starting or ending with '-', at most 63 characters each and 253 in all; the last one not all
+// digits (so that "10.0.0.300" is a bad address, not a name).
+bool IsHostName(const std::string& s) {
+  if (s.empty() || s.size() > 253) return false;
+  const std::string last = s.substr(s.rfind('.') == std::string::npos ? 0 : s.rfind('.') + 1);
+  if (last.find_first_not_of("0123456789") == std::string::npos) return false;
+  size_t start = 0;
+  while (start <= s.size()) {
+    size_t end = s.find('.', start);
+    if (end == std::string::npos) end = s.size();
+    const std::string label = s.substr(start, end - start);
+    if (label.empty() || label.size() > 63 || label.front() == '-' || label.back() == '-')
+      return false;
+    for (char c : label)
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') return false;
+    start = end + 1;
+  }
+  return true;
+}
+
+std::string Trimmed(std::string s) {
+  while (!s.empty() && s.front() == ' ') s.erase(s.begin());
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+// "a, b,c" -> {"a", "b", "c"}, every item an IPv4 address or a host name, else a ConfigError
+// naming `key`.
+std::vector<std::string> ParseHostList(const std::string& list, const char* key) {
   std::vector<std::string> out;
   size_t start = 0;
   while (start <= list.size()) {
     size_t end = list.find(',', start);
     if (end == std::string::npos) end = list.size();
-    std::string item = list.substr(start, end - start);
-    while (!item.empty() && item.front() == ' ') item.erase(item.begin());
-    while (!item.empty() && item.back() == ' ') item.pop_back();
-    if (!IsIpv4(item))
+    std::string item = Trimmed(list.substr(start, end - start));
+    if (!IsIpv4(item) && !IsHostName(item))
       throw ConfigError(std::string("config key '") + key + "': '" + item +
-                        "' is not an IPv4 address");
+                        "' is neither an IPv4 address nor a host name");
     out.push_back(item);
     start = end + 1;
   }
   return out;
 }
-}  // namespace
 
-std::vector<std::string> ParseInterfaces(const std::string& list) {
-  return ParseIpv4List(list, "dds.interfaces");
+std::vector<std::string> ResolveAll(const std::string& list, const char* key) {
+  std::vector<std::string> out;
+  for (const std::string& h : ParseHostList(list, key)) out.push_back(ResolveIpv4(h, key));
+  return out;
 }
 
-std::vector<std::string> ParseInitialPeers(const std::string& list) {
-  if (list.empty()) return {};
-  return ParseIpv4List(list, "dds.initial_peers");
-}
-
-std::pair<std::string, int> ParseHostPort(const std::string& s) {
+// "host:port" split and checked, unresolved.
+std::pair<std::string, int> SplitHostPort(const std::string& s) {
   const size_t colon = s.rfind(':');
   const std::string host = colon == std::string::npos ? "" : s.substr(0, colon);
   const std::string port = colon == std::string::npos ? "" : s.substr(colon + 1);
@@ -54,16 +79,49 @@ std::pair<std::string, int> ParseHostPort(const std::string& s) {
   bool digits = !port.empty() && port.size() <= 5;
   for (char c : port) digits = digits && c >= '0' && c <= '9';
   if (digits) p = std::stoi(port);
-  if (!IsIpv4(host) || !digits || p < 1 || p > 65535)
+  if ((!IsIpv4(host) && !IsHostName(host)) || !digits || p < 1 || p > 65535)
     throw ConfigError("config key 'dds.discovery_server': '" + s +
-                      "' is not IPv4-address:port (e.g. 127.0.0.1:11811)");
+                      "' is not host:port (e.g. 127.0.0.1:11811 or node01:11811)");
   return {host, p};
 }
 
+}  // namespace
+
+std::string ResolveIpv4(const std::string& host, const char* key) {
+  if (IsIpv4(host)) return host;
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* found = nullptr;
+  const int rc = getaddrinfo(host.c_str(), nullptr, &hints, &found);
+  if (rc != 0 || !found)
+    throw ConfigError(std::string("config key '") + key + "': host name '" + host +
+                      "' does not resolve to an IPv4 address (" + gai_strerror(rc) + ")");
+  char text[INET_ADDRSTRLEN] = {};
+  inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(found->ai_addr)->sin_addr, text, sizeof(text));
+  freeaddrinfo(found);
+  return text;
+}
+
+std::vector<std::string> ParseInterfaces(const std::string& list) {
+  return ResolveAll(list, "dds.interfaces");
+}
+
+std::vector<std::string> ParseInitialPeers(const std::string& list) {
+  if (list.empty()) return {};
+  return ResolveAll(list, "dds.initial_peers");
+}
+
+std::pair<std::string, int> ParseHostPort(const std::string& s) {
+  auto [host, port] = SplitHostPort(s);
+  return {ResolveIpv4(host, "dds.discovery_server"), port};
+}
+
+// Syntax only: a host name is resolved where a participant is made, on the host that uses it.
 void ValidateDdsDef(const DdsDef& d) {
-  ParseInterfaces(d.interfaces);
-  ParseHostPort(d.discovery_server);
-  ParseInitialPeers(d.initial_peers);
+  ParseHostList(d.interfaces, "dds.interfaces");
+  SplitHostPort(d.discovery_server);
+  if (!d.initial_peers.empty()) ParseHostList(d.initial_peers, "dds.initial_peers");
 }
 
 uint64_t LearnerIdOf(const ServiceDef& d) {

@@ -37,18 +37,21 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
   // discovery`) at `discovery_server`, UDP on `interfaces`.
   v.Enum("profile", d.profile, {{"local", DdsProfile::kLocal}, {"cluster", DdsProfile::kCluster}},
          "local: shared memory + loopback only; cluster: discovery server at discovery_server");
-  v.Field("discovery_server", d.discovery_server, {}, "host:port of `fastdds discovery` (cluster)");
+  v.Field("discovery_server", d.discovery_server, {},
+          "host:port of `fastdds discovery` (cluster); the host an IPv4 address or a name");
   v.Field("discovery_server_id", d.discovery_server_id, 0, 255,
           "the discovery server's id (`fastdds discovery -i`)");
-  // Interface allow-list (comma-separated IPv4 addresses) for UDP in "cluster" (127.0.0.1 is
-  // always added); "local" uses 127.0.0.1 only, whatever this says.
+  // Interface allow-list (comma-separated IPv4 addresses or host names) for UDP in "cluster"
+  // (127.0.0.1 is always added); "local" uses 127.0.0.1 only, whatever this says.
   v.Field("interfaces", d.interfaces, {},
-          "comma-separated IPv4 allow-list for UDP (cluster; local uses 127.0.0.1)");
+          "comma-separated allow-list for UDP, IPv4 addresses or host names (cluster; local uses "
+          "127.0.0.1)");
   // "cluster" with initial peers: SIMPLE discovery by unicast to these hosts, and no multicast
   // at all. The secure cluster profile needs it: Fast DDS 2.9 cannot run its discovery server
   // together with DDS Security (2.10 can).
   v.Field("initial_peers", d.initial_peers, {},
-          "cluster: comma-separated IPv4 addresses of the other hosts, discovered by unicast "
+          "cluster: comma-separated IPv4 addresses or host names of the other hosts, discovered by "
+          "unicast "
           "instead of through discovery_server (\"\" = use the discovery server)");
   v.Field("shared_memory", d.shared_memory, "also use the shared-memory transport");
   // DDS Security (docs/SECURITY.md): the files of `ddq pki init`, and this process's identity.
@@ -59,11 +62,16 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
           "bridge, twin)");
 }
 void ValidateDdsDef(const DdsDef& def);
-// "a.b.c.d,e.f.g.h" -> {"a.b.c.d", "e.f.g.h"}; throws ConfigError naming dds.interfaces.
+// `host` itself when it is an IPv4 address; else the first IPv4 address it resolves to. Throws
+// ConfigError naming `key` and the host when it does not resolve.
+std::string ResolveIpv4(const std::string& host, const char* key);
+// "a.b.c.d, node02" -> {"a.b.c.d", node02's address}: IPv4 addresses or host names, resolved
+// here; throws ConfigError naming dds.interfaces.
 std::vector<std::string> ParseInterfaces(const std::string& list);
 // The same for dds.initial_peers ("" -> none).
 std::vector<std::string> ParseInitialPeers(const std::string& list);
-// "host:port" -> (host, port); throws ConfigError naming dds.discovery_server.
+// "host:port" -> (IPv4 address, port), the host resolved; throws ConfigError naming
+// dds.discovery_server.
 std::pair<std::string, int> ParseHostPort(const std::string& s);
 
 struct ServiceDef {

@@ -1,0 +1,126 @@
+#include "core/metrics/metrics.h"
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+namespace ddq::metrics {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string TempDir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / (name + "-" + std::to_string(getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
+
+TEST(MetricsText, WritesHelpAndTypeOncePerFamilyAndEscapesLabels) {
+  MetricsText t;
+  t.Counter("ddq_x_total", "Things.\nCounted \\ here.", 3, {{"reason", "stale"}});
+  t.Counter("ddq_x_total", "Things.", 4, {{"reason", "a\"b\\c\nd"}});
+  t.Gauge("ddq_y", "A level.", std::numeric_limits<double>::quiet_NaN());
+  t.Gauge("ddq_z", "Another.", -std::numeric_limits<double>::infinity());
+  t.Gauge("ddq_w", "Big.", 123456789012.0);
+  EXPECT_EQ(t.str(),
+            "# HELP ddq_x_total Things.\\nCounted \\\\ here.\n"
+            "# TYPE ddq_x_total counter\n"
+            "ddq_x_total{reason=\"stale\"} 3\n"
+            "ddq_x_total{reason=\"a\\\"b\\\\c\\nd\"} 4\n"
+            "# HELP ddq_y A level.\n# TYPE ddq_y gauge\nddq_y NaN\n"
+            "# HELP ddq_z Another.\n# TYPE ddq_z gauge\nddq_z -Inf\n"
+            "# HELP ddq_w Big.\n# TYPE ddq_w gauge\nddq_w 123456789012\n");
+}
+
+TEST(MetricsServer, ServesTheNewestPageOnLoopbackAndRefusesATakenPort) {
+  MetricsServer server("127.0.0.1", 0);
+  ASSERT_GT(server.port(), 0);
+  EXPECT_EQ(server.url(), "http://127.0.0.1:" + std::to_string(server.port()) + "/metrics");
+  httplib::Client http("127.0.0.1", server.port());
+  auto r = http.Get("/metrics");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->body, "");
+  server.Set("a 1\n");
+  server.Set("a 2\n");
+  r = http.Get("/metrics");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->body, "a 2\n");
+  EXPECT_NE(r->get_header_value("Content-Type").find("version=0.0.4"), std::string::npos);
+  r = http.Get("/other");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 404);
+  try {
+    MetricsServer again("127.0.0.1", server.port());
+    FAIL() << "a second server bound the same port";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("127.0.0.1:" + std::to_string(server.port())),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(MetricsServer, AcceptsAHostName) {
+  MetricsServer server("localhost", 0);
+  EXPECT_EQ(server.target(), "localhost:" + std::to_string(server.port()));
+  httplib::Client http("127.0.0.1", server.port());
+  server.Set("b 1\n");
+  const auto r = http.Get("/metrics");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->body, "b 1\n");
+}
+
+TEST(Endpoints, ConcurrentRegistrationsLoseNoEntry) {
+  const std::string file = TempDir("ddq-endpoints") + "/run/endpoints.json";
+  constexpr int kThreads = 8, kRounds = 20;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] {
+      for (int r = 0; r < kRounds; ++r)
+        RegisterEndpoint(file, "actor-" + std::to_string(t), "actor",
+                         "127.0.0.1:" + std::to_string(9000 + t * 100 + r));
+    });
+  for (auto& th : threads) th.join();
+  const nlohmann::json j = ReadJson(file);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), size_t(kThreads));
+  for (const auto& g : j) {
+    const std::string name = g["labels"]["name"];
+    const int t = std::stoi(name.substr(6));
+    EXPECT_EQ(g["targets"][0], "127.0.0.1:" + std::to_string(9000 + t * 100 + kRounds - 1));
+    EXPECT_EQ(g["labels"]["role"], "actor");
+    EXPECT_EQ(g["labels"]["job"], "ddq");
+  }
+  UnregisterEndpoint(file, "actor-3");
+  UnregisterEndpoint(file, "actor-99");
+  EXPECT_EQ(ReadJson(file).size(), size_t(kThreads - 1));
+}
+
+TEST(Endpoints, ACorruptFileIsReplacedAndAListedServerUnlistsItself) {
+  const std::string file = TempDir("ddq-endpoints-bad") + "/endpoints.json";
+  std::ofstream(file) << "{not json";
+  {
+    ListedServer listed("127.0.0.1", 0, file, "learner", "learner");
+    const nlohmann::json j = ReadJson(file);
+    ASSERT_EQ(j.size(), 1u);
+    EXPECT_EQ(j[0]["targets"][0], listed.server().target());
+    EXPECT_EQ(j[0]["labels"]["url"], listed.server().url());
+    EXPECT_EQ(j[0]["labels"]["pid"], std::to_string(getpid()));
+  }
+  EXPECT_EQ(ReadJson(file).size(), 0u);
+}
+
+}  // namespace
+}  // namespace ddq::metrics
