@@ -60,8 +60,9 @@ void Actor::StartBatch() {
 void Actor::Report(bool force) {
   if (!progress_) return;
   const auto now = Clock::now();
-  if (force ||
-      std::chrono::duration<double>(now - last_progress_).count() >= cfg_.train.progress_seconds) {
+  // At least once a second, for the metrics page; the caller spaces its log lines itself.
+  if (force || std::chrono::duration<double>(now - last_progress_).count() >=
+                   std::min(1.0, cfg_.train.progress_seconds)) {
     last_progress_ = now;
     progress_(counters_);
   }

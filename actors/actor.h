@@ -64,7 +64,8 @@ class Actor {
   // Waits for the first weights and for the sink to be heard (cfg.service.weights_wait_seconds,
   // 0 = for ever; throws naming what was missing when that runs out), then plays until `stop`,
   // until the learner reports it has finished, or (when > 0) `max_steps` decision steps. What
-  // was played before a stop is still sent. `progress` hears every `progress_seconds`.
+  // was played before a stop is still sent. `progress` hears the counters every min(1 s,
+  // train.progress_seconds).
   void Run(const std::atomic<bool>* stop, uint64_t max_steps = 0,
            const std::function<void(const ActorCounters&)>& progress = {});
 

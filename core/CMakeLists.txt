@@ -4,6 +4,7 @@
 #   observation, task <- sim (Box2D)  <- report (Cairo)
 #   nn, io <- dds (Fast DDS)
 # docs/ARCHITECTURE.md has the whole picture.
+add_subdirectory(version)
 add_subdirectory(config)
 add_subdirectory(base)
 add_subdirectory(observation)

@@ -13,7 +13,7 @@ add_executable(ddq ddq_main.cc cli.cc signals.cc cmd_arena.cc cmd_bench.cc cmd_b
                    cmd_bridge.cc cmd_pki.cc)
 target_link_libraries(ddq PRIVATE ddq_bench ddq_launcher ddq_learner_service ddq_study ddq_actor
                                   ddq_dds ddq_report ddq_onnx ddq_model_server ddq_model_client ddq_io ddq_twin ddq_twin_node
-                                  ddq_bridge ddq_ros2_idl ddq_security
+                                  ddq_bridge ddq_ros2_idl ddq_security ddq_metrics ddq_version
                                   CLI11::CLI11 nlohmann_json::nlohmann_json
                                   box2d::box2d ddq_flags)
 if(DDQ_SANITIZE)

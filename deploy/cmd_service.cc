@@ -14,10 +14,12 @@
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/io/snapshot_io.h"
+#include "core/metrics/metrics.h"
 #include "deploy/cli.h"
 #include "deploy/launcher.h"
 #include "deploy/signals.h"
 #include "learner/service/service.h"
+#include "learner/service/status_report.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq::cli {
@@ -25,48 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-
-nlohmann::json StatusJson(const wire::LearnerStatus& s) {
-  nlohmann::json j = {{"state", LearnerStateName(s.state())},
-                      {"run_id", s.run_id().to_string()},
-                      {"policy_version", s.policy_version()},
-                      {"episodes", s.episodes()},
-                      {"episode_budget", s.episode_budget()},
-                      {"transitions_inserted", s.transitions_inserted()},
-                      {"batches_received", s.batches_received()},
-                      {"batches_invalid", s.batches_invalid()},
-                      {"batches_stale", s.batches_stale()},
-                      {"batches_lost", s.batches_lost()},
-                      {"batches_foreign", s.batches_foreign()},
-                      {"episodes_foreign", s.episodes_foreign()},
-                      {"actors_duplicate", s.actors_duplicate()},
-                      {"q_updates", s.q_updates()},
-                      {"planning_updates", s.planning_updates()},
-                      {"model_updates", s.model_updates()},
-                      {"samples_per_insert", s.samples_per_insert()},
-                      {"policy_lag_mean", s.policy_lag_mean()},
-                      {"policy_lag_max", s.policy_lag_max()},
-                      {"mean_reward", s.mean_reward()},
-                      {"achievement_rate", s.achievement_rate()},
-                      {"wall_seconds", s.wall_seconds()},
-                      {"actors_seen", s.actors_seen()}};
-  if (s.eval_episode() > 0) {
-    nlohmann::json eval = {{"episode", s.eval_episode()}};
-    const auto& fields = EvalMetricFields();
-    for (size_t k = 0; k < std::min(fields.size(), s.eval_metrics().size()); ++k)
-      eval[fields[k].name] = s.eval_metrics()[k];
-    j["eval"] = eval;
-  }
-  return j;
-}
-
-// One metric of the status's newest evaluation, by name (0 when the sample does not carry it).
-double StatusEvalMetric(const wire::LearnerStatus& s, const std::string& name) {
-  const auto& fields = EvalMetricFields();
-  for (size_t k = 0; k < std::min(fields.size(), s.eval_metrics().size()); ++k)
-    if (name == fields[k].name) return s.eval_metrics()[k];
-  return 0.0;
-}
 
 std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t episodes_at_start) {
   const double done = double(s.episodes() - std::min(s.episodes(), episodes_at_start));
@@ -218,13 +178,39 @@ void RegisterLearner(CLI::App& app) {
                  Name(cfg.dds.profile), cfg.train.episodes, Name(cfg.learner.algorithm));
     learner.Run(stop);
     learner.WriteResults();
-    nlohmann::json j = StatusJson(learner.last_status());
+    nlohmann::json j = LearnerStatusJson(learner.last_status());
     j["finished"] = learner.finished();
     j["out"] = *out;
     PrintMetrics(j, opts->json);
     // Stopped before the budget: a scheduler must not read that as done.
     if (stop->load() && !learner.finished()) throw StoppedBySignal();
   });
+}
+
+// An actor's Prometheus page (ddq_actor_*); the endpoints file's labels say which actor.
+std::string ActorMetricsPage(const ActorCounters& k, double steps_per_second) {
+  metrics::MetricsText m;
+  const std::pair<const char*, const char*> counters[] = {
+      {"ddq_actor_steps_total", "Decision steps of all this actor's arenas."},
+      {"ddq_actor_episodes_total", "Episodes played."},
+      {"ddq_actor_transitions_total", "Transitions sent to the learner."},
+      {"ddq_actor_batches_sent_total", "Transition batches sent."},
+      {"ddq_actor_batches_dropped_total",
+       "Transition batches dropped: no learner matched, or it stayed full."},
+      {"ddq_actor_weights_received_total", "Weight versions received and loaded."},
+      {"ddq_actor_weights_rejected_total", "Weight samples that failed validation."},
+      {"ddq_actor_samples_foreign_total", "Weights and statuses of another run or learner."}};
+  const uint64_t values[] = {
+      k.steps,           k.episodes,         k.transitions,      k.batches_sent,
+      k.batches_dropped, k.weights_received, k.weights_rejected, k.samples_foreign};
+  for (size_t i = 0; i < std::size(counters); ++i)
+    m.Counter(counters[i].first, counters[i].second, double(values[i]));
+  m.Gauge("ddq_actor_steps_per_second", "Decision steps per second, all arenas.", steps_per_second);
+  m.Gauge("ddq_actor_policy_version", "Weights version acting now.", double(k.policy_version));
+  m.Gauge("ddq_actor_epsilon", "Exploration rate now.", k.epsilon);
+  m.Gauge("ddq_actor_learner_finished", "1 once the learner has said the run is finished.",
+          k.learner_finished ? 1 : 0);
+  return m.str();
 }
 
 void RegisterActor(CLI::App& app) {
@@ -240,16 +226,39 @@ void RegisterActor(CLI::App& app) {
   cmd->add_option("--actors", *num, "how many actors the run has (the exploration spread)")
       ->check(CLI::Range(1, 1024));
   cmd->add_option("--steps", *steps, "stop after this many decision steps (0 = run until stopped)");
-  cmd->callback([opts, id, num, steps] {
+  auto endpoints = std::make_shared<std::string>();
+  cmd->add_option("--endpoints", *endpoints,
+                  "list this actor's metrics address in this endpoints.json (the run folder's)");
+  cmd->callback([opts, id, num, steps, endpoints] {
     if (*id >= *num)
       throw ConfigError("--id " + std::to_string(*id) + " must be below --actors " +
                         std::to_string(*num));
     const DdqConfig cfg = Load(*opts);
+    const ServiceDef& sv = cfg.service;
+    if (sv.actor_metrics_port > 0 && sv.actor_metrics_port + *id > 65535)
+      throw ConfigError("service.actor_metrics_port " + std::to_string(sv.actor_metrics_port) +
+                        " + --id " + std::to_string(*id) + " is past port 65535");
     const auto* stop = InstallStopSignals();
     DdsActor actor(cfg, *id, *num);
+    std::unique_ptr<metrics::ListedServer> page;
+    if (!sv.metrics_host.empty())
+      page = std::make_unique<metrics::ListedServer>(
+          sv.metrics_host, sv.actor_metrics_port > 0 ? sv.actor_metrics_port + *id : 0, *endpoints,
+          "actor-" + std::to_string(*id), "actor");
+    auto last_log = Clock::now(), last_page = Clock::now();
+    uint64_t steps_at_page = 0;
     actor.Run(stop, *steps, [&](const ActorCounters& k) {
-      spdlog::debug("actor {}: {} steps, {} episodes, version {}", *id, k.steps, k.episodes,
-                    k.policy_version);
+      const auto now = Clock::now();
+      if (page) {
+        const double dt = std::max(1e-9, Seconds(last_page, now));
+        page->server().Set(ActorMetricsPage(k, double(k.steps - steps_at_page) / dt));
+        last_page = now, steps_at_page = k.steps;
+      }
+      if (Seconds(last_log, now) >= cfg.train.progress_seconds) {
+        last_log = now;
+        spdlog::info("actor {}: {} steps, {} episodes, version {}", *id, k.steps, k.episodes,
+                     k.policy_version);
+      }
     });
     const ActorCounters& k = actor.counters();
     PrintMetrics({{"actor", *id},
@@ -302,6 +311,10 @@ void RegisterTrain(CLI::App& app) {
     const std::string launch = *out + "/launch.yaml";
     std::ofstream(launch) << ConfigToYaml(cfg);
     fs::create_directories(*out + "/logs");
+    // Every process of this run lists its metrics here (a Prometheus file_sd list); an earlier
+    // run's entries would name processes that are gone.
+    const std::string endpoints = *out + "/endpoints.json";
+    fs::remove(endpoints);
     Launcher launcher("train", 30.0);  // seconds from SIGTERM to SIGKILL
     RunModelServer server;
     // --fresh is the learner's to carry out: it deletes the old checkpoints under --out's lock.
@@ -314,10 +327,13 @@ void RegisterTrain(CLI::App& app) {
     if (!*no_server && server.Start(launcher, *out, *server_listen)) {
       learner_args.insert(learner_args.end(), {"--model-server", server.url,
                                                "--model-server-token-file", server.token_file});
+      metrics::RegisterEndpoint(endpoints, "model-server", "model_server",
+                                server.url.substr(server.url.find("://") + 3));
     }
     const std::string run_file = *out + "/run.json";
     fs::remove(run_file);
-    const pid_t learner_pid = launcher.Start("learner", learner_args, *out + "/logs/learner.json");
+    const pid_t learner_pid = launcher.Start("learner", learner_args, *out + "/logs/learner.json",
+                                             "", *out + "/logs/learner.log");
     if (!server.url.empty())
       spdlog::info("train: snapshots at {}/v1/snapshots while it trains (store in {}/store)",
                    server.url, *out);
@@ -367,9 +383,10 @@ void RegisterTrain(CLI::App& app) {
             "--id",     std::to_string(i),
             "--actors", std::to_string(n),
             "--json"};
+        args.insert(args.end(), {"--endpoints", endpoints});
         if (secure) args.insert(args.end(), {"--set", "dds.security_role=actor"});
-        launcher.Start("actor " + std::to_string(i), args,
-                       *out + "/logs/actor" + std::to_string(i) + ".json");
+        const std::string stem = *out + "/logs/actor-" + std::to_string(i);
+        launcher.Start("actor " + std::to_string(i), args, stem + ".json", "", stem + ".log");
       }
       spdlog::info(
           "train: run '{}': learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
@@ -447,6 +464,7 @@ void RegisterTrain(CLI::App& app) {
                                 episodes_at_start));
     // The learner writes its final checkpoint when it gets SIGTERM; actors just stop.
     launcher.Stop();
+    if (!server.url.empty()) metrics::UnregisterEndpoint(endpoints, "model-server");
     // The learner's last words (finished or stopping, with its final counts) arrive while it
     // shuts down; the summary reports them rather than the last status before the stop.
     take_statuses();
@@ -454,7 +472,7 @@ void RegisterTrain(CLI::App& app) {
       if (failure.empty() && c.name == "learner" && !learner_done && !stop->load() &&
           !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))
         failure = "learner (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
-    nlohmann::json j = have_status ? StatusJson(last) : nlohmann::json::object();
+    nlohmann::json j = have_status ? LearnerStatusJson(last) : nlohmann::json::object();
     j["out"] = *out;
     j["actors"] = n;
     j["wall_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();

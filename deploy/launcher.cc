@@ -26,7 +26,19 @@ void Redirect(const std::string& path, int fd) {
 }
 
 pid_t SpawnSelf(const std::vector<std::string>& args, const std::string& stdout_path,
-                const std::string& stderr_path) {
+                const std::string& stderr_path, const std::string& log_file) {
+  // The child's environment is built here: between fork and exec only async-signal-safe calls
+  // are allowed (the parent may have other threads, e.g. DDS's), and setenv is not one.
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e)
+    if (log_file.empty() || std::strncmp(*e, "DDQ_LOG_FILE=", 13) != 0) env.emplace_back(*e);
+  if (!log_file.empty()) env.push_back("DDQ_LOG_FILE=" + log_file);
+  std::vector<char*> envp;
+  for (auto& e : env) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error(std::string("fork failed: ") + strerror(errno));
@@ -36,10 +48,7 @@ pid_t SpawnSelf(const std::vector<std::string>& args, const std::string& stdout_
     setpgid(0, 0);
     Redirect(stdout_path, STDOUT_FILENO);
     Redirect(stderr_path, STDERR_FILENO);
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv("/proc/self/exe", argv.data());
+    execve("/proc/self/exe", argv.data(), envp.data());
     _exit(127);
   }
   return pid;
@@ -60,8 +69,9 @@ Launcher::Launcher(std::string tag, double grace_seconds)
 Launcher::~Launcher() { Stop(); }
 
 pid_t Launcher::Start(std::string name, const std::vector<std::string>& args,
-                      const std::string& stdout_path, const std::string& stderr_path) {
-  const pid_t pid = SpawnSelf(args, stdout_path, stderr_path);
+                      const std::string& stdout_path, const std::string& stderr_path,
+                      const std::string& log_file) {
+  const pid_t pid = SpawnSelf(args, stdout_path, stderr_path, log_file);
   children_.push_back({std::move(name), pid, true, 0});
   return pid;
 }

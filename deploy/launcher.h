@@ -36,9 +36,11 @@ class Launcher {
 
   // Starts this binary with `args` (args[0] is the program name) as the child `name`; returns
   // its pid. stdout goes to `stdout_path`; stderr to `stderr_path`, or stays ours when empty.
-  // Throws std::runtime_error when fork fails.
+  // A non-empty `log_file` is the child's DDQ_LOG_FILE: its log goes there, and only its errors
+  // to stderr. Throws std::runtime_error when fork fails.
   pid_t Start(std::string name, const std::vector<std::string>& args,
-              const std::string& stdout_path, const std::string& stderr_path = "");
+              const std::string& stdout_path, const std::string& stderr_path = "",
+              const std::string& log_file = "");
 
   // Reaps children that ended; returns the first newly ended one, or nullptr. The pointer is
   // good until the next Start.

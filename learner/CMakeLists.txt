@@ -11,7 +11,7 @@ add_library(ddq_learner STATIC
   trainer.cc)
 target_include_directories(ddq_learner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_learner PUBLIC ddq_acting ddq_roles ddq_sim ddq_io ddq_policy ddq_nn
-                      Eigen3::Eigen PRIVATE ddq_flags)
+                      Eigen3::Eigen PRIVATE ddq_version ddq_flags)
 
 # ddq_study: the paper's study (Tables 1-2, Fig. 13, trajectories) over the synchronous trainer.
 add_library(ddq_study STATIC study.cc)

@@ -7,6 +7,7 @@
 
 #include "core/io/nn_snapshot.h"
 #include "core/io/snapshot_io.h"
+#include "core/version/version.h"
 
 namespace ddq {
 namespace {
@@ -141,6 +142,7 @@ pb::Snapshot AgentSnapshot(const DynaQAgent& a, const DdqConfig& cfg, uint64_t v
   s.set_episodes(episodes);
   s.set_config_yaml(ConfigToYaml(cfg));
   s.set_algorithm(Name(cfg.learner.algorithm));
+  s.set_producer(VersionString());
   s.set_created_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
                             std::chrono::system_clock::now().time_since_epoch())
                             .count());

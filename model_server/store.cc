@@ -41,6 +41,7 @@ nlohmann::json SnapshotJson(const StoredSnapshot& s) {
             {"run_id", s.run_id},
             {"config_sha256", s.config_sha256},
             {"created_unix_ms", s.created_unix_ms},
+            {"producer", s.producer},
             {"pinned", s.pinned}};
   if (s.has_eval) {
     json m = {{"episodes", s.eval.episodes}};
@@ -65,6 +66,7 @@ StoredSnapshot FromJson(const json& j) {
   s.run_id = j.value("run_id", std::string());
   s.config_sha256 = j.value("config_sha256", std::string());
   s.created_unix_ms = j.value("created_unix_ms", int64_t(0));
+  s.producer = j.value("producer", std::string());
   s.pinned = j.value("pinned", false);
   if (j.contains("eval")) {
     const json& m = j.at("eval");
@@ -180,6 +182,7 @@ SnapshotStore::AddResult SnapshotStore::Add(const std::string& bytes, const std:
   s.run_id = snap.run_id();
   s.config_sha256 = ToHex(Sha256(snap.config_yaml()));
   s.created_unix_ms = snap.created_unix_ms();
+  s.producer = snap.producer();
   s.has_eval = snap.has_eval() && snap.eval().episodes() > 0;
   if (s.has_eval) s.eval = EvalFromProto(snap.eval());
   s.pinned = pin;

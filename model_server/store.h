@@ -45,6 +45,7 @@ struct StoredSnapshot {
   std::string run_id;         // empty for snapshots written before run ids existed
   std::string config_sha256;  // of the embedded resolved config
   int64_t created_unix_ms = 0;
+  std::string producer;  // "ddq 0.1.0 (git ...)"; empty for snapshots written before
   bool has_eval = false;
   EvalMetrics eval;
   bool pinned = false;

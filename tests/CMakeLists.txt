@@ -90,3 +90,13 @@ set_target_properties(dds_intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_B
 ddq_add_test(security_netns_tests SOURCES security_netns_test.cc
              LIBS nlohmann_json::nlohmann_json)
 add_dependencies(security_netns_tests ddq dds_intruder)
+
+# Operations (issue 20): Prometheus scraping a run, promtool, logs.
+ddq_add_test(ops_tests SOURCES ops_test.cc LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+add_dependencies(ops_tests ddq)
+
+# deploy/slurm/ddq-train.sbatch on a single-node Slurm that the test starts (slurm-wlm, munge).
+add_test(NAME deploy_slurm_job
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/slurm_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:ddq>)
+set_tests_properties(deploy_slurm_job PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+                     ENVIRONMENT "${DDQ_TEST_ENV}")

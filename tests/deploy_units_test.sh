@@ -11,5 +11,20 @@ for unit in "$src"/deploy/systemd/*.service; do
   sed -e "s|/usr/local/bin/ddq|$ddq|" -e 's|^EnvironmentFile=/|EnvironmentFile=-/|' "$unit" \
     > "$tmp/$(basename "$unit")"
 done
-systemd-analyze verify "$tmp"/*.service
-echo "verified: $(ls "$tmp")"
+# A template is verified as an instance too (its %i expanded).
+instances=""
+for t in "$tmp"/*@.service; do
+  [ -e "$t" ] && instances="$instances ${t%@.service}@0.service"
+done
+# verify exits 0 on an unknown key or a bad value (it only warns, and ignores the line), so
+# any message at all fails the test.
+# shellcheck disable=SC2086
+if ! systemd-analyze verify "$tmp"/*.service $instances > "$tmp/verify.log" 2>&1 ||
+   [ -s "$tmp/verify.log" ]; then
+  cat "$tmp/verify.log"
+  exit 1
+fi
+for want in ddq-bridge ddq-discovery ddq-learner ddq-model-server ddq-actor@; do
+  [ -e "$tmp/$want.service" ] || { echo "deploy/systemd/$want.service is missing"; exit 1; }
+done
+echo "verified: $(cd "$tmp" && ls ./*.service)"

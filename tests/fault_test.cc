@@ -459,7 +459,7 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
   EXPECT_EQ(j["run_id"], run_id);
   EXPECT_EQ(j["state"], "finished");
   EXPECT_GT(j["episodes_foreign"].get<uint64_t>(), 0u);
-  const auto actor = nlohmann::json::parse(testing::ReadFile(d + "/run/logs/actor0.json"));
+  const auto actor = nlohmann::json::parse(testing::ReadFile(d + "/run/logs/actor-0.json"));
   EXPECT_TRUE(actor["learner_finished"].get<bool>());
   EXPECT_GT(actor["samples_foreign"].get<uint64_t>(), 0u);
   EXPECT_GT(actor["weights_rejected"].get<uint64_t>(), 0u);

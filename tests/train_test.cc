@@ -96,6 +96,17 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
     EXPECT_TRUE(e.contains("eval"));
   }
   EXPECT_EQ(stored_episodes, (std::set<uint64_t>{60, 120}));
+  // Every snapshot names the program that wrote it, as `ddq --version` does.
+  ASSERT_EQ(testing::Sh(DdqBinary() + " --version > " + d + "/version.txt"), 0);
+  std::string version = testing::ReadFile(d + "/version.txt");
+  while (!version.empty() && version.back() == '\n') version.pop_back();
+  EXPECT_EQ(version.rfind("ddq ", 0), 0u) << version;
+  for (const auto& e : index["snapshots"]) EXPECT_EQ(e["producer"], version);
+  EXPECT_NE(testing::ReadFile(out + "/final.ddq").find(version), std::string::npos);
+  // The run's files as it goes (issue 20 §1): progress rows, the status lines, the picture.
+  for (const char* f : {"metrics.jsonl", "progress.csv", "curve.png", "logs/learner.log",
+                        "logs/actor-0.log", "logs/actor-1.log"})
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   // One progress line format, from the launcher.
   EXPECT_NE(train.err().find("train: episode "), std::string::npos) << train.err();
   // The curve has every counted episode; the eval CSV both evaluations.

@@ -99,6 +99,10 @@ struct ServiceDef {
   double max_clock_ahead_seconds = 600;
   // --- launcher ---
   double stall_seconds = 300;
+  // --- metrics (docs/OPERATIONS.md) ---
+  std::string metrics_host = "127.0.0.1";
+  int metrics_port = 0;
+  int actor_metrics_port = 0;
 };
 
 // The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
@@ -151,6 +155,12 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("stall_seconds", d.stall_seconds, 0.0, 1e7,
           "ddq train stops a run with an error when no episode, insert or update happens for this "
           "long, or no status arrives (0 = never)");
+  v.Field("metrics_host", d.metrics_host, {},
+          "where the learner and the actors serve Prometheus metrics: an address or host name of "
+          "this host (\"\" = no metrics); each lists its address in the run's endpoints.json");
+  v.Field("metrics_port", d.metrics_port, 0, 65535, "the learner's metrics port (0 = any free)");
+  v.Field("actor_metrics_port", d.actor_metrics_port, 0, 65535,
+          "actor i serves metrics on this port + i (0 = any free port)");
 }
 void ValidateServiceDef(const ServiceDef& def);
 // service.learner_id as a number (0 when it is "").

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/report/plot.h"
 #include "core/report/render.h"
 #include "core/sim/greedy_controller.h"
 
@@ -18,6 +19,40 @@ std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& h, int windo
     out[k] = sum / double(std::min(k + 1, size_t(window)));
   }
   return out;
+}
+
+void WriteTrainingCurvePng(const std::vector<EpisodeRecord>& history,
+                           const std::vector<EvalPoint>& evals, int window,
+                           const std::string& path) {
+  if (history.empty() && evals.empty()) return;
+  std::vector<double> x, achieved;
+  const std::vector<double> reward = MovingAverage(history, window);
+  double sum = 0;
+  for (size_t k = 0; k < history.size(); ++k) {
+    x.push_back(double(history[k].episode));
+    sum += history[k].achieved ? 1 : 0;
+    if (k >= size_t(window)) sum -= history[k - window].achieved ? 1 : 0;
+    achieved.push_back(sum / double(std::min(k + 1, size_t(window))));
+  }
+  std::vector<double> ex, er, ea;
+  for (const EvalPoint& e : evals) {
+    ex.push_back(double(e.episode));
+    er.push_back(e.metrics.mean_reward);
+    ea.push_back(e.metrics.achievement_rate);
+  }
+  const std::string ma = "training, moving average of " + std::to_string(window);
+  Panel top{{{ma, x, reward}, {"evaluation", ex, er}}, {}};
+  top.def.title = "Training curve";
+  top.def.y_label = "reward per episode";
+  top.def.height = 420;
+  Panel bottom{{{ma, x, achieved}, {"evaluation", ex, ea}}, {}};
+  bottom.def.x_label = "episode";
+  bottom.def.y_label = "formation achieved";
+  bottom.def.height = 380;
+  // A reader (a person refreshing the picture) never sees half a file.
+  const std::string tmp = path + ".tmp.png";
+  WriteStackedPlotsPng(tmp, {top, bottom});
+  fs::rename(tmp, path);
 }
 
 void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,

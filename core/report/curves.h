@@ -14,6 +14,13 @@ namespace ddq {
 // The moving average of the episodes' total reward over the last `window` episodes.
 std::vector<double> MovingAverage(const std::vector<EpisodeRecord>& history, int window);
 
+// curve.png: the moving averages of reward (above) and of formation achievement (below) against
+// episodes, each with the evaluation points; replaced atomically. Nothing when there is no
+// episode and no evaluation yet.
+void WriteTrainingCurvePng(const std::vector<EpisodeRecord>& history,
+                           const std::vector<EvalPoint>& evals, int window,
+                           const std::string& path);
+
 // The greedy policy `q` on the fixed layout of evaluation seed 0, as a PNG (paper Fig. 14-20).
 void RenderPolicyTrajectory(const DdqConfig& cfg, const nn::Mlp& q, const std::string& label,
                             const std::string& path);

@@ -151,15 +151,14 @@ std::vector<double> NiceTicks(double lo, double hi, int target_count) {
   return ticks;
 }
 
-void WriteLinePlotPng(const std::string& path, const std::vector<Series>& series,
-                      const PlotDef& def) {
+namespace {
+
+// One plot, def.width x def.height, drawn at the context's origin. Errors name `path`.
+void DrawPlot(cairo_t* cr, const std::vector<Series>& series, const PlotDef& def,
+              const std::string& path) {
   const auto fail = [&](const std::string& why) {
     throw std::runtime_error("cannot write plot '" + path + "': " + why);
   };
-  if (def.width < 200 || def.width > 10000 || def.height < 200 || def.height > 10000) {
-    fail("size " + std::to_string(def.width) + "x" + std::to_string(def.height) +
-         " is outside [200, 10000] pixels");
-  }
   // Data ranges over the finite points and reference lines.
   Range xr, yr;
   for (const Series& s : series) {
@@ -187,15 +186,9 @@ void WriteLinePlotPng(const std::string& path, const std::vector<Series>& series
   const double tick_font = 13 * scale, label_font = 15 * scale, title_font = 18 * scale;
   const double pad = 10 * scale;
 
-  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
-      cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h), cairo_surface_destroy);
-  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS)
-    fail(cairo_status_to_string(cairo_surface_status(surface.get())));
-  std::unique_ptr<cairo_t, decltype(&cairo_destroy)> ctx(cairo_create(surface.get()),
-                                                         cairo_destroy);
-  cairo_t* cr = ctx.get();
   cairo_set_source_rgb(cr, 1, 1, 1);
-  cairo_paint(cr);
+  cairo_rectangle(cr, 0, 0, w, h);
+  cairo_fill(cr);
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
 
   // Ticks: about one per 100 px across, one per 70 px up.
@@ -426,7 +419,46 @@ void WriteLinePlotPng(const std::string& path, const std::vector<Series>& series
                0.0);
     }
   }
+}
 
+}  // namespace
+
+void WriteLinePlotPng(const std::string& path, const std::vector<Series>& series,
+                      const PlotDef& def) {
+  WriteStackedPlotsPng(path, {{series, def}});
+}
+
+void WriteStackedPlotsPng(const std::string& path, const std::vector<Panel>& panels) {
+  const auto fail = [&](const std::string& why) {
+    throw std::runtime_error("cannot write plot '" + path + "': " + why);
+  };
+  if (panels.empty()) fail("no plots to draw");
+  int w = 0, h = 0;
+  for (const Panel& p : panels) {
+    if (p.def.width < 200 || p.def.width > 10000 || p.def.height < 200 || p.def.height > 10000)
+      fail("size " + std::to_string(p.def.width) + "x" + std::to_string(p.def.height) +
+           " is outside [200, 10000] pixels");
+    w = std::max(w, p.def.width);
+    h += p.def.height;
+  }
+  if (h > 10000) fail("the plots are " + std::to_string(h) + " pixels high in all; at most 10000");
+  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h), cairo_surface_destroy);
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS)
+    fail(cairo_status_to_string(cairo_surface_status(surface.get())));
+  std::unique_ptr<cairo_t, decltype(&cairo_destroy)> ctx(cairo_create(surface.get()),
+                                                         cairo_destroy);
+  cairo_t* cr = ctx.get();
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  double top = 0;
+  for (const Panel& p : panels) {
+    cairo_save(cr);
+    cairo_translate(cr, 0, top);
+    DrawPlot(cr, p.series, p.def, path);
+    cairo_restore(cr);
+    top += p.def.height;
+  }
   cairo_surface_flush(surface.get());
   const cairo_status_t st = cairo_surface_write_to_png(surface.get(), path.c_str());
   if (st != CAIRO_STATUS_SUCCESS) fail(cairo_status_to_string(st));

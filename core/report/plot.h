@@ -28,6 +28,16 @@ struct PlotDef {
 void WriteLinePlotPng(const std::string& path, const std::vector<Series>& series,
                       const PlotDef& def);
 
+// One plot of a stacked picture.
+struct Panel {
+  std::vector<Series> series;
+  PlotDef def;
+};
+// The panels one under another in one PNG, as wide as the widest (e.g. reward above achievement
+// against the same episodes). The same errors as WriteLinePlotPng, and one when there are no
+// panels or they are more than 10000 pixels high in all.
+void WriteStackedPlotsPng(const std::string& path, const std::vector<Panel>& panels);
+
 // Round tick values, a step of 1, 2 or 5 x 10^k, from the last multiple of the step <= lo to the
 // first >= hi, about `target_count` (>= 2) of them. lo > hi are swapped; lo == hi is widened.
 // Non-finite bounds throw std::invalid_argument.

@@ -10,6 +10,8 @@
 #include <functional>
 #include <limits>
 
+#include "core/report/curves.h"
+
 namespace ddq {
 namespace {
 
@@ -140,6 +142,52 @@ TEST(Plot, MismatchedSeriesOrBadSizeIsAnError) {
   PlotDef tiny;
   tiny.width = 10;
   EXPECT_THAT(ErrorOf([&] { WriteLinePlotPng(path, RewardCurves(), tiny); }), HasSubstr(path));
+}
+
+// Width and height from a PNG's IHDR chunk.
+std::pair<int, int> PngSize(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[24] = {};
+  in.read(reinterpret_cast<char*>(b), 24);
+  if (std::string(reinterpret_cast<char*>(b), 8) != "\x89PNG\r\n\x1a\n") return {0, 0};
+  const auto be32 = [&](int o) {
+    return (b[o] << 24) | (b[o + 1] << 16) | (b[o + 2] << 8) | b[o + 3];
+  };
+  return {be32(16), be32(20)};
+}
+
+TEST(Plot, StacksPanelsOneUnderAnother) {
+  const std::string path = TempPath("stacked.png");
+  PlotDef a, b;
+  a.width = 900, a.height = 300, b.width = 700, b.height = 250;
+  WriteStackedPlotsPng(path, {{RewardCurves(), a}, {{{"x", {}, {1, 2, 3}}}, b}});
+  EXPECT_EQ(PngSize(path), (std::pair<int, int>{900, 550}));
+  EXPECT_THAT(ErrorOf([&] { WriteStackedPlotsPng(path, {}); }), HasSubstr("no plots"));
+  // An empty panel is an error naming the file, as a single plot's is.
+  EXPECT_THAT(ErrorOf([&] {
+                WriteStackedPlotsPng(path, {{RewardCurves(), a}, {{}, b}});
+              }),
+              HasSubstr(path));
+  fs::remove(path);
+}
+
+TEST(Plot, TheTrainingCurveHasRewardAboveAchievementAndIsReplacedWhole) {
+  const std::string path = TempPath("curve.png");
+  std::vector<EpisodeRecord> history;
+  for (int e = 1; e <= 3000; ++e)
+    history.push_back({uint64_t(e), -100.0 + e / 50.0, e % 3 == 0, 0, 0});
+  std::vector<EvalPoint> evals(3);
+  for (int k = 0; k < 3; ++k) {
+    evals[k].episode = uint64_t(1000 * (k + 1));
+    evals[k].metrics.mean_reward = -80 + 10 * k;
+    evals[k].metrics.achievement_rate = 0.3 * k;
+  }
+  WriteTrainingCurvePng({}, {}, 100, path);  // nothing yet: no picture
+  EXPECT_FALSE(fs::exists(path));
+  WriteTrainingCurvePng(history, evals, 100, path);
+  EXPECT_EQ(PngSize(path), (std::pair<int, int>{1000, 800}));
+  EXPECT_FALSE(fs::exists(path + ".tmp.png"));
+  fs::remove(path);
 }
 
 }  // namespace

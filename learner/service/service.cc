@@ -22,11 +22,13 @@
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/io/snapshot_io.h"
+#include "core/metrics/metrics.h"
 #include "core/report/curves.h"
 #include "learner/checkpoint_dir.h"
 #include "learner/service/evaluator.h"
 #include "learner/service/flow_control.h"
 #include "learner/service/snapshot_publisher.h"
+#include "learner/service/status_report.h"
 #include "learner/trainer.h"
 #include "trainingPubSubTypes.h"
 
@@ -148,6 +150,42 @@ struct ServiceLearner::Impl {
         [this](const std::string& path) {
           if (publisher) publisher->Publish(path);
         });
+    DrawCurve();
+  }
+
+  // <out>/curve.png, redrawn at each evaluation and at the end; a picture that cannot be drawn
+  // does not stop training.
+  void DrawCurve() const {
+    try {
+      WriteTrainingCurvePng(history, evaluator.points(), cfg.train.moving_average,
+                            out_dir + "/curve.png");
+    } catch (const std::exception& e) {
+      spdlog::warn("learner: {}", e.what());
+    }
+  }
+
+  LearnerGauges Gauges() const {
+    LearnerGauges g;
+    g.replay_size = agent.replay().size();
+    g.replay_capacity = uint64_t(cfg.learner.replay_capacity);
+    g.checkpoint_age_seconds =
+        checkpoint_written ? Seconds(*checkpoint_written, Clock::now()) : -1.0;
+    g.reward_model_loss = agent.stats().model_loss.reward_mse;
+    g.plan_loss = agent.stats().plan_loss;
+    return g;
+  }
+
+  // The metrics page, at every status; a progress row every train.progress_seconds and at the
+  // end.
+  void Report(const wire::LearnerStatus& st, bool final_row) {
+    const LearnerGauges g = Gauges();
+    if (metrics_server) metrics_server->server().Set(LearnerMetricsPage(st, g));
+    if (!progress_files) return;
+    const auto now = Clock::now();
+    if (final_row || !progress_row || Seconds(*progress_row, now) >= cfg.train.progress_seconds) {
+      progress_row = now;
+      progress_files->Write(st, g);
+    }
   }
 
   double WallSeconds() const { return wall_before + Seconds(segment_start, Clock::now()); }
@@ -173,6 +211,7 @@ struct ServiceLearner::Impl {
     c.set_policy_version(version);
     c.set_transitions_inserted(flow.inserted());
     checkpoints.Save(c, episodes);
+    checkpoint_written = Clock::now();
   }
 
   void Restore(const pb::Checkpoint& c) {
@@ -262,7 +301,10 @@ struct ServiceLearner::Impl {
   std::string run_id = cfg.service.run_id.empty() ? NewRunId() : cfg.service.run_id;
   // Names this learner process on the wire: actors follow one learner of their run.
   uint64_t learner_id = RandomId64();
-  std::unique_ptr<SnapshotPublisher> publisher;  // when a model server was given
+  std::unique_ptr<SnapshotPublisher> publisher;           // when a model server was given
+  std::unique_ptr<metrics::ListedServer> metrics_server;  // unless service.metrics_host is ""
+  std::unique_ptr<ProgressFiles> progress_files;
+  std::optional<Clock::time_point> progress_row, checkpoint_written;
   DynaQAgent agent;
   dds::Participant participant;
   DdsExperienceSource experience;
@@ -336,11 +378,19 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
   s.WriteRunFile();
   spdlog::info("learner: run '{}', learner {:016x}", s.run_id, s.learner_id);
+  if (!sv.metrics_host.empty() && !s.metrics_server) {
+    s.metrics_server = std::make_unique<metrics::ListedServer>(
+        sv.metrics_host, sv.metrics_port, s.out_dir + "/endpoints.json", "learner", "learner");
+    spdlog::info("learner: metrics at {} (listed in {}/endpoints.json)",
+                 s.metrics_server->server().url(), s.out_dir);
+  }
+  if (!s.progress_files) s.progress_files = std::make_unique<ProgressFiles>(s.out_dir);
   s.Publish();  // the current weights, at once, for actors already waiting
   auto last_checkpoint = Clock::now(), last_data = Clock::now(), last_status = Clock::now();
-  auto emit = [&](wire::LearnerState state) {
+  auto emit = [&](wire::LearnerState state, bool final_row = false) {
     s.last_status = s.MakeStatus(state);
     s.status_out.Write(s.last_status);
+    s.Report(s.last_status, final_row);
     if (status) status(s.last_status);
   };
   ExperienceBatch batch;
@@ -389,7 +439,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   s.SaveCheckpoint();
   // Say how it ended a few times, so every actor hears it before this participant goes.
   for (int k = 0; k < 5; ++k) {
-    emit(s.finished ? wire::LEARNER_FINISHED : wire::LEARNER_STOPPING);
+    emit(s.finished ? wire::LEARNER_FINISHED : wire::LEARNER_STOPPING, k == 0);
     std::this_thread::sleep_for(std::chrono::milliseconds(60));
   }
 }
@@ -398,6 +448,7 @@ void ServiceLearner::WriteResults() {
   Impl& s = *impl_;
   const auto& evals = s.evaluator.points();
   WriteRunCurves(s.history, evals, s.cfg.train.moving_average, s.out_dir);
+  s.DrawCurve();
   const EvalMetrics* last = evals.empty() ? nullptr : &evals.back().metrics;
   WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
   if (s.publisher) {

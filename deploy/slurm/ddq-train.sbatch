@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# A ddq training job on Slurm (docs/DEPLOY.md). The batch step runs on the job's first node.
+# There it starts the Fast DDS discovery server and the learner; the actors are srun tasks on
+# the other nodes (on the first one too when the job has a single node), one per task, and
+# each takes its actor id from SLURM_PROCID. The learner ends the job when it reaches its
+# budget; the actors exit when they hear that. scancel (SIGTERM) makes the learner write its
+# final checkpoint, and a resubmitted or requeued job resumes from it.
+#
+#   sbatch --nodes=3 --ntasks-per-node=32 deploy/slurm/ddq-train.sbatch
+#
+# Settings, from the environment (sbatch passes it on; --export=ALL,DDQ_EPISODES=... works):
+#   DDQ_BIN        the ddq program                 (default: build/bin/ddq under the submit dir)
+#   DDQ_RUN_DIR    the run folder, on a file system every node sees (default: runs/slurm-JOBID)
+#   DDQ_CONFIG     a config file for every process (default: none, the built-in defaults)
+#   DDQ_DOMAIN     the DDS domain of this job       (default: 50 + JOBID % 100)
+#   DDQ_EPISODES   the episode budget               (default: the config's train.episodes)
+#   DDQ_DS_PORT    the discovery server's port      (default: 11811)
+#   DDQ_LEARNER_ADDR the address DDS uses on the first node (default: its host name)
+#   DDQ_ACTOR_ADDR   the address DDS uses on an actor's node (default: that node's host name)
+#   DDQ_SETS       more "section.key=value" settings for every process, space-separated
+#SBATCH --job-name=ddq-train
+#SBATCH --nodes=2
+#SBATCH --ntasks-per-node=2
+#SBATCH --cpus-per-task=1
+#SBATCH --signal=B:TERM@120
+#SBATCH --requeue
+#SBATCH --output=ddq-train-%j.out
+set -euo pipefail
+
+submit_dir=${SLURM_SUBMIT_DIR:-$PWD}
+bin=${DDQ_BIN:-$submit_dir/build/bin/ddq}
+run=${DDQ_RUN_DIR:-$submit_dir/runs/slurm-${SLURM_JOB_ID}}
+domain=${DDQ_DOMAIN:-$((50 + SLURM_JOB_ID % 100))}
+port=${DDQ_DS_PORT:-11811}
+mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
+first=${nodes[0]}
+learner_addr=${DDQ_LEARNER_ADDR:-$first}
+[ -x "$bin" ] || { echo "ddq-train: no ddq program at $bin (set DDQ_BIN)" >&2; exit 2; }
+mkdir -p "$run/logs"
+
+common=(--set dds.profile=cluster "dds.domain=$domain" "dds.discovery_server=$learner_addr:$port")
+[ -n "${DDQ_CONFIG:-}" ] && common=(--config "$DDQ_CONFIG" "${common[@]}")
+# shellcheck disable=SC2206  # DDQ_SETS is a list of words by design
+extra=(${DDQ_SETS:-})
+[ -n "${DDQ_EPISODES:-}" ] && extra+=("train.episodes=$DDQ_EPISODES")
+
+# The actors: every task of the job but one core's worth on the first node.
+if [ "${#nodes[@]}" -gt 1 ]; then
+  actor_nodes=$(( ${#nodes[@]} - 1 ))
+  where=(--nodes="$actor_nodes" --relative=1)
+  actors=$(( SLURM_NTASKS - SLURM_NTASKS / ${#nodes[@]} ))
+else
+  where=(--nodes=1 --overlap)  # beside the learner, on the one node
+  actors=$(( SLURM_NTASKS > 1 ? SLURM_NTASKS - 1 : 1 ))
+fi
+
+echo "ddq-train: job $SLURM_JOB_ID, run $run, DDS domain $domain, learner on $first, $actors actors"
+"$bin" --version
+
+pids=()
+stop() {
+  echo "ddq-train: stopping (the learner writes its final checkpoint)" >&2
+  [ -n "${learner:-}" ] && kill -TERM "$learner" 2>/dev/null || true
+}
+trap stop TERM INT
+
+fast-discovery-server -i 0 -l "$learner_addr" -p "$port" > "$run/logs/discovery.log" 2>&1 &
+discovery=$!
+pids+=("$discovery")
+
+DDQ_LOG_FILE="$run/logs/learner.log" "$bin" learner --out "$run" --resume --json \
+  "${common[@]}" "dds.interfaces=$learner_addr" "${extra[@]}" > "$run/logs/learner.json" &
+learner=$!
+
+# One actor per task; SLURM_PROCID is the actor id, SLURM_NTASKS the number of actors. The
+# actor's DDS address is its node's, unless DDQ_ACTOR_ADDR says otherwise.
+srun "${where[@]}" --ntasks="$actors" --cpus-per-task=1 --kill-on-bad-exit=0 \
+  bash -c 'addr=${DDQ_ACTOR_ADDR:-$(hostname)};
+           DDQ_LOG_FILE="$0/logs/actor-$SLURM_PROCID.log" exec "$1" actor \
+             --id "$SLURM_PROCID" --actors "$SLURM_NTASKS" --endpoints "$0/endpoints.json" \
+             --json "${@:2}" "dds.interfaces=$addr" > "$0/logs/actor-$SLURM_PROCID.json"' \
+  "$run" "$bin" "${common[@]}" "${extra[@]}" &
+actors_step=$!
+
+set +e
+wait "$learner"
+rc=$?
+# A trapped signal interrupts wait: wait again for the learner's own exit.
+while kill -0 "$learner" 2>/dev/null; do wait "$learner"; rc=$?; done
+# The actors exit once they hear that the learner has finished; give them a moment.
+for _ in $(seq 1 60); do kill -0 "$actors_step" 2>/dev/null || break; sleep 1; done
+kill -TERM "$actors_step" 2>/dev/null
+wait "$actors_step"
+kill -TERM "${pids[@]}" 2>/dev/null
+wait "${pids[@]}" 2>/dev/null
+echo "ddq-train: learner exited with $rc; results in $run"
+exit "$rc"

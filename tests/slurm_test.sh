@@ -1,0 +1,126 @@
+#!/usr/bin/env bash
+# deploy/slurm/ddq-train.sbatch on a real single-node Slurm (issue 20 §3): munged, slurmctld and
+# slurmd from Debian's slurm-wlm, started here, inside a network namespace of this test's own
+# (loopback, plus a veth with a 198.51.100.0/24 address so that getaddrinfo's AI_ADDRCONFIG
+# finds an address), so nothing reaches the host's network. The job trains 200 episodes with
+# the learner and two actors as srun tasks, and the test checks the results.
+# Usage: slurm_test.sh SOURCE_DIR DDQ_BINARY. Exit 77 (skipped) where the daemons cannot run.
+set -euo pipefail
+src=$1
+bin=$2
+skip() { echo "SKIP: $*" >&2; exit 77; }
+[ "$(id -u)" -eq 0 ] || skip "needs root (network namespace, slurmd)"
+for c in munged slurmctld slurmd sbatch sinfo scontrol nsenter ip fast-discovery-server; do
+  command -v "$c" >/dev/null || skip "$c is not installed (scripts/setup installs slurm-wlm and munge)"
+done
+
+ns=ddq-slurm-$$
+dir=$(mktemp -d /tmp/ddq-slurm-test.XXXXXX)
+export SLURM_CONF=$dir/slurm.conf
+in_ns() { nsenter --net="/var/run/netns/$ns" "$@"; }
+cleanup() {
+  set +e
+  in_ns scancel --full --quiet -u root 2>/dev/null
+  for p in slurmd slurmctld munged; do
+    [ -f "$dir/$p.pid" ] && kill "$(cat "$dir/$p.pid")" 2>/dev/null
+  done
+  sleep 1
+  ip netns delete "$ns" 2>/dev/null
+  if [ "${keep:-0}" = 1 ]; then echo "kept $dir" >&2; else rm -rf "$dir"; fi
+}
+trap cleanup EXIT
+ip netns add "$ns" || skip "cannot create a network namespace"
+ip netns exec "$ns" ip link set lo up
+ip netns exec "$ns" ip link add ddqs0 type veth peer name ddqs1
+ip netns exec "$ns" ip addr add 198.51.100.31/24 dev ddqs0
+ip netns exec "$ns" ip link set ddqs0 up
+ip netns exec "$ns" ip link set ddqs1 up
+
+mkdir -p "$dir/state" "$dir/spool" "$dir/log"
+head -c 1024 /dev/urandom > "$dir/munge.key"
+chmod 400 "$dir/munge.key"
+in_ns munged --force --socket="$dir/munge.sock" --key-file="$dir/munge.key" \
+  --pid-file="$dir/munged.pid" --log-file="$dir/munged.log" --seed-file="$dir/munge.seed" ||
+  skip "munged does not start here: $(tail -n 3 "$dir/munged.log" 2>/dev/null)"
+
+node=$(hostname -s)
+cpus=$(( $(nproc) < 4 ? 4 : $(nproc) ))
+cat > "$SLURM_CONF" <<CONF
+ClusterName=ddqtest
+SlurmctldHost=$node(127.0.0.1)
+SlurmctldPort=16817
+SlurmdPort=16818
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+AuthInfo=socket=$dir/munge.sock
+CredType=cred/munge
+StateSaveLocation=$dir/state
+SlurmdSpoolDir=$dir/spool
+SlurmctldPidFile=$dir/slurmctld.pid
+SlurmdPidFile=$dir/slurmd.pid
+SlurmctldLogFile=$dir/log/slurmctld.log
+SlurmdLogFile=$dir/log/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+MpiDefault=none
+SchedulerType=sched/builtin
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+ReturnToService=2
+SlurmdParameters=config_overrides
+NodeName=$node NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=1000 State=UNKNOWN
+PartitionName=ddq Nodes=$node Default=YES MaxTime=INFINITE State=UP OverSubscribe=FORCE:4
+CONF
+in_ns slurmctld -f "$SLURM_CONF" || skip "slurmctld does not start here: $(tail -n 5 "$dir/log/slurmctld.log")"
+in_ns slurmd -f "$SLURM_CONF" || skip "slurmd does not start here: $(tail -n 5 "$dir/log/slurmd.log")"
+state=""
+for _ in $(seq 1 60); do
+  state=$(in_ns sinfo -h -o %T 2>/dev/null || true)
+  [ "$state" = idle ] && break
+  sleep 0.5
+done
+[ "$state" = idle ] || skip "the Slurm node did not come up (state '$state'): $(tail -n 5 "$dir/log/slurmd.log")"
+
+run=$dir/run
+export DDQ_BIN=$bin DDQ_RUN_DIR=$run DDQ_LEARNER_ADDR=127.0.0.1 DDQ_ACTOR_ADDR=127.0.0.1
+export DDQ_DOMAIN=142 DDQ_EPISODES=200
+export DDQ_SETS="run.arenas=4 learner.learning_starts=500 learner.planning_steps=1 train.eval_interval=100 train.eval_episodes=5"
+# Three tasks on one node: the learner's, and two actors. The node is configured with at least 4
+# CPUs (config_overrides), however many cores the machine has.
+set +e
+in_ns timeout 300 sbatch --wait --nodes=1 --ntasks=3 --ntasks-per-node=3 --output="$dir/job.out" \
+  "$src/deploy/slurm/ddq-train.sbatch" > "$dir/sbatch.out" 2>&1
+rc=$?
+set -e
+fail() {
+  echo "FAIL: $*" >&2
+  for f in "$dir/sbatch.out" "$dir/job.out" "$run/logs/learner.log" "$dir/log/slurmd.log"; do
+    echo "--- $f" >&2; tail -n 30 "$f" >&2 2>/dev/null
+  done
+  exit 1
+}
+[ "$rc" -eq 0 ] || fail "sbatch --wait exited with $rc"
+python3 - "$run" <<'PY' || fail "the job's results are not what they should be"
+import json, sys, os
+run = sys.argv[1]
+learner = json.load(open(f"{run}/logs/learner.json"))
+assert learner["state"] == "finished", learner["state"]
+assert learner["episodes"] == 200, learner["episodes"]
+assert learner["actors_seen"] == 2, learner["actors_seen"]
+assert learner["q_updates"] > 0
+for i in (0, 1):
+    a = json.load(open(f"{run}/logs/actor-{i}.json"))
+    assert a["actor"] == i, a
+    assert a["learner_finished"], a
+    assert a["episodes"] > 0, a
+    assert os.path.getsize(f"{run}/logs/actor-{i}.log") > 0
+for f in ("final.ddq", "best.ddq", "progress.csv", "curve.png", "logs/learner.log"):
+    assert os.path.exists(f"{run}/{f}"), f
+print(f"slurm job: {learner['episodes']} episodes, {learner['actors_seen']} actors, "
+      f"{learner['q_updates']} Q updates")
+PY
+grep -q "ddq-train: learner exited with 0" "$dir/job.out" || fail "the batch script did not end cleanly"
+echo "PASS: deploy/slurm/ddq-train.sbatch on single-node Slurm"
