@@ -235,15 +235,18 @@ void RegisterActor(CLI::App& app) {
                         std::to_string(*num));
     const DdqConfig cfg = Load(*opts);
     const ServiceDef& sv = cfg.service;
-    if (sv.actor_metrics_port > 0 && sv.actor_metrics_port + *id > 65535)
+    const int metrics_port =
+        sv.actor_metrics_port > 0 ? sv.actor_metrics_port + *id * sv.actor_metrics_port_stride : 0;
+    if (metrics_port > 65535)
       throw ConfigError("service.actor_metrics_port " + std::to_string(sv.actor_metrics_port) +
-                        " + --id " + std::to_string(*id) + " is past port 65535");
+                        " + --id " + std::to_string(*id) + " x service.actor_metrics_port_stride " +
+                        std::to_string(sv.actor_metrics_port_stride) + " is past port 65535");
     const auto* stop = InstallStopSignals();
     DdsActor actor(cfg, *id, *num);
     std::unique_ptr<metrics::ListedServer> page;
     if (!sv.metrics_host.empty())
       page = std::make_unique<metrics::ListedServer>(
-          sv.metrics_host, sv.actor_metrics_port > 0 ? sv.actor_metrics_port + *id : 0, *endpoints,
+          sv.metrics_host, metrics_port, *endpoints,
           "actor-" + std::to_string(*id), "actor");
     auto last_log = Clock::now(), last_page = Clock::now();
     uint64_t steps_at_page = 0;

@@ -100,3 +100,7 @@ add_test(NAME deploy_slurm_job
          COMMAND ${PROJECT_SOURCE_DIR}/tests/slurm_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:ddq>)
 set_tests_properties(deploy_slurm_job PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
                      ENVIRONMENT "${DDQ_TEST_ENV}")
+
+# deploy/k8s validated against the Kubernetes schemas (npm kubernetes-models).
+add_test(NAME deploy_k8s_manifests
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/k8s_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:ddq>)

@@ -103,6 +103,7 @@ struct ServiceDef {
   std::string metrics_host = "127.0.0.1";
   int metrics_port = 0;
   int actor_metrics_port = 0;
+  int actor_metrics_port_stride = 1;
 };
 
 // The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
@@ -160,7 +161,11 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
           "this host (\"\" = no metrics); each lists its address in the run's endpoints.json");
   v.Field("metrics_port", d.metrics_port, 0, 65535, "the learner's metrics port (0 = any free)");
   v.Field("actor_metrics_port", d.actor_metrics_port, 0, 65535,
-          "actor i serves metrics on this port + i (0 = any free port)");
+          "actor i serves metrics on this port + i * actor_metrics_port_stride (0 = any free "
+          "port)");
+  v.Field("actor_metrics_port_stride", d.actor_metrics_port_stride, 0, 1000,
+          "ports between actor i's and actor i+1's (1 on a host with many actors; 0 where each "
+          "actor has an address of its own, e.g. a Kubernetes pod)");
 }
 void ValidateServiceDef(const ServiceDef& def);
 // service.learner_id as a number (0 when it is "").

@@ -1,0 +1,14 @@
+#!/bin/sh
+# deploy/k8s against the Kubernetes schemas (tests/k8s/validate.js, with the kubernetes-models
+# package that scripts/setup installs into tests/k8s/node_modules), and its ConfigMap's config
+# through ddq itself. Usage: k8s_test.sh SOURCE_DIR DDQ_BINARY
+set -eu
+src=$1 ddq=$2
+[ -d "$src/tests/k8s/node_modules/kubernetes-models" ] ||
+  { echo "tests/k8s/node_modules is missing: run scripts/setup"; exit 1; }
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+node "$src/tests/k8s/validate.js" "$src/deploy/k8s" "$tmp/train.yaml"
+"$ddq" config --config "$tmp/train.yaml" > "$tmp/resolved.yaml"
+grep -q 'discovery_server: "ddq-discovery:11811"' "$tmp/resolved.yaml"
+echo "deploy/k8s: the ConfigMap's config loads in ddq"
