@@ -245,9 +245,8 @@ void RegisterActor(CLI::App& app) {
     DdsActor actor(cfg, *id, *num);
     std::unique_ptr<metrics::ListedServer> page;
     if (!sv.metrics_host.empty())
-      page = std::make_unique<metrics::ListedServer>(
-          sv.metrics_host, metrics_port, *endpoints,
-          "actor-" + std::to_string(*id), "actor");
+      page = std::make_unique<metrics::ListedServer>(sv.metrics_host, metrics_port, *endpoints,
+                                                     "actor-" + std::to_string(*id), "actor");
     auto last_log = Clock::now(), last_page = Clock::now();
     uint64_t steps_at_page = 0;
     actor.Run(stop, *steps, [&](const ActorCounters& k) {
