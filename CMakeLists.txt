@@ -11,15 +11,17 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-# -march=native is right for a binary built where it runs (the default here);
-# turn it off for a binary that must run on other CPUs.
-option(DDQ_NATIVE "Tune for the build machine's CPU (-march=native)" ON)
+# Off by default, so that an installed binary runs on any x86-64 node; scripts/build turns it
+# on, for a binary built where it runs.
+option(DDQ_NATIVE "Tune for the build machine's CPU (-march=native)" OFF)
+option(BUILD_TESTING "Build the tests (GoogleTest) and register them with CTest" ON)
 option(DDQ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(DDQ_WERROR "Treat warnings as errors" ON)
 option(DDQ_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; ASan + UBSan everywhere)" OFF)
 option(DDQ_TSAN "Build with ThreadSanitizer" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+include(GNUInstallDirs)
 
 add_library(ddq_flags INTERFACE)
 target_compile_options(ddq_flags INTERFACE -Wall -Wextra)
@@ -29,9 +31,14 @@ endif()
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   target_compile_options(ddq_flags INTERFACE -O3)
 endif()
+# The target CPU is part of the libraries' ABI: Eigen's alignment and vector layout differ with
+# -march, and nn::Mlp (in the policy API) holds Eigen matrices. So it is a usage requirement of
+# ddq_nn, exported with the package: a consumer compiles with the same -march.
+add_library(ddq_arch INTERFACE)
 if(DDQ_NATIVE)
-  target_compile_options(ddq_flags INTERFACE -march=native)
+  target_compile_options(ddq_arch INTERFACE -march=native)
 endif()
+target_link_libraries(ddq_flags INTERFACE ddq_arch)  # every target of this tree, too
 if(DDQ_SANITIZE)
   target_compile_options(ddq_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined
@@ -73,7 +80,9 @@ find_package(nlohmann_json REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
-find_package(GTest REQUIRED)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+endif()
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -85,11 +94,17 @@ find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 # Sanitizer runtime options for every test (ctest alone, or scripts/test).
 set(DDQ_TEST_ENV "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/scripts/lsan.supp")
-enable_testing()
-include(GoogleTest)
+if(BUILD_TESTING)
+  enable_testing()
+  include(GoogleTest)
+endif()
 
-# ddq_add_test(name SOURCES ... LIBS ...): one gtest binary registered with ctest.
+# ddq_add_test(name SOURCES ... LIBS ...): one gtest binary registered with ctest (nothing when
+# BUILD_TESTING is off).
 function(ddq_add_test name)
+  if(NOT BUILD_TESTING)
+    return()
+  endif()
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   if(DDQ_SANITIZE)
@@ -113,7 +128,40 @@ add_subdirectory(actors)
 add_subdirectory(model_server)
 add_subdirectory(bridge)
 add_subdirectory(deploy)
-add_subdirectory(tests)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
 if(DDQ_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# `cmake --install`: the ddq program, and a CMake package (find_package(ddq)) with the libraries
+# another project needs to load a snapshot and act: ddq::policy, ddq::observation, ddq::io and
+# what they link (docs/PACKAGE.md).
+include(CMakePackageConfigHelpers)
+set(DDQ_PACKAGE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ddq)
+set(DDQ_EXPORTED ddq_policy ddq_observation ddq_io ddq_nn ddq_base ddq_config ddq_proto ddq_flags
+                 ddq_arch)
+foreach(t ${DDQ_EXPORTED})
+  string(REPLACE "ddq_" "" short ${t})
+  set_target_properties(${t} PROPERTIES EXPORT_NAME ${short})
+endforeach()
+install(TARGETS ddq RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS ${DDQ_EXPORTED} EXPORT ddqTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ddq)
+foreach(dir config base observation nn io policy)
+  install(DIRECTORY core/${dir} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ddq/core
+          FILES_MATCHING PATTERN "*.h")
+endforeach()
+install(FILES ${CMAKE_BINARY_DIR}/idl/proto/snapshot.pb.h ${CMAKE_BINARY_DIR}/idl/proto/checkpoint.pb.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ddq)
+install(EXPORT ddqTargets NAMESPACE ddq:: DESTINATION ${DDQ_PACKAGE_DIR})
+configure_package_config_file(deploy/package/ddqConfig.cmake.in
+                              ${CMAKE_BINARY_DIR}/package/ddqConfig.cmake
+                              INSTALL_DESTINATION ${DDQ_PACKAGE_DIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/package/ddqConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/package/ddqConfig.cmake
+              ${CMAKE_BINARY_DIR}/package/ddqConfigVersion.cmake
+        DESTINATION ${DDQ_PACKAGE_DIR})

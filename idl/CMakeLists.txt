@@ -27,7 +27,8 @@ set_target_properties(ddq_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # --- Snapshot / checkpoint files (protoc) ---
 add_library(ddq_proto STATIC snapshot.proto checkpoint.proto)
 protobuf_generate(TARGET ddq_proto LANGUAGE cpp PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/proto)
-target_include_directories(ddq_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/proto)
+target_include_directories(ddq_proto PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/proto>
+                                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/ddq>)
 target_link_libraries(ddq_proto PUBLIC protobuf::libprotobuf)
 target_compile_options(ddq_proto PRIVATE -w)
 

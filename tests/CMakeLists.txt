@@ -35,6 +35,14 @@ add_test(NAME Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner
 set_tests_properties(Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner PROPERTIES
                      ENVIRONMENT "${DDQ_TEST_ENV}")
 
+# cmake --install, then a consumer project built with find_package(ddq) against the install.
+add_test(NAME Package.AConsumerBuiltAgainstTheInstallLoadsASnapshotAndActs
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/package_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}
+                 $<TARGET_FILE:policy_probe>
+                 ${PROJECT_SOURCE_DIR}/docs/results/study60k_box/ddq_lr0.001_g0.85/final.ddq)
+set_tests_properties(Package.AConsumerBuiltAgainstTheInstallLoadsASnapshotAndActs PROPERTIES
+                     ENVIRONMENT "${DDQ_TEST_ENV}" TIMEOUT 600)
+
 # Configure-time: the observation and policy targets' link closures hold no Box2D and no
 # learner target (a new link that breaks the rule fails the configure step).
 function(ddq_link_closure target out)

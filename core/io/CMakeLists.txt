@@ -2,6 +2,7 @@
 # networks <-> snapshot tensors.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 add_library(ddq_io STATIC files.cc sha256.cc snapshot_io.cc nn_snapshot.cc)
-target_include_directories(ddq_io PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(ddq_io PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/ddq>)
 target_link_libraries(ddq_io PUBLIC ddq_nn ddq_proto PRIVATE OpenSSL::Crypto ddq_flags)
 ddq_add_test(io_tests SOURCES sha256_test.cc snapshot_io_test.cc LIBS ddq_io)
