@@ -1,5 +1,7 @@
 #include "deploy/cli.h"
 
+#include <fmt/format.h>
+
 #include <iostream>
 
 #include "core/sim/layout_file.h"
@@ -52,12 +54,31 @@ nlohmann::json EvaluateOnLayouts(const ArenaDef& def, Controller& controller,
   return j;
 }
 
+namespace {
+// "key: value" lines for a person: nested objects as "outer.inner", strings bare, numbers with
+// at most 6 significant digits (the JSON keeps them all).
+void PrintFlat(const nlohmann::json& j, const std::string& prefix) {
+  for (const auto& [k, v] : j.items()) {
+    const std::string key = prefix.empty() ? k : prefix + "." + k;
+    if (v.is_object() && !v.empty()) {
+      PrintFlat(v, key);
+    } else if (v.is_string()) {
+      std::cout << key << ": " << v.get<std::string>() << "\n";
+    } else if (v.is_number_float()) {
+      std::cout << key << ": " << fmt::format("{:.6g}", v.get<double>()) << "\n";
+    } else {
+      std::cout << key << ": " << v.dump() << "\n";
+    }
+  }
+}
+}  // namespace
+
 void PrintMetrics(const nlohmann::json& j, bool json) {
   if (json) {
     std::cout << j.dump() << std::endl;
     return;
   }
-  for (const auto& [k, v] : j.items()) std::cout << k << ": " << v.dump() << "\n";
+  PrintFlat(j, "");
   std::cout.flush();
 }
 

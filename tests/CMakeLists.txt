@@ -112,3 +112,9 @@ set_tests_properties(deploy_slurm_job PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
 # deploy/k8s validated against the Kubernetes schemas (npm kubernetes-models).
 add_test(NAME deploy_k8s_manifests
          COMMAND ${PROJECT_SOURCE_DIR}/tests/k8s_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:ddq>)
+
+# The README's sh examples parse, and every ddq command in them names real options.
+add_test(NAME Readme.ShExamplesParseAndNameRealOptions
+         COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/readme_test.py ${PROJECT_SOURCE_DIR}/README.md
+                 $<TARGET_FILE:ddq>)
+set_tests_properties(Readme.ShExamplesParseAndNameRealOptions PROPERTIES ENVIRONMENT "${DDQ_TEST_ENV}")
