@@ -51,9 +51,8 @@ std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t 
   std::string line = fmt::format(
       "episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  {:.0f} updates/s  {:.0f} inserts/s  "
       "spi {:.2f}  lag {:.0f}  actors {}  ETA {:.0f}s",
-      s.episodes(), s.episode_budget(), s.mean_reward(), s.achievement_rate(),
-      updates, inserts, s.samples_per_insert(), s.policy_lag_mean(),
-      s.actors_seen(), eta);
+      s.episodes(), s.episode_budget(), s.mean_reward(), s.achievement_rate(), updates, inserts,
+      s.samples_per_insert(), s.policy_lag_mean(), s.actors_seen(), eta);
   if (s.eval_episode() > 0)
     line +=
         fmt::format("  eval@{} {:.2f}", s.eval_episode(), StatusEvalMetric(s, "achievement_rate"));
