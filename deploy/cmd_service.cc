@@ -28,31 +28,16 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// A run's summary: the final status, with the rates over the whole run (the last status's are
-// over its last fraction of a second, while it stopped).
-nlohmann::json SummaryJson(const wire::LearnerStatus& s) {
-  nlohmann::json j = LearnerStatusJson(s);
-  if (s.wall_seconds() > 0) {
-    j["inserts_per_second"] = double(s.transitions_inserted()) / s.wall_seconds();
-    j["updates_per_second"] = double(s.q_updates()) / s.wall_seconds();
-  }
-  return j;
-}
-
 std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t episodes_at_start) {
   const double done = double(s.episodes() - std::min(s.episodes(), episodes_at_start));
   const double left = double(s.episode_budget() - std::min(s.episode_budget(), s.episodes()));
   const double eta = done > 0 ? elapsed / done * left : 0.0;
-  // Once it has ended, the whole run's rates (the last status's cover its stop).
-  const bool ended = s.state() == wire::LEARNER_FINISHED || s.state() == wire::LEARNER_STOPPING;
-  const double wall = std::max(1e-9, s.wall_seconds());
-  const double updates = ended ? double(s.q_updates()) / wall : s.updates_per_second();
-  const double inserts = ended ? double(s.transitions_inserted()) / wall : s.inserts_per_second();
   std::string line = fmt::format(
       "episode {}/{}  reward(ma) {:.1f}  achieved(ma) {:.2f}  {:.0f} updates/s  {:.0f} inserts/s  "
       "spi {:.2f}  lag {:.0f}  actors {}  ETA {:.0f}s",
-      s.episodes(), s.episode_budget(), s.mean_reward(), s.achievement_rate(), updates, inserts,
-      s.samples_per_insert(), s.policy_lag_mean(), s.actors_seen(), eta);
+      s.episodes(), s.episode_budget(), s.mean_reward(), s.achievement_rate(),
+      s.updates_per_second(), s.inserts_per_second(), s.samples_per_insert(), s.policy_lag_mean(),
+      s.actors_seen(), eta);
   if (s.eval_episode() > 0)
     line +=
         fmt::format("  eval@{} {:.2f}", s.eval_episode(), StatusEvalMetric(s, "achievement_rate"));
@@ -193,7 +178,7 @@ void RegisterLearner(CLI::App& app) {
                  Name(cfg.dds.profile), cfg.train.episodes, Name(cfg.learner.algorithm));
     learner.Run(stop);
     learner.WriteResults();
-    nlohmann::json j = SummaryJson(learner.last_status());
+    nlohmann::json j = LearnerStatusJson(learner.last_status());
     j["finished"] = learner.finished();
     j["out"] = *out;
     PrintMetrics(j, opts->json);
@@ -489,7 +474,7 @@ void RegisterTrain(CLI::App& app) {
       if (failure.empty() && c.name == "learner" && !learner_done && !stop->load() &&
           !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))
         failure = "learner (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
-    nlohmann::json j = have_status ? SummaryJson(last) : nlohmann::json::object();
+    nlohmann::json j = have_status ? LearnerStatusJson(last) : nlohmann::json::object();
     j["out"] = *out;
     j["actors"] = n;
     j["wall_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -266,8 +266,12 @@ struct ServiceLearner::Impl {
     s.q_updates(agent.q().updates());
     s.planning_updates(agent.planning_updates());
     s.model_updates(agent.model() ? agent.model()->updates() : 0);
-    s.inserts_per_second(double(flow.inserted() - last_status_inserted) / dt);
-    s.updates_per_second(double(agent.q().updates() - last_status_updates) / dt);
+    // Rates since the last status; once the run has ended, over the whole run (the statuses
+    // that say it ended come 60 ms apart, with no work between them).
+    const bool ended = state == wire::LEARNER_FINISHED || state == wire::LEARNER_STOPPING;
+    const double span = ended ? std::max(1e-9, WallSeconds()) : dt;
+    s.inserts_per_second(double(flow.inserted() - (ended ? 0 : last_status_inserted)) / span);
+    s.updates_per_second(double(agent.q().updates() - (ended ? 0 : last_status_updates)) / span);
     s.samples_per_insert(flow.achieved_samples_per_insert());
     s.policy_lag_mean(lag_count ? lag_sum / double(lag_count) : 0.0);
     s.policy_lag_max(lag_max);
