@@ -51,6 +51,7 @@ struct RunModelServer {
   static constexpr const char* kName = "model server";
   static constexpr int kMaxRestarts = 20;
   std::string url, token_file;
+  std::string host_port;  // of url, once it is up
   std::vector<std::string> args;
   std::string log;
   int restarts = 0;
@@ -95,7 +96,8 @@ struct RunModelServer {
       return false;
     }
     // Restarts keep the port, so the learner's URL stays good.
-    args[5] = url.substr(url.find("://") + 3);
+    host_port = url.substr(url.find("://") + 3);
+    args[5] = host_port;
     return true;
   }
 
@@ -329,8 +331,7 @@ void RegisterTrain(CLI::App& app) {
     if (!*no_server && server.Start(launcher, *out, *server_listen)) {
       learner_args.insert(learner_args.end(), {"--model-server", server.url,
                                                "--model-server-token-file", server.token_file});
-      metrics::RegisterEndpoint(endpoints, "model-server", "model_server",
-                                server.url.substr(server.url.find("://") + 3));
+      metrics::RegisterEndpoint(endpoints, "model-server", "model_server", server.host_port);
     }
     const std::string run_file = *out + "/run.json";
     fs::remove(run_file);
