@@ -45,7 +45,11 @@ void RegisterStudy(CLI::App& app) {
     j["wall_seconds"] = secs;
     j["stopped"] = stop->load();
     for (const auto& r : results) {
-      nlohmann::json run = ToJson(r.final_eval);
+      nlohmann::json run = ToJson(r.final_eval);  // the test layouts
+      if (r.has_best) {
+        run["best"] = ToJson(r.best_eval);
+        run["best"]["episode"] = r.best_episode;
+      }
       run["wall_seconds"] = r.wall_seconds;
       run["episodes_trained"] = r.history.size();
       run["completed"] = r.completed;
@@ -74,7 +78,13 @@ void RegisterTrainSync(CLI::App& app) {
     const auto* stop = InstallStopSignals();
     StudyResult r = TrainOne(cfg, run, so, stop);
     WriteStudyReport({r}, *out, cfg);
-    nlohmann::json j = ToJson(r.final_eval);
+    nlohmann::json j = ToJson(r.final_eval);  // the test layouts
+    j["split"] = "test";
+    if (r.has_best) {
+      j["best"] = ToJson(r.best_eval);
+      j["best"]["episode"] = r.best_episode;
+      j["best_snapshot"] = *out + "/train/best.ddq";
+    }
     j["episodes_trained"] = r.history.size();
     j["completed"] = r.completed;
     j["wall_seconds"] = r.wall_seconds;
@@ -85,8 +95,8 @@ void RegisterTrainSync(CLI::App& app) {
 }
 
 void RegisterEval(CLI::App& app) {
-  auto* cmd =
-      app.add_subcommand("eval", "evaluate a snapshot's greedy policy on the evaluation seeds");
+  auto* cmd = app.add_subcommand(
+      "eval", "evaluate a snapshot's greedy policy on the held-out test layouts");
   auto snapshot = std::make_shared<std::string>();
   auto episodes = std::make_shared<int>(100);
   auto json = std::make_shared<bool>(false);
@@ -103,6 +113,11 @@ void RegisterEval(CLI::App& app) {
                   "a layout file (configs/layouts/): --episodes per layout, metrics per layout "
                   "and overall, instead of the evaluation layouts");
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
+  auto split = std::make_shared<std::string>("test");
+  cmd->add_option("--split", *split,
+                  "which held-out layouts: test (reported figures; nothing is tuned on them) or "
+                  "validation (the ones training evaluates on, which pick best.ddq)")
+      ->check(CLI::IsMember({"test", "validation"}));
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->add_option("--episodes-csv", *csv,
                   "also write one row per evaluation episode (index, seed, achieved, reward, "
@@ -111,7 +126,7 @@ void RegisterEval(CLI::App& app) {
       "--contacts-csv", *contacts_csv,
       "also write one row per robot-robot contact (episode, seed, step, the pair, their "
       "distances to their targets and speeds) to this CSV file");
-  cmd->callback([snapshot, episodes, json, csv, contacts_csv, token_file, layout] {
+  cmd->callback([snapshot, episodes, json, csv, contacts_csv, token_file, layout, split] {
     const LoadedPolicy p = LoadPolicyArg(*snapshot, *token_file);
     GreedyController greedy(p.q);
     if (!layout->empty()) {
@@ -126,13 +141,15 @@ void RegisterEval(CLI::App& app) {
       return;
     }
     AgentContactLog contacts;
+    const EvalSplit which = ParseEvalSplit(*split);
     const std::vector<EpisodeStats> eps =
         EvaluationEpisodes(p.config.arena, greedy, *episodes,
-                           contacts_csv->empty() ? StepObserver{} : contacts.Observer());
+                           contacts_csv->empty() ? StepObserver{} : contacts.Observer(), which);
     if (!csv->empty()) WriteEpisodesCsv(*csv, eps);
     if (!contacts_csv->empty()) contacts.WriteCsv(*contacts_csv);
     const EvalMetrics m = Summarise(eps);
     nlohmann::json j = ToJson(m);
+    j["split"] = EvalSplitName(which);
     j["snapshot"] = *snapshot;
     j["algorithm"] = p.snapshot.algorithm();
     j["policy_version"] = p.snapshot.version();

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "core/io/snapshot_io.h"
+#include "core/policy/policy.h"
 #include "core/report/curves.h"
 #include "core/report/plot.h"
 #include "core/report/render.h"
@@ -119,6 +120,8 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   r.config = StudyRunConfig(base, run);
   const std::string dir = opt.out_dir + "/" + run.name;
   SyncTrainer trainer(r.config, dir + "/checkpoints");
+  trainer.set_best_snapshot_path(dir + "/best.ddq");
+  if (!opt.resume) fs::remove(dir + "/best.ddq");  // a fresh run's best is its own
   if (opt.resume)
     trainer.Resume([&](const std::string& m) { spdlog::info("{}: {}", run.name, m); });
   // Written once the run is known to be this config's (a refused resume leaves the old file).
@@ -133,13 +136,19 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   });
   r.history = trainer.history();
   r.evals = trainer.evals();
-  r.completed = trainer.episodes() >= uint64_t(r.config.train.episodes);
-  // The final eval is the one taken at the end of the budget; a stopped run is evaluated now.
-  if (r.completed && !r.evals.empty() && r.evals.back().episode == trainer.episodes()) {
-    r.final_eval = r.evals.back().metrics;
-  } else {
-    r.final_eval = trainer.Evaluate(r.config.train.eval_episodes);
+  r.completed = trainer.episodes() >= uint64_t(r.config.train.episodes) || trainer.stopped_early();
+  // Reported figures come from the test layouts, which nothing in training or tuning sees.
+  const int n = r.config.train.eval_episodes;
+  r.final_eval = trainer.Evaluate(n, EvalSplit::kTest);
+  if (fs::exists(dir + "/best.ddq")) {
+    const LoadedPolicy best = LoadPolicy(dir + "/best.ddq");
+    r.best_eval = EvaluateGreedy(r.config.arena, best.q, n, EvalSplit::kTest);
+    r.best_episode = best.snapshot.episodes();
+    r.has_best = true;
   }
+  spdlog::info("{}: test layouts ({}): final {:.0f}% achievement, best (episode {}) {:.0f}%",
+               run.name, n, 100 * r.final_eval.achievement_rate, r.best_episode,
+               100 * r.best_eval.achievement_rate);
   r.wall_seconds = trainer.wall_seconds();
   WriteSnapshot(dir + "/final.ddq", trainer.MakeSnapshot());
   RenderPolicyTrajectory(r.config, trainer.agent().q().q(), run.label,
@@ -231,8 +240,9 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
                          "Collisions between agents and transport objects", "Mean total reward"};
   {
     std::ofstream t(out + "/table1.md");
-    t << "# Table 1: DDQ (lr " << Short(lr) << ") at three discount rates, greedy policy over "
-      << "the evaluation episodes (the paper's runs used lr 0.01)\n\n| Evaluation | γ 0.85 | γ 0.9 "
+    t << "# Table 1: DDQ (lr " << Short(lr) << ") at three discount rates, the final greedy "
+      << "policy on the test layouts (the paper's runs used lr 0.01)\n\n| Evaluation | γ 0.85 | γ "
+         "0.9 "
          "| γ 0.95 | paper 0.85 | paper 0.9 | "
          "paper 0.95 |\n"
       << "|---|---|---|---|---|---|---|\n";
@@ -247,7 +257,8 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   }
   {
     std::ofstream t(out + "/table2.md");
-    t << "# Table 2: DDQ at four learning rates and DQN (lr " << Short(lr) << "), γ 0.9\n\n"
+    t << "# Table 2: DDQ at four learning rates and DQN (lr " << Short(lr)
+      << "), γ 0.9, the final greedy policy on the test layouts\n\n"
       << "| Evaluation | DDQ (0.001) | DDQ (0.01) | DDQ (0.04) | DDQ (0.08) | DQN "
          "|\n|---|---|---|---|---|---|\n";
     const std::string names[5] = {"ddq_lr0.001_g0.9", "ddq_lr0.01_g0.9", "ddq_lr0.04_g0.9",
@@ -307,7 +318,7 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
     s << "DQN's best moving-average reward: **" << Fixed(dqn_best, 1)
       << "**, first reached at episode " << dqn_reach << ".\n\n";
   s << "| run | episodes | first reaches DQN's best at | ratio to DQN | best moving average | "
-       "final achievement | wall time (s) |\n|---|---|---|---|---|---|---|\n";
+       "final achievement (test) | wall time (s) |\n|---|---|---|---|---|---|---|\n";
   for (const auto& r : results) {
     double best = -1e300;
     const auto ma = MovingAverage(r.history, window);
@@ -319,10 +330,31 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
       << (best > -1e300 ? Fixed(best, 1) : "–") << " | " << Percent(r.final_eval.achievement_rate)
       << " | " << Fixed(r.wall_seconds, 0) << " |\n";
   }
+  // The held-out figures: best.ddq is chosen on the validation layouts, and both it and the
+  // final policy are then measured on the test layouts, which nothing was chosen or tuned on.
+  s << "\nThe final policy and best.ddq (the best of the evaluations on the validation layouts, "
+       "taken while training) on the "
+    << base.train.eval_episodes
+    << " test layouts (achievement, agent-agent / agent-box contacts, mean reward):\n\n"
+    << "| run | final (test) | best.ddq from episode | best.ddq (validation) | best.ddq (test) "
+       "|\n|---|---|---|---|---|\n";
+  auto brief = [](const EvalMetrics& m) {
+    return Percent(m.achievement_rate) + ", " + Fixed(m.agent_collisions, 2) + " / " +
+           Fixed(m.object_collisions, 2) + ", " + Fixed(m.mean_reward, 1);
+  };
+  for (const auto& r : results) {
+    s << "| " << r.run.name << " | " << brief(r.final_eval) << " | ";
+    const int b = BestEvalIndex(r.evals);
+    if (r.has_best && b >= 0)
+      s << r.best_episode << " | " << brief(r.evals[size_t(b)].metrics) << " | "
+        << brief(r.best_eval) << " |\n";
+    else
+      s << "– | – | – |\n";
+  }
   // One evaluation is 100 episodes, about +-3 points of achievement; the second half's evaluations
   // together say more about where a run settled.
   s << "\nGreedy evaluations in the second half of the budget, averaged (each is "
-    << base.train.eval_episodes << " episodes on the fixed evaluation layouts):\n\n"
+    << base.train.eval_episodes << " episodes on the validation layouts):\n\n"
     << "| run | evaluations from episode | evaluations | achievement | agent-agent | agent-box | "
        "mean reward |\n|---|---|---|---|---|---|---|\n";
   for (const auto& r : results) {

@@ -30,8 +30,14 @@ struct StudyResult {
   StudyRun run;
   DdqConfig config;
   std::vector<EpisodeRecord> history;
-  std::vector<EvalPoint> evals;
+  std::vector<EvalPoint> evals;  // on the validation layouts, while training
+  // The final policy and best.ddq (the best validation evaluation, taken at best_episode) on
+  // the test layouts, train.eval_episodes of them: the figures the report gives. has_best is
+  // false when the run has no best.ddq (it stopped before its first evaluation).
   EvalMetrics final_eval;
+  EvalMetrics best_eval;
+  bool has_best = false;
+  uint64_t best_episode = 0;
   double wall_seconds = 0;
   bool completed = false;  // false when stopped early
 };
@@ -46,8 +52,10 @@ struct StudyOptions {
 // base with run.sets applied and validated: the config run `run` trains with.
 DdqConfig StudyRunConfig(const DdqConfig& base, const StudyRun& run);
 
-// Trains one run (base + run.sets) into out_dir/run.name: config.yaml, checkpoints/, final.ddq
-// and out_dir/trajectory_<name>.png. Resumes from its checkpoints when options.resume is set.
+// Trains one run (base + run.sets) into out_dir/run.name: config.yaml, checkpoints/, final.ddq,
+// best.ddq (the best validation evaluation's policy) and out_dir/trajectory_<name>.png, then
+// evaluates final.ddq and best.ddq on the test layouts. Resumes from its checkpoints when
+// options.resume is set.
 StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOptions& options,
                      const std::atomic<bool>* stop);
 

@@ -45,8 +45,8 @@ ExperienceSink::Result SyncTrainer::LearnerSink::Send(const ExperienceBatch& b) 
 
 void SyncTrainer::Step() { actor_.Step(); }
 
-EvalMetrics SyncTrainer::Evaluate(int episodes) const {
-  return EvaluateGreedy(cfg_.arena, agent_.q().q(), episodes);
+EvalMetrics SyncTrainer::Evaluate(int episodes, EvalSplit split) const {
+  return EvaluateGreedy(cfg_.arena, agent_.q().q(), episodes, split);
 }
 
 pb::Snapshot SyncTrainer::MakeSnapshot() const {
@@ -108,8 +108,14 @@ void SyncTrainer::AtEpisodeBoundary() {
     return interval > 0 &&
            (episodes_ / uint64_t(interval)) != ((episodes_ - m) / uint64_t(interval));
   };
-  if (crossed(t.eval_interval) || last)
+  if (crossed(t.eval_interval) || last) {
     evals_.push_back({episodes_, Evaluate(t.eval_episodes), wall_seconds_});
+    if (!best_path_.empty() && BestEvalIndex(evals_) == int(evals_.size()) - 1) {
+      const auto parent = std::filesystem::path(best_path_).parent_path();
+      if (!parent.empty()) std::filesystem::create_directories(parent);
+      WriteSnapshot(best_path_, MakeSnapshot());
+    }
+  }
   if (crossed(t.checkpoint_interval)) SaveCheckpoint();
 }
 
@@ -120,7 +126,7 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
   const double wall_at_start = wall_seconds_;
   auto last_report = segment_start;
   const uint64_t steps_at_start = env_steps_, episodes_at_start = episodes_;
-  while (episodes_ < uint64_t(t.episodes)) {
+  while (episodes_ < uint64_t(t.episodes) && !stopped_early()) {
     // A stop request is honoured at the next episode boundary (at most one episode away), so
     // the final checkpoint can be resumed bit for bit.
     if (stop && stop->load() && vec().arena(0).step() == 0) break;
@@ -133,7 +139,7 @@ void SyncTrainer::Run(const std::atomic<bool>* stop,
     const auto now = Clock::now();
     if (progress &&
         (std::chrono::duration<double>(now - last_report).count() >= t.progress_seconds ||
-         episodes_ >= uint64_t(t.episodes))) {
+         episodes_ >= uint64_t(t.episodes) || stopped_early())) {
       last_report = now;
       Progress p;
       p.episode = episodes_;

@@ -50,10 +50,17 @@ class SyncTrainer {
   // Loads the newest good checkpoint of checkpoint_dir (falling back past bad ones, which
   // `log` hears about). Returns false when there is none. Throws on a config mismatch.
   bool Resume(const std::function<void(const std::string&)>& log);
-  // Trains until the episode budget or `stop`; checkpoints on the way and at the end.
+  // Trains until the episode budget, early stopping (train.early_stop_evals) or `stop`;
+  // checkpoints on the way and at the end.
   void Run(const std::atomic<bool>* stop, const std::function<void(const Progress&)>& progress);
 
-  EvalMetrics Evaluate(int episodes) const;
+  // The greedy policy now, on `split` (the trainer's own evaluations use validation).
+  EvalMetrics Evaluate(int episodes, EvalSplit split = EvalSplit::kValidation) const;
+  // Where to write the snapshot of every evaluation that beats all earlier ones (empty: none).
+  void set_best_snapshot_path(std::string path) { best_path_ = std::move(path); }
+  // True once the run's validation evaluations have stopped improving (train.early_stop_evals);
+  // a resumed run that had stopped early trains no further.
+  bool stopped_early() const { return EarlyStopReached(evals_, cfg_.train.early_stop_evals); }
   pb::Snapshot MakeSnapshot() const;
   pb::Checkpoint MakeCheckpoint() const;
   void RestoreCheckpoint(const pb::Checkpoint& ckpt);
@@ -98,6 +105,7 @@ class SyncTrainer {
   double wall_seconds_ = 0;  // accumulated over resumed segments
   std::vector<EpisodeRecord> history_;
   std::vector<EvalPoint> evals_;
+  std::string best_path_;
 };
 
 }  // namespace ddq

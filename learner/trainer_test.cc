@@ -227,6 +227,37 @@ TEST(Trainer, ResumeIsBitExact) {
   EXPECT_EQ(second.env_steps(), whole.env_steps());
 }
 
+TEST(Trainer, EarlyStoppingEndsAfterEvaluationsStopImprovingAndBestHoldsTheBest) {
+  // Evaluate every 4 episodes (one batch of 4 arenas) on 4 validation layouts; stop after 2
+  // evaluations in a row that do not beat the best.
+  const DdqConfig cfg = Config(400, {"train.eval_interval=4", "train.early_stop_evals=2"});
+  const std::string dir = FreshDir("early_stop");
+  SyncTrainer t(cfg, dir + "/checkpoints");
+  t.set_best_snapshot_path(dir + "/best.ddq");
+  t.Run(nullptr, nullptr);
+  ASSERT_TRUE(t.stopped_early());
+  EXPECT_LT(t.episodes(), 400u);
+  const std::vector<EvalPoint>& evals = t.evals();
+  const int best = BestEvalIndex(evals);
+  ASSERT_GE(best, 0);
+  EXPECT_EQ(int(evals.size()) - 1 - best, 2);  // stopped at the first chance, not later
+  EXPECT_EQ(evals.back().episode, t.episodes());
+  // best.ddq is the best evaluation's policy, with that evaluation inside.
+  const pb::Snapshot b = ReadSnapshot(dir + "/best.ddq");
+  EXPECT_EQ(b.episodes(), evals[size_t(best)].episode);
+  EXPECT_DOUBLE_EQ(b.eval().mean_reward(), evals[size_t(best)].metrics.mean_reward);
+  // A resumed run that had stopped early trains no further.
+  SyncTrainer again(cfg, dir + "/checkpoints");
+  ASSERT_TRUE(again.Resume([](const std::string&) {}));
+  again.Run(nullptr, nullptr);
+  EXPECT_EQ(again.episodes(), t.episodes());
+  // Without early stopping the same run trains its budget.
+  SyncTrainer whole(Config(40, {"train.eval_interval=4"}), "");
+  whole.Run(nullptr, nullptr);
+  EXPECT_FALSE(whole.stopped_early());
+  EXPECT_EQ(whole.episodes(), 40u);
+}
+
 TEST(Trainer, StopRequestEndsAtAnEpisodeBoundaryWithACheckpoint) {
   const std::string dir = FreshDir("stop");
   SyncTrainer t(Config(400, {"train.progress_seconds=0"}), dir);

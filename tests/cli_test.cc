@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 
 namespace {
@@ -156,6 +157,44 @@ TEST(Cli, EvalAndOracleReportPerLayoutAndOverall) {
     }
     EXPECT_NEAR(j["achievement_rate"].get<double>(), sum / 3, 1e-9) << cmd;
   }
+}
+
+TEST(Cli, EvalReportsOnTheTestLayoutsUnlessAskedForValidation) {
+  const std::string d = ::testing::TempDir();
+  const Result test = Ddq("eval --snapshot " + kPolicy + " --episodes 100 --json --episodes-csv " +
+                          d + "/test_eps.csv");
+  ASSERT_EQ(test.exit_code, 0) << test.err;
+  const Result val =
+      Ddq("eval --snapshot " + kPolicy + " --split validation --episodes 100 --json" +
+          " --episodes-csv " + d + "/val_eps.csv");
+  ASSERT_EQ(val.exit_code, 0) << val.err;
+  const auto t = nlohmann::json::parse(test.out), v = nlohmann::json::parse(val.out);
+  EXPECT_EQ(t["split"], "test");
+  EXPECT_EQ(v["split"], "validation");
+  // The validation layouts are the ones docs/RESULTS.md's study evaluated this policy on while it
+  // trained: the same figures (100%, 0.01 / 0.41 contacts).
+  EXPECT_DOUBLE_EQ(v["achievement_rate"].get<double>(), 1.0);
+  EXPECT_NEAR(v["agent_collisions"].get<double>(), 0.01, 1e-9);
+  EXPECT_NEAR(v["object_collisions"].get<double>(), 0.41, 1e-9);
+  // No layout seed is shared between the two sets.
+  auto seeds = [](const std::string& path) {
+    std::set<std::string> out;
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {  // index,seed,...
+      const size_t a = line.find(',') + 1;
+      out.insert(line.substr(a, line.find(',', a) - a));
+    }
+    return out;
+  };
+  const auto ts = seeds(d + "/test_eps.csv"), vs = seeds(d + "/val_eps.csv");
+  ASSERT_EQ(ts.size(), 100u);
+  ASSERT_EQ(vs.size(), 100u);
+  for (const std::string& s : ts) EXPECT_EQ(vs.count(s), 0u) << s;
+  const Result bad = Ddq("eval --snapshot " + kPolicy + " --split train");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--split: train not in {test,validation}"), std::string::npos) << bad.err;
 }
 
 TEST(Cli, AnInvalidLayoutFileIsRefusedWithItsReason) {

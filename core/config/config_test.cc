@@ -119,6 +119,36 @@ TEST(Config, PaperConfigLoads) {
   EXPECT_EQ(cfg.arena.episode_steps, 35);
 }
 
+// configs/paper_exact.yaml differs from the defaults only where the project departs from the
+// paper, and turns every such departure off.
+TEST(Config, PaperExactConfigTurnsEveryDepartureOff) {
+  const DdqConfig p = LoadConfig(DDQ_SOURCE_DIR "/configs/paper_exact.yaml", {});
+  // The paper's reward, and nothing else in the learning signal.
+  EXPECT_EQ(p.arena.hold_bonus, 0);
+  EXPECT_EQ(p.arena.penalty_scale, 1);
+  EXPECT_EQ(p.arena.proximity_penalty, 0);
+  EXPECT_EQ(p.arena.box_proximity_penalty, 0);
+  EXPECT_EQ(p.arena.obstacle_collision_penalty, 0);
+  EXPECT_EQ(p.arena.wall_collision_penalty, 0);
+  EXPECT_EQ(p.arena.agent_collision_penalty, 1);
+  EXPECT_EQ(p.arena.object_collision_penalty, 1);
+  // Its networks, rates and planning.
+  EXPECT_EQ(p.learner.q_layers, 1);
+  EXPECT_EQ(p.learner.q_hidden, 64);
+  EXPECT_EQ(p.learner.model_layers, 1);
+  EXPECT_EQ(p.learner.model_hidden, 16);
+  EXPECT_EQ(p.learner.learning_rate, 0.01);
+  EXPECT_EQ(p.learner.learning_rate_decay_episodes, 0);
+  EXPECT_EQ(p.learner.imagined_fraction, 1.0);
+  EXPECT_EQ(p.learner.discount, 0.9);
+  // The defaults do depart on each of these (else the file would not be needed).
+  const DdqConfig d = LoadConfig("", {});
+  EXPECT_GT(d.arena.hold_bonus, 0);
+  EXPECT_GT(d.learner.q_layers, 1);
+  EXPECT_GT(d.learner.learning_rate_decay_episodes, 0);
+  EXPECT_LT(d.learner.imagined_fraction, 1.0);
+}
+
 std::map<std::string, std::string> KeysOf(const std::string& yaml) {
   const auto entries = ConfigEntries(yaml);
   return {entries.begin(), entries.end()};

@@ -131,6 +131,7 @@ struct TrainDef {
   int episodes = 20000;
   int eval_interval = 1000;
   int eval_episodes = 100;
+  int early_stop_evals = 0;
   int checkpoint_interval = 2000;
   int checkpoint_keep = 3;
   bool checkpoint_replay = true;
@@ -145,7 +146,10 @@ inline void VisitTrainDef(TrainDef& d, FieldVisitor& v) {
   v.Field("eval_interval", d.eval_interval, 0, 2000000000,
           "episodes between evaluations (0 = at the end)");
   v.Field("eval_episodes", d.eval_episodes, 1, 100000,
-          "evaluation episodes on the fixed evaluation seeds");
+          "evaluation episodes on the validation seeds (the test seeds are for reports only)");
+  v.Field("early_stop_evals", d.early_stop_evals, 0, 1000000,
+          "stop when this many evaluations in a row have not beaten the best one on the "
+          "validation seeds (0 = train the whole budget)");
   v.Field("checkpoint_interval", d.checkpoint_interval, 0, 2000000000,
           "episodes between checkpoints (0 = at the end only)");
   v.Field("checkpoint_keep", d.checkpoint_keep, 1, 1000, "newest checkpoints kept on disk");

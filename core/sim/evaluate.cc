@@ -5,11 +5,26 @@
 #include <stdexcept>
 
 #include "core/base/rng.h"
+#include "core/config/config.h"
 #include "core/sim/layout_file.h"
 
 namespace ddq {
 
 uint64_t EvalSeed(int k) { return MixSeed(0x45564C5345454453ull /* "EVLSEEDS" */, uint64_t(k)); }
+uint64_t TestSeed(int k) { return MixSeed(0x5445535453454544ull /* "TESTSEED" */, uint64_t(k)); }
+uint64_t SplitSeed(EvalSplit split, int k) {
+  return split == EvalSplit::kTest ? TestSeed(k) : EvalSeed(k);
+}
+
+const char* EvalSplitName(EvalSplit split) {
+  return split == EvalSplit::kTest ? "test" : "validation";
+}
+
+EvalSplit ParseEvalSplit(const std::string& name) {
+  if (name == "test") return EvalSplit::kTest;
+  if (name == "validation") return EvalSplit::kValidation;
+  throw ConfigError("evaluation split '" + name + "' is not one of: validation, test");
+}
 
 EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
   EvalMetrics m;
@@ -22,6 +37,18 @@ EvalMetrics Summarise(const std::vector<EpisodeStats>& eps) {
     m.*f.field = sum / n;
   }
   return m;
+}
+
+int BestEvalIndex(const std::vector<EvalPoint>& evals) {
+  int best = -1;
+  for (size_t k = 0; k < evals.size(); ++k)
+    if (best < 0 || BetterEval(evals[k].metrics, evals[size_t(best)].metrics)) best = int(k);
+  return best;
+}
+
+bool EarlyStopReached(const std::vector<EvalPoint>& evals, int patience) {
+  if (patience <= 0 || evals.empty()) return false;
+  return int(evals.size()) - 1 - BestEvalIndex(evals) >= patience;
 }
 
 EpisodeStats PlayEpisode(Arena& arena, Controller& controller, uint64_t seed,
@@ -115,14 +142,15 @@ void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& 
 }
 
 std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller,
-                                             int episodes, const StepObserver& observer) {
+                                             int episodes, const StepObserver& observer,
+                                             EvalSplit split) {
   std::vector<uint64_t> seeds;
-  for (int k = 0; k < episodes; ++k) seeds.push_back(EvalSeed(k));
+  for (int k = 0; k < episodes; ++k) seeds.push_back(SplitSeed(split, k));
   return RunEpisodes(def, controller, seeds, observer);
 }
 
-EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes) {
-  return Summarise(EvaluationEpisodes(def, controller, episodes));
+EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes, EvalSplit split) {
+  return Summarise(EvaluationEpisodes(def, controller, episodes, {}, split));
 }
 
 RandomController::RandomController(uint64_t seed) {

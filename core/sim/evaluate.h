@@ -37,11 +37,30 @@ struct EvalPoint {
   double wall_seconds = 0;
 };
 
-// The fixed evaluation seeds. Training seeds come from MixSeed(run.seed, arena, episode);
-// these come from a separate domain constant, so training never draws them.
+// The held-out layouts, in two disjoint sets. Training seeds come from MixSeed(run.seed, arena,
+// episode); these come from two other domain constants, so training never draws them and the
+// two sets never share a layout (core/sim/eval_split_test.cc checks both).
+//   validation: what the trainers evaluate on while they train; it picks best.ddq and decides
+//     early stopping, and every default in the tree was tuned on it. EvalSeed(k) is its k-th.
+//   test: touched by nothing that trains or tunes; every reported figure comes from it, and
+//     `ddq eval` uses it unless told otherwise.
+enum class EvalSplit { kValidation, kTest };
 uint64_t EvalSeed(int k);
+uint64_t TestSeed(int k);
+uint64_t SplitSeed(EvalSplit split, int k);
+// "validation" / "test".
+const char* EvalSplitName(EvalSplit split);
+// Parses "validation" or "test"; throws ConfigError naming the accepted values otherwise.
+EvalSplit ParseEvalSplit(const std::string& name);
 
 EvalMetrics Summarise(const std::vector<EpisodeStats>& episodes);
+
+// The best point of a run's evaluations (BetterEval; the earliest of equals), or -1 when there
+// is none. Over the validation evaluations a trainer takes, it is the point best.ddq holds.
+int BestEvalIndex(const std::vector<EvalPoint>& evals);
+// Early stopping (train.early_stop_evals): true when `patience` > 0 and the last `patience`
+// evaluations have all failed to beat the best one before them.
+bool EarlyStopReached(const std::vector<EvalPoint>& evals, int patience);
 
 // Called after every decision step of an episode, with the episode's index in its run.
 using StepObserver = std::function<void(int episode, const Arena& arena)>;
@@ -70,9 +89,10 @@ std::vector<EpisodeStats> RunEpisodes(const ArenaDef& def, Controller& controlle
 // cannot be written.
 void WriteEpisodesCsv(const std::string& path, const std::vector<EpisodeStats>& episodes);
 
-// One episode on each of EvalSeed(0..n-1), in order.
+// One episode on each of SplitSeed(split, 0..n-1), in order.
 std::vector<EpisodeStats> EvaluationEpisodes(const ArenaDef& def, Controller& controller,
-                                             int episodes, const StepObserver& observer = {});
+                                             int episodes, const StepObserver& observer = {},
+                                             EvalSplit split = EvalSplit::kValidation);
 
 // Where robot-robot contacts happen: one record per contact begun, taken at the end of the step
 // it began in. The pair is the closest pair of robots then (the one in contact, unless two
@@ -100,8 +120,9 @@ class AgentContactLog {
   int seen_ = 0;  // agent_collisions of the current episode already logged
 };
 
-// Episodes on EvalSeed(0..n-1), summarised.
-EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes);
+// Episodes on SplitSeed(split, 0..n-1), summarised.
+EvalMetrics Evaluate(const ArenaDef& def, Controller& controller, int episodes,
+                     EvalSplit split = EvalSplit::kValidation);
 
 // Uniformly random actions from its own seeded stream.
 class RandomController : public Controller {

@@ -18,10 +18,12 @@ class GreedyController : public Controller {
   const nn::Mlp& q_;
 };
 
-// The greedy policy `q` on EvalSeed(0..episodes-1), summarised: what every trainer reports.
-inline EvalMetrics EvaluateGreedy(const ArenaDef& def, const nn::Mlp& q, int episodes) {
+// The greedy policy `q` on SplitSeed(split, 0..episodes-1), summarised. The trainers evaluate
+// on the validation split; reports use the test split.
+inline EvalMetrics EvaluateGreedy(const ArenaDef& def, const nn::Mlp& q, int episodes,
+                                  EvalSplit split = EvalSplit::kValidation) {
   GreedyController greedy(q);
-  return Evaluate(def, greedy, episodes);
+  return Evaluate(def, greedy, episodes, split);
 }
 
 }  // namespace ddq

@@ -404,6 +404,14 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
       s.finished = true;
       break;
     }
+    if (EarlyStopReached(s.evaluator.points(), s.cfg.train.early_stop_evals)) {
+      spdlog::info(
+          "learner: {} evaluations without beating the best on the validation layouts; "
+          "stopping early at episode {}",
+          s.cfg.train.early_stop_evals, s.episodes);
+      s.finished = true;
+      break;
+    }
     bool busy = s.DrainEpisodes();
     for (int taken = 0; taken < 64 && s.flow.InsertAllowed(s.agent.replay().size()) &&
                         s.experience.TakeBatch(&batch);
