@@ -59,54 +59,72 @@ void DynaQAgent::Learn(double epsilon) {
   }
   // 3. Planning on imagined experience, once the model has had its warm-up.
   if (model_->updates() < uint64_t(def_.model_warmup_updates)) return;
-  for (int k = 0; k < def_.planning_steps; ++k) Plan(epsilon);
+  if (def_.batched_planning) {
+    if (def_.planning_steps > 0) Plan(epsilon, def_.planning_steps);
+  } else {
+    for (int k = 0; k < def_.planning_steps; ++k) Plan(epsilon, 1);
+  }
 }
 
-void DynaQAgent::Plan(double epsilon) {
+namespace {
+
+// Slot k of `to` := slot j of (obs, next_obs) with the given action, reward and terminal flag.
+void PutTransition(Batch& to, int k, const float* obs, const float* next_obs, int j, int action,
+                   float reward, float terminal, uint32_t index) {
+  std::memcpy(&to.obs[size_t(k) * kObsDim], &obs[size_t(j) * kObsDim], kObsDim * sizeof(float));
+  std::memcpy(&to.next_obs[size_t(k) * kObsDim], &next_obs[size_t(j) * kObsDim],
+              kObsDim * sizeof(float));
+  to.action[k] = action;
+  to.reward[k] = reward;
+  to.terminal[k] = terminal;
+  to.index[k] = index;
+}
+
+}  // namespace
+
+void DynaQAgent::Plan(double epsilon, int count) {
   const int b = def_.batch_size;
   const int imagined = std::clamp(int(std::lround(b * def_.imagined_fraction)), 0, b);
   const int horizon = def_.rollout_horizon;
-  const int starts = (imagined + horizon - 1) / std::max(horizon, 1);
-  plan_batch_.Resize(b);
+  const int starts = (imagined + horizon - 1) / std::max(horizon, 1);  // per planning batch
+  const int all = starts * count;
+  if (int(plan_batches_.size()) < count) plan_batches_.resize(size_t(count));
+  for (int c = 0; c < count; ++c) plan_batches_[size_t(c)].Resize(b);
+  // Batch c holds rollouts c * starts .. (c + 1) * starts - 1, step by step of the horizon.
   int filled = 0;
   if (imagined > 0) {
-    replay_.SampleStates(starts, rng_plan_, &starts_, &rects_);
-    actions_.resize(starts);
-    rewards_.resize(starts);
+    replay_.SampleStates(all, rng_plan_, &starts_, &rects_);
+    actions_.resize(all);
+    rewards_.resize(all);
     next_.resize(starts_.size());
     for (int h = 0; h < horizon && filled < imagined; ++h) {
-      q_.EpsilonGreedy(starts_.data(), starts, epsilon, rng_plan_, actions_.data());
-      model_->Predict(starts_.data(), actions_.data(), rects_.data(), starts, rng_plan_,
-                      next_.data(), rewards_.data());
-      for (int j = 0; j < starts && filled < imagined; ++j, ++filled) {
-        std::memcpy(&plan_batch_.obs[size_t(filled) * kObsDim], &starts_[size_t(j) * kObsDim],
-                    kObsDim * sizeof(float));
-        std::memcpy(&plan_batch_.next_obs[size_t(filled) * kObsDim], &next_[size_t(j) * kObsDim],
-                    kObsDim * sizeof(float));
-        plan_batch_.action[filled] = actions_[j];
-        plan_batch_.reward[filled] = rewards_[j];
-        plan_batch_.terminal[filled] = 0.0f;  // episodes end by time limit only: bootstrap
-        plan_batch_.index[filled] = 0;
-      }
+      q_.EpsilonGreedy(starts_.data(), all, epsilon, rng_plan_, actions_.data());
+      model_->Predict(starts_.data(), actions_.data(), rects_.data(), all, rng_plan_, next_.data(),
+                      rewards_.data());
+      const int take = std::min(starts, imagined - filled);
+      for (int c = 0; c < count; ++c)
+        for (int j = 0; j < take; ++j) {
+          const int r = c * starts + j;
+          // Episodes end by time limit only: an imagined step bootstraps.
+          PutTransition(plan_batches_[size_t(c)], filled + j, starts_.data(), next_.data(), r,
+                        actions_[r], rewards_[r], 0.0f, 0);
+        }
+      filled += take;
       starts_.swap(next_);
     }
   }
-  if (filled < b) {  // the real share of the planning batch
-    replay_.Sample(b - filled, rng_plan_, &real_part_);
-    for (int j = 0; j < b - filled; ++j) {
-      const int k = filled + j;
-      std::memcpy(&plan_batch_.obs[size_t(k) * kObsDim], &real_part_.obs[size_t(j) * kObsDim],
-                  kObsDim * sizeof(float));
-      std::memcpy(&plan_batch_.next_obs[size_t(k) * kObsDim],
-                  &real_part_.next_obs[size_t(j) * kObsDim], kObsDim * sizeof(float));
-      plan_batch_.action[k] = real_part_.action[j];
-      plan_batch_.reward[k] = real_part_.reward[j];
-      plan_batch_.terminal[k] = real_part_.terminal[j];
-      plan_batch_.index[k] = real_part_.index[j];
+  for (int c = 0; c < count; ++c) {
+    Batch& plan = plan_batches_[size_t(c)];
+    if (filled < b) {  // the real share of the planning batch
+      replay_.Sample(b - filled, rng_plan_, &real_part_);
+      for (int j = 0; j < b - filled; ++j)
+        PutTransition(plan, filled + j, real_part_.obs.data(), real_part_.next_obs.data(), j,
+                      real_part_.action[j], real_part_.reward[j], real_part_.terminal[j],
+                      real_part_.index[j]);
     }
+    stats_.plan_loss = q_.Update(plan);
+    ++planning_updates_;
   }
-  stats_.plan_loss = q_.Update(plan_batch_);
-  ++planning_updates_;
 }
 
 void RememberBatch(const ExperienceBatch& b, DynaQAgent* agent) {

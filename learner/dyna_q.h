@@ -4,7 +4,10 @@
 //   2. world-model learning: `model_updates_per_step` updates of the transition and reward nets;
 //   3. planning: K Q updates on batches whose `imagined_fraction` comes from the world model:
 //      start states drawn from real experience, actions from the current epsilon-greedy policy,
-//      next states and rewards from the model, rolled `rollout_horizon` steps.
+//      next states and rewards from the model, rolled `rollout_horizon` steps. With
+//      `batched_planning` the K batches are imagined together (one policy and one model pass
+//      over K times the states) before the K updates; without it, each batch just before its
+//      update.
 // Real and imagined experience are kept apart: imagined transitions never enter the replay.
 // Each stage draws from its own RNG stream, so with K = 0 the Q-network follows exactly the
 // trajectory DQN does, whatever the model does meanwhile.
@@ -63,7 +66,9 @@ class DynaQAgent {
   std::array<const Rng*, 4> rngs() const { return {&rng_act_, &rng_q_, &rng_model_, &rng_plan_}; }
 
  private:
-  void Plan(double epsilon);
+  // Imagines `count` planning batches in one pass, then makes one Q update on each. With
+  // count 1 it is one step of the paper's planning loop.
+  void Plan(double epsilon, int count);
 
   ArenaDef arena_;
   LearnerDef def_;
@@ -75,7 +80,8 @@ class DynaQAgent {
   uint64_t planning_updates_ = 0;
   double learn_cpu_seconds_ = 0;
   uint64_t learn_calls_ = 0;
-  Batch batch_, plan_batch_, real_part_;
+  Batch batch_, real_part_;
+  std::vector<Batch> plan_batches_;
   std::vector<float> starts_, next_;
   std::vector<StaticRectSet> rects_;
   std::vector<int> actions_;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include "core/base/parallel.h"
 #include "core/base/rng.h"
 #include "core/sim/arena.h"
@@ -36,6 +38,36 @@ TEST(DynaQ, PlanningStepsZeroIsExactlyDqn) {
   ddq4.Run(nullptr, nullptr);
   EXPECT_GT(ddq4.agent().planning_updates(), 0u);
   EXPECT_NE(ddq4.agent().q().q().FlattenParams(), dqn.agent().q().q().FlattenParams());
+}
+
+TEST(DynaQ, BatchedPlanningIsDeterministicAndMakesTheSameUpdates) {
+  auto run = [](bool batched, const std::string& fraction) {
+    DdqConfig cfg = SmallConfig("ddq", 4);
+    cfg.learner.batched_planning = batched;
+    cfg.learner.imagined_fraction = std::stod(fraction);
+    auto t = std::make_unique<SyncTrainer>(cfg, "");
+    t->Run(nullptr, nullptr);
+    return t;
+  };
+  for (const std::string fraction : {"0.5", "1"}) {
+    const auto a = run(true, fraction), b = run(true, fraction), seq = run(false, fraction);
+    // The same run twice: the same networks, bit for bit.
+    EXPECT_EQ(a->agent().q().q().FlattenParams(), b->agent().q().q().FlattenParams()) << fraction;
+    // As many planning updates as the step-by-step loop, on different imagined actions (the
+    // policy before the step's first planning update), so a different path.
+    ASSERT_GT(seq->agent().planning_updates(), 0u);
+    EXPECT_EQ(a->agent().planning_updates(), seq->agent().planning_updates()) << fraction;
+    EXPECT_EQ(a->agent().q().updates(), seq->agent().q().updates()) << fraction;
+    EXPECT_NE(a->agent().q().q().FlattenParams(), seq->agent().q().q().FlattenParams());
+  }
+  // With one planning step there is nothing to batch: both are the same loop.
+  DdqConfig one = SmallConfig("ddq", 1);
+  SyncTrainer x(one, "");
+  one.learner.batched_planning = false;
+  SyncTrainer y(one, "");
+  x.Run(nullptr, nullptr);
+  y.Run(nullptr, nullptr);
+  EXPECT_EQ(x.agent().q().q().FlattenParams(), y.agent().q().q().FlattenParams());
 }
 
 TEST(DynaQ, CountsLearnCallsAndTheirCpuTime) {

@@ -30,7 +30,9 @@ DdqConfig PinConfig() {
       "", {"run.seed=11", "run.arenas=4", "learner.learning_starts=500",
            "learner.model_warmup_updates=20", "learner.planning_steps=2",
            "learner.epsilon_decay_episodes=40", "train.eval_interval=16", "train.eval_episodes=4",
-           "train.checkpoint_interval=0", "train.episodes=48"});
+           "train.checkpoint_interval=0", "train.episodes=48",
+           // The paper's step-by-step planning loop, which the pinned values were recorded with.
+           "learner.batched_planning=false"});
 }
 
 // The expected hashes depend on the build: Eigen picks its kernels by instruction set

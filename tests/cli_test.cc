@@ -127,6 +127,20 @@ TEST(Cli, BenchArenaReportsTheKeys) {
   }
 }
 
+// The ingest bench measures what the learner accepts: a synthetic actor that is not of the
+// learner's run has every batch dropped as foreign, and the bench then fails instead of
+// printing 0/s (it did, unnoticed, once the learner began checking the run id).
+TEST(Cli, BenchIngestMovesTransitionsIntoTheLearner) {
+  const Result r = Ddq("bench ingest --seconds 1 --batch 96 --domain 69 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["transitions_per_second"].get<double>(), 1000.0);
+  EXPECT_EQ(j["batches_foreign"], 0);
+  EXPECT_EQ(j["batches_invalid"], 0);
+  EXPECT_EQ(j["batches_stale"], 0);
+  EXPECT_GE(j["publisher_write_max_ms"].get<double>(), 0.0);
+}
+
 TEST(Cli, ConfigPrintsTheResolvedYaml) {
   const Result r = Ddq("config --set arena.max_speed=0.25");
   ASSERT_EQ(r.exit_code, 0) << r.err;

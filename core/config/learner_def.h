@@ -40,6 +40,7 @@ struct LearnerDef {
   int planning_steps = 4;
   int rollout_horizon = 1;
   double imagined_fraction = 0.5;
+  bool batched_planning = false;
   WorldModelKind model = WorldModelKind::kStructured;
   int model_hidden = 64;
   int model_layers = 2;
@@ -99,6 +100,12 @@ inline void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
   // same formation at a third less compute than all-imagined ones (docs/LEARNING.md).
   v.Field("imagined_fraction", d.imagined_fraction, 0.0, 1.0,
           "share of a planning batch that is imagined (the rest is real)");
+  // One policy pass and one model pass for all K planning batches of a step, instead of one
+  // each: the imagined actions then come from the Q-network as it was before the step's first
+  // planning update. docs/SCALING.md measures the cost, docs/RESULTS.md the learning.
+  v.Field("batched_planning", d.batched_planning,
+          "imagine the K planning batches of a step in one pass, with the policy before their "
+          "updates (false: each after the previous update, as the paper's Fig. 7 reads)");
   v.Enum("model", d.model,
          {{"structured", WorldModelKind::kStructured}, {"full", WorldModelKind::kFull}},
          "world model: structured (own motion learned, lidar and targets recomputed) or full");

@@ -59,7 +59,8 @@ const std::vector<LaterKey>& LaterConfigKeys() {
       {"learner.q_layers", "1"},            // the only Q-network shape before it
       {"arena.box_proximity_penalty", "0"},
       {"arena.box_proximity_margin", nullptr},
-      {"train.early_stop_evals", "0"},  // the whole budget
+      {"train.early_stop_evals", "0"},        // the whole budget
+      {"learner.batched_planning", "false"},  // each planning batch imagined on its own
   };
   return keys;
 }

@@ -25,6 +25,7 @@ struct DdsDef {
   bool shared_memory = true;
   std::string security_dir;
   std::string security_role;
+  double transitions_nack_ms = 5.0;
 };
 
 // The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
@@ -54,6 +55,13 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
           "unicast "
           "instead of through discovery_server (\"\" = use the discovery server)");
   v.Field("shared_memory", d.shared_memory, "also use the shared-memory transport");
+  // How long an actor's writer waits before resending transition batches the learner's reader
+  // asked for again. Shorter lets a fast learner take more (docs/SCALING.md: at 20 ms the
+  // channel stalled at 0.3 M transitions/s, at 5 ms it passes 1 M/s); longer costs a throttled
+  // actor less CPU in resends (about 30 us an environment step at 20 ms, 45 at 5, 53 at 1).
+  v.Field("transitions_nack_ms", d.transitions_nack_ms, 0.0, 1000.0,
+          "milliseconds an actor's writer waits before resending transition batches a reader "
+          "asked for (shorter: more ingest; longer: less resend CPU when the learner is behind)");
   // DDS Security (docs/SECURITY.md): the files of `ddq pki init`, and this process's identity.
   v.Field("security_dir", d.security_dir, {},
           "DDS Security: the directory `ddq pki init` wrote (\"\" = no security)");

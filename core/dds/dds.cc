@@ -15,6 +15,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/log/Log.hpp>
 #include <filesystem>
+#include <mutex>
 #include <random>
 
 namespace ddq::dds {
@@ -229,7 +230,7 @@ uint32_t MaxPayloadBytes(Channel c) {
   }
 }
 
-fdds::DataWriterQos WriterQos(Channel c, int depth) {
+fdds::DataWriterQos WriterQos(Channel c, int depth, double nack_ms) {
   fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
   // Weights: one sample kept for late joiners, whatever the reader keeps.
   ApplyChannel(q, c, c == Channel::kWeights ? 1 : depth);
@@ -237,12 +238,12 @@ fdds::DataWriterQos WriterQos(Channel c, int depth) {
   if (c == Channel::kTransitions) {
     q.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 200000000);
     // The learner's back-pressure is its full reader: it refuses new batches until it has taken
-    // some, and the writer resends what was refused when the reader's ACKNACK asks for it. At
-    // Fast DDS's default 5 ms before answering an ACKNACK, an actor's resend thread woke about
-    // 3,000 times a second and took a third of the actor's CPU (docs/SCALING.md, pass 8). 20 ms
-    // is still under the ~40 ms of batches the learner's reader holds, so the learner is not
-    // starved.
-    q.reliable_writer_qos().times.nackResponseDelay = eprosima::fastrtps::Duration_t(0, 20000000);
+    // some, and the writer resends what was refused when the reader's ACKNACK asks for it, after
+    // this delay. Fast DDS's 5 ms default lets a learner that keeps up take over 1 M
+    // transitions/s; the 20 ms this had before stalled the channel at 0.3 M/s, with writes
+    // blocked for up to 200 ms. The cost is CPU in a throttled actor's resends
+    // (docs/SCALING.md, "Ingest").
+    q.reliable_writer_qos().times.nackResponseDelay = eprosima::fastrtps::Duration_t(nack_ms / 1e3);
   }
   // The robots' topics: a heartbeat every 100 ms instead of Fast DDS's 3 s, so the readers
   // acknowledge within a tenth of a second. The bridge's zeros on exit wait for exactly that.
@@ -257,7 +258,8 @@ fdds::DataReaderQos ReaderQos(Channel c, int depth) {
   return q;
 }
 
-Participant::Participant(const DdsDef& def, const std::string& name) {
+Participant::Participant(const DdsDef& def, const std::string& name)
+    : transitions_nack_ms_(def.transitions_nack_ms) {
   // Roles that share a process (tests, benches) talk through the same transports as separate
   // processes do; Fast DDS's intra-process shortcut also does not honour the transitions'
   // KEEP_ALL flow control the same way.
@@ -272,6 +274,11 @@ Participant::Participant(const DdsDef& def, const std::string& name) {
     return true;
   }();
   (void)intraprocess_off;
+  // One participant created at a time per process: two threads creating participants at once
+  // (the ingest and broadcast benches' synthetic actors do) deadlocked inside Fast DDS 2.9's
+  // DomainParticipantImpl::enable() about once in 25 bench runs, stuck on a mutex for good.
+  static std::mutex creation;
+  const std::lock_guard<std::mutex> lock(creation);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // A participant id (hence its ports) drawn at random rather than the lowest free one: a
   // process restarted after kill -9 would otherwise take over the dead one's shared-memory

@@ -39,7 +39,8 @@ enum class Channel {
   kRos2,         // ROS 2's default: reliable, volatile, KEEP_LAST 10
   kRos2Latched,  // ROS 2's "latched" (transient-local, KEEP_LAST 1): the layout
 };
-eprosima::fastdds::dds::DataWriterQos WriterQos(Channel c, int depth);
+// `nack_ms`: the transitions writer's NACK response delay (dds.transitions_nack_ms).
+eprosima::fastdds::dds::DataWriterQos WriterQos(Channel c, int depth, double nack_ms = 5.0);
 eprosima::fastdds::dds::DataReaderQos ReaderQos(Channel c, int depth);
 
 // The largest serialized sample a reader of the channel accepts: the training batches and
@@ -89,6 +90,7 @@ class Participant {
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
   eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
   eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
+  double transitions_nack_ms() const { return transitions_nack_ms_; }
   // The topic `name` of type PubSubType, registered on first use as a CheckedType that refuses
   // payloads over `max_payload` bytes.
   template <class PubSubType>
@@ -100,6 +102,7 @@ class Participant {
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  double transitions_nack_ms_ = 5.0;
 };
 
 template <class PubSubType>
@@ -115,7 +118,7 @@ class Writer {
  public:
   Writer(Participant& p, const std::string& topic, Channel c, int depth = 1) : p_(p) {
     writer_ = p.publisher()->create_datawriter(p.GetTopic<PubSubType>(topic, MaxPayloadBytes(c)),
-                                               WriterQos(c, depth));
+                                               WriterQos(c, depth, p.transitions_nack_ms()));
     if (!writer_) throw std::runtime_error("cannot create a DDS writer on " + topic);
   }
   ~Writer() { p_.publisher()->delete_datawriter(writer_); }

@@ -1,5 +1,7 @@
 #include "deploy/bench/ingest_bench.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <array>
 #include <mutex>
@@ -78,6 +80,7 @@ void RunPublisher(const DdqConfig& cfg, int id, int n, uint64_t max_batches,
     if (!have || writer.matched() == 0)
       throw std::runtime_error("no learner on the bench domain after 20 s");
     batch.policy_version(w.version());
+    batch.run_id(w.run_id());  // the learner takes batches of its own run only
     ready->fetch_add(1);
     while (!go->load() && !stop->load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     // Like an actor's Send: a write that flow control refused is retried with the same batch.
@@ -104,7 +107,7 @@ void RunPublisher(const DdqConfig& cfg, int id, int n, uint64_t max_batches,
 
 struct StatusPoint {
   Clock::time_point t;
-  uint64_t inserted = 0, received = 0, invalid = 0, stale = 0, lost = 0;
+  uint64_t inserted = 0, received = 0, invalid = 0, stale = 0, lost = 0, foreign = 0;
   double learner_cpu = 0;  // CPU seconds of the learner's thread
 };
 
@@ -138,6 +141,7 @@ std::optional<nlohmann::json> RunIngestBench(DdqConfig cfg, const IngestBenchOpt
         const std::lock_guard<std::mutex> lock(mu);
         points.push_back({Clock::now(), s.transitions_inserted(), s.batches_received(),
                           s.batches_invalid(), s.batches_stale(), s.batches_lost(),
+                          s.batches_foreign(),
                           ThisThreadCpuSeconds()});  // the callback runs on the learner thread
       });
     } catch (const std::exception& e) {
@@ -182,6 +186,12 @@ std::optional<nlohmann::json> RunIngestBench(DdqConfig cfg, const IngestBenchOpt
     throw std::runtime_error("bench ingest: too few learner status samples");
   const double dt = Seconds(a->t, b->t);
   const double tps = double(b->inserted - a->inserted) / dt;
+  // A bench that measured nothing says so, with the learner's reasons, rather than print 0/s.
+  if (b->inserted == a->inserted)
+    throw std::runtime_error(fmt::format(
+        "bench ingest: the learner accepted no transition in {:.1f} s ({} batches received: {} "
+        "invalid, {} stale, {} lost, {} foreign)",
+        dt, b->received, b->invalid, b->stale, b->lost, b->foreign));
   const double bps = double(b->received - a->received) / dt;
   const double learner_cores = (b->learner_cpu - a->learner_cpu) / dt;
 
@@ -225,6 +235,7 @@ std::optional<nlohmann::json> RunIngestBench(DdqConfig cfg, const IngestBenchOpt
       {"batches_invalid", last.invalid},
       {"batches_stale", last.stale},
       {"batches_lost", last.lost},
+      {"batches_foreign", last.foreign},
       {"learner_thread_cores", learner_cores},
       {"process_cores", (cpu1 - cpu0) / Seconds(measure_start, measure_end)},
       {"validate_us_per_batch", check_ns / 1e3},

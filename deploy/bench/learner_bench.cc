@@ -4,6 +4,7 @@
 
 #include "core/base/rng.h"
 #include "core/nn/gemm.h"
+#include "core/observation/observation.h"
 #include "core/sim/vec_arena.h"
 #include "learner/dyna_q.h"
 
@@ -70,21 +71,58 @@ nlohmann::json RunLearnerBench(DdqConfig cfg, const LearnerBenchOptions& opts) {
                            agent.model()->Predict(starts.data(), act.data(), rects.data(), 64, rng,
                                                   next.data(), rew.data());
                          });
+  // The same for 256 states at once: what batched planning imagines per step at the default
+  // (K = 4 batches of 64 imagined states).
+  std::vector<float> starts256, next256(size_t(256) * kObsDim), rew256(256);
+  std::vector<StaticRectSet> rects256;
+  std::vector<int> act256(256);
+  agent.replay().SampleStates(256, rng, &starts256, &rects256);
+  const double imagine256 =
+      256 * Rate(opts.seconds, [&] {
+        agent.q().EpsilonGreedy(starts256.data(), 256, 0.1, rng, act256.data());
+        agent.model()->Predict(starts256.data(), act256.data(), rects256.data(), 256, rng,
+                               next256.data(), rew256.data());
+      });
+  // The lidar alone, as Predict recomputes it for an imagined state.
+  const double lidar = 64 * Rate(opts.seconds, [&] {
+                         float out[kNumLidarRays];
+                         for (int j = 0; j < 64; ++j)
+                           LidarScan(cfg.arena, rects[j], {1.0f + 0.01f * float(j), 1.5f}, out);
+                       });
+  // Whole Learn calls at the configured ratios (direct, model and K planning updates), past the
+  // model's warm-up, with the planning batches imagined together and one by one.
+  auto learn_calls = [&](bool batched) {
+    DdqConfig c = cfg;
+    c.learner.batched_planning = batched;
+    DynaQAgent a(c.arena, c.learner, c.run.seed);
+    FillReplay(c.arena, a, 20000, c.run.seed);
+    if (a.model()) a.model()->set_updates(uint64_t(c.learner.model_warmup_updates));
+    return Rate(opts.seconds, [&] { a.LearnAfter(100000); });
+  };
+  const double learn_batched = learn_calls(true), learn_sequential = learn_calls(false);
   const double gflops = MeasureGemmGflops(256, opts.seconds);
   // One Q update at batch 64 does about 6 multiply-adds per weight per sample: forward of
   // online and target (and online for double DQN) on s', forward on s, backward (2x).
   const double q_params = double(agent.q().q().NumParams());
   const double q_gflops = q64 * 64.0 * q_params * 2.0 * 5.0 / 1e9;
-  return {{"q_updates_per_second_b64", q64},
-          {"q_updates_per_second_b256", q256},
-          {"model_updates_per_second", model},
-          {"imagined_per_second", imagine},
-          {"gemm_gflops", gflops},
-          {"q_update_gflops_b64", q_gflops},
-          {"q_update_fraction_of_gemm", q_gflops / gflops},
-          {"q_layer_sizes", agent.q().q().sizes()},
-          {"model_batch_size", cfg.learner.model_batch_size},
-          {"model", cfg.learner.model}};
+  return {
+      {"q_updates_per_second_b64", q64},
+      {"q_updates_per_second_b256", q256},
+      {"model_updates_per_second", model},
+      {"imagined_per_second", imagine},
+      {"imagined_per_second_256", imagine256},
+      {"lidar_scans_per_second", lidar},
+      {"learn_calls_per_second", cfg.learner.batched_planning ? learn_batched : learn_sequential},
+      {"learn_calls_per_second_batched_planning", learn_batched},
+      {"learn_calls_per_second_sequential_planning", learn_sequential},
+      {"batch_size", cfg.learner.batch_size},
+      {"planning_steps", cfg.learner.planning_steps},
+      {"gemm_gflops", gflops},
+      {"q_update_gflops_b64", q_gflops},
+      {"q_update_fraction_of_gemm", q_gflops / gflops},
+      {"q_layer_sizes", agent.q().q().sizes()},
+      {"model_batch_size", cfg.learner.model_batch_size},
+      {"model", cfg.learner.model}};
 }
 
 }  // namespace ddq::bench

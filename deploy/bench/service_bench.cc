@@ -281,6 +281,14 @@ PerCore ComparePerCore(const ServiceRun& r, const SyncRun& s) {
   return p;
 }
 
+// How many actor cores one learner core keeps busy: the actors' CPU per environment step over
+// the learner's. Both are CPU time per accepted step, so the figure does not depend on how busy
+// the machine was, only on what each side spends on a step (the learner all of its threads:
+// Learn, ingest, DDS).
+double ActorCoresPerLearnerCore(const ServiceRun& r) {
+  return r.learner_cores > 0 ? r.actor_cores / r.learner_cores : 0.0;
+}
+
 }  // namespace
 
 std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchOptions& opts,
@@ -326,6 +334,7 @@ std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchO
         {"learner_cores", r.learner_cores},
         {"actor_cores", r.actor_cores},
         {"steps_per_core_second", r.cores > 0 ? r.steps_per_second / r.cores : 0.0},
+        {"actor_cores_per_learner_core", ActorCoresPerLearnerCore(r)},
         {"q_updates_per_second", r.q_updates_per_second},
         {"direct_updates_per_second", r.direct_updates_per_second},
         {"model_updates_per_second", r.model_updates_per_second},
@@ -342,6 +351,7 @@ std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchO
         {"seconds", r.seconds}};
   };
   return nlohmann::json{
+      {"actor_cores_per_learner_core", ActorCoresPerLearnerCore(one)},
       {"sync_steps_per_second", sync.steps_per_second},
       {"service_steps_per_second_1_actor", one.steps_per_second},
       {"service_steps_per_second_2_actors", two.steps_per_second},
