@@ -281,12 +281,16 @@ PerCore ComparePerCore(const ServiceRun& r, const SyncRun& s) {
   return p;
 }
 
-// How many actor cores one learner core keeps busy: the actors' CPU per environment step over
-// the learner's. Both are CPU time per accepted step, so the figure does not depend on how busy
-// the machine was, only on what each side spends on a step (the learner all of its threads:
-// Learn, ingest, DDS).
-double ActorCoresPerLearnerCore(const ServiceRun& r) {
-  return r.learner_cores > 0 ? r.actor_cores / r.learner_cores : 0.0;
+// How many actor cores one learner core keeps busy at the run's samples-per-insert ratio: the
+// CPU an actor needs to produce an environment step over the CPU the learner (all of its
+// threads: Learn, ingest, DDS) spends on consuming one. The actor's side is the synchronous
+// trainer's work outside Learn (stepping the arenas, acting), measured in the same run: an
+// actor in the service, throttled by the learner, also burns CPU in DDS resends while it waits,
+// which is not what producing a step costs, so its measured CPU would overstate the figure.
+double ActorCoresPerLearnerCore(const ServiceRun& r, const SyncRun& s) {
+  if (r.learner_cores <= 0 || r.steps_per_second <= 0) return 0.0;
+  const double learner_us_per_step = 1e6 * r.learner_cores / r.steps_per_second;
+  return s.other_us_per_step / learner_us_per_step;
 }
 
 }  // namespace
@@ -334,7 +338,6 @@ std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchO
         {"learner_cores", r.learner_cores},
         {"actor_cores", r.actor_cores},
         {"steps_per_core_second", r.cores > 0 ? r.steps_per_second / r.cores : 0.0},
-        {"actor_cores_per_learner_core", ActorCoresPerLearnerCore(r)},
         {"q_updates_per_second", r.q_updates_per_second},
         {"direct_updates_per_second", r.direct_updates_per_second},
         {"model_updates_per_second", r.model_updates_per_second},
@@ -351,7 +354,8 @@ std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchO
         {"seconds", r.seconds}};
   };
   return nlohmann::json{
-      {"actor_cores_per_learner_core", ActorCoresPerLearnerCore(one)},
+      {"actor_cores_per_learner_core", ActorCoresPerLearnerCore(one, sync_one)},
+      {"actor_cores_per_learner_core_2_actors", ActorCoresPerLearnerCore(two, sync_two)},
       {"sync_steps_per_second", sync.steps_per_second},
       {"service_steps_per_second_1_actor", one.steps_per_second},
       {"service_steps_per_second_2_actors", two.steps_per_second},
