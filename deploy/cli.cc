@@ -10,6 +10,14 @@
 
 namespace ddq::cli {
 
+void AddSplitOption(CLI::App* app, std::string* split) {
+  *split = "test";
+  app->add_option("--split", *split,
+                  "which held-out layouts: test (reported figures; nothing is tuned on them) or "
+                  "validation (the ones training evaluates on, which pick best.ddq)")
+      ->check(CLI::IsMember({"test", "validation"}));
+}
+
 void AddConfigOptions(CLI::App* app, ConfigOptions* o) {
   app->add_option("--config", o->config_file, "YAML config file (see configs/)");
   app->add_option("--set", o->sets, "override one key, e.g. --set arena.max_speed=0.25")

@@ -19,6 +19,9 @@ struct ConfigOptions {
   bool json = false;
 };
 void AddConfigOptions(CLI::App* app, ConfigOptions* opts);
+// --split test|validation into *split (default "test"): which held-out layouts an evaluation
+// runs on (core/sim/evaluate.h).
+void AddSplitOption(CLI::App* app, std::string* split);
 DdqConfig Load(const ConfigOptions& opts);
 
 nlohmann::json ToJson(const EvalMetrics& m);

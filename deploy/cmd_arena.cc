@@ -29,16 +29,18 @@ nlohmann::json EpisodeJson(const EpisodeStats& e) {
 }
 
 void RegisterOracle(CLI::App& app) {
-  auto* cmd = app.add_subcommand("oracle", "run the scripted oracle on the evaluation layouts");
+  auto* cmd = app.add_subcommand("oracle", "run the scripted oracle on the held-out test layouts");
   auto opts = std::make_shared<ConfigOptions>();
   auto episodes = std::make_shared<int>(100);
   auto layout = std::make_shared<std::string>();
   AddConfigOptions(cmd, opts.get());
   cmd->add_option("--episodes", *episodes,
-                  "episodes on the fixed evaluation seeds (per layout with --layout)")
+                  "episodes on the held-out layouts (per layout with --layout)")
       ->check(CLI::Range(1, 1000000));
   cmd->add_option("--layout", *layout, "a layout file (configs/layouts/) instead of the seeds");
-  cmd->callback([opts, episodes, layout] {
+  auto split = std::make_shared<std::string>();
+  AddSplitOption(cmd, split.get());
+  cmd->callback([opts, episodes, layout, split] {
     const DdqConfig cfg = Load(*opts);
     Oracle oracle(cfg.arena, cfg.oracle);
     if (!layout->empty()) {
@@ -46,11 +48,15 @@ void RegisterOracle(CLI::App& app) {
       return;
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const EvalMetrics m = Evaluate(cfg.arena, oracle, *episodes);
+    const EvalSplit which = ParseEvalSplit(*split);
+    const EvalMetrics m = Evaluate(cfg.arena, oracle, *episodes, which);
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    spdlog::info("oracle: {} episodes in {:.2f} s", m.episodes, secs);
-    PrintMetrics(ToJson(m), opts->json);
+    spdlog::info("oracle: {} episodes on the {} layouts in {:.2f} s", m.episodes,
+                 EvalSplitName(which), secs);
+    nlohmann::json j = ToJson(m);
+    j["split"] = EvalSplitName(which);
+    PrintMetrics(j, opts->json);
   });
 }
 

@@ -113,11 +113,8 @@ void RegisterEval(CLI::App& app) {
                   "a layout file (configs/layouts/): --episodes per layout, metrics per layout "
                   "and overall, instead of the evaluation layouts");
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
-  auto split = std::make_shared<std::string>("test");
-  cmd->add_option("--split", *split,
-                  "which held-out layouts: test (reported figures; nothing is tuned on them) or "
-                  "validation (the ones training evaluates on, which pick best.ddq)")
-      ->check(CLI::IsMember({"test", "validation"}));
+  auto split = std::make_shared<std::string>();
+  AddSplitOption(cmd, split.get());
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->add_option("--episodes-csv", *csv,
                   "also write one row per evaluation episode (index, seed, achieved, reward, "
