@@ -30,6 +30,9 @@ void RegisterStudy(CLI::App& app) {
   cmd->add_option("--parallel", sopt->parallel, "runs trained at once, one thread each")
       ->check(CLI::Range(1, 64));
   cmd->add_flag("--fresh", *fresh, "ignore existing checkpoints in --out");
+  cmd->add_option("--test-episodes", sopt->test_episodes,
+                  "held-out test layouts the final and best policies are measured on")
+      ->check(CLI::Range(1, 1000000));
   cmd->callback([opts, sopt, episodes, fresh] {
     if (*episodes > 0) opts->sets.push_back("train.episodes=" + std::to_string(*episodes));
     const DdqConfig cfg = Load(*opts);

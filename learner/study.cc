@@ -138,7 +138,7 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   r.evals = trainer.evals();
   r.completed = trainer.episodes() >= uint64_t(r.config.train.episodes) || trainer.stopped_early();
   // Reported figures come from the test layouts, which nothing in training or tuning sees.
-  const int n = r.config.train.eval_episodes;
+  const int n = opt.test_episodes;
   r.final_eval = trainer.Evaluate(n, EvalSplit::kTest);
   if (fs::exists(dir + "/best.ddq")) {
     const LoadedPolicy best = LoadPolicy(dir + "/best.ddq");
@@ -334,7 +334,7 @@ void WriteStudyReport(const std::vector<StudyResult>& results, const std::string
   // final policy are then measured on the test layouts, which nothing was chosen or tuned on.
   s << "\nThe final policy and best.ddq (the best of the evaluations on the validation layouts, "
        "taken while training) on the "
-    << base.train.eval_episodes
+    << (results.empty() ? 0 : results.front().final_eval.episodes)
     << " test layouts (achievement, agent-agent / agent-box contacts, mean reward):\n\n"
     << "| run | final (test) | best.ddq from episode | best.ddq (validation) | best.ddq (test) "
        "|\n|---|---|---|---|---|\n";

@@ -32,7 +32,7 @@ struct StudyResult {
   std::vector<EpisodeRecord> history;
   std::vector<EvalPoint> evals;  // on the validation layouts, while training
   // The final policy and best.ddq (the best validation evaluation, taken at best_episode) on
-  // the test layouts, train.eval_episodes of them: the figures the report gives. has_best is
+  // StudyOptions::test_episodes test layouts: the figures the report gives. has_best is
   // false when the run has no best.ddq (it stopped before its first evaluation).
   EvalMetrics final_eval;
   EvalMetrics best_eval;
@@ -47,6 +47,9 @@ struct StudyOptions {
   std::vector<std::string> only;  // run names to include (empty = all)
   int parallel = 2;               // runs trained at once (one thread each)
   bool resume = true;             // continue runs from their checkpoints
+  // Test layouts the final policy and best.ddq are measured on (one 100-episode evaluation
+  // carries about +-3 points of achievement; 1,000 about +-1, for about a second each).
+  int test_episodes = 1000;
 };
 
 // base with run.sets applied and validated: the config run `run` trains with.
