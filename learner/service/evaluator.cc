@@ -28,18 +28,10 @@ const EvalPoint& Evaluator::Run(const nn::Mlp& q, uint64_t episode, double wall_
   std::filesystem::create_directories(out_dir_ + "/snapshots");
   const std::string path = fmt::format("{}/snapshots/episode-{:09d}.ddq", out_dir_, episode);
   WriteSnapshot(path, snap);
-  if (!best_ || BetterEval(m, *best_)) {
-    best_ = m;
+  if (BestEvalIndex(points_) == int(points_.size()) - 1)
     WriteSnapshot(out_dir_ + "/best.ddq", snap);
-  }
   if (written) written(path);
   return points_.back();
-}
-
-void Evaluator::Restored() {
-  best_.reset();
-  for (const EvalPoint& e : points_)
-    if (!best_ || BetterEval(e.metrics, *best_)) best_ = e.metrics;
 }
 
 }  // namespace ddq

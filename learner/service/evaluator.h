@@ -1,10 +1,9 @@
-// The service learner's evaluations: the greedy policy on the fixed evaluation layouts at each
+// The service learner's evaluations: the greedy policy on the validation layouts at each
 // eval point, the list of points, each point's policy kept as snapshots/episode-<N>.ddq, and
-// best.ddq rewritten whenever one beats every earlier one (BetterEval).
+// best.ddq rewritten whenever one beats every earlier one (BestEvalIndex).
 #pragma once
 
 #include <functional>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,15 +30,13 @@ class Evaluator {
   EvalMetrics Measure(const nn::Mlp& q, int episodes) const;
 
   const std::vector<EvalPoint>& points() const { return points_; }
+  // Restored points count as earlier points: best.ddq is only rewritten by a better one.
   std::vector<EvalPoint>& points() { return points_; }
-  // After a resume: the best is recomputed from the restored points.
-  void Restored();
 
  private:
   DdqConfig cfg_;
   std::string out_dir_;
   std::vector<EvalPoint> points_;
-  std::optional<EvalMetrics> best_;
 };
 
 }  // namespace ddq

@@ -221,7 +221,6 @@ struct ServiceLearner::Impl {
                           "is a synchronous trainer's (ddq train-sync / study), not a learner's");
     RestoreAgentState(c, &agent);
     RestoreCurves(c, &history, &evaluator.points());
-    evaluator.Restored();
     episodes = c.episodes();
     wall_before = c.wall_seconds();
     flow.Restore(c.transitions_inserted(), c.learn_calls());
