@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/base/parallel.h"
+#include "core/policy/q_policy.h"
 
 namespace ddq {
 
@@ -44,8 +45,11 @@ void DynaQAgent::LearnAfter(uint64_t episodes) {
   ++learn_calls_;
 }
 
+DynaQAgent::~DynaQAgent() = default;
+
 void DynaQAgent::Learn(double epsilon) {
   if (replay_.size() < def_.learning_starts) return;
+  if (model_ && def_.planning_thread) return LearnThreaded(epsilon);
   // 1. Direct RL on real experience.
   for (int u = 0; u < def_.updates_per_step; ++u) {
     replay_.Sample(def_.batch_size, rng_q_, &batch_);
@@ -53,16 +57,64 @@ void DynaQAgent::Learn(double epsilon) {
   }
   if (!model_) return;
   // 2. World-model learning on real experience.
-  for (int u = 0; u < def_.model_updates_per_step; ++u) {
-    replay_.Sample(def_.model_batch_size, rng_model_, &batch_);
-    stats_.model_loss = model_->Update(batch_);
-  }
+  UpdateModel();
   // 3. Planning on imagined experience, once the model has had its warm-up.
   if (model_->updates() < uint64_t(def_.model_warmup_updates)) return;
+  const int k_steps = def_.planning_steps;
   if (def_.batched_planning) {
-    if (def_.planning_steps > 0) Plan(epsilon, def_.planning_steps);
+    if (k_steps > 0) Imagine(q_.q(), epsilon, 0, k_steps);
+    for (int c = 0; c < k_steps; ++c) PlanUpdate(c);
   } else {
-    for (int k = 0; k < def_.planning_steps; ++k) Plan(epsilon, 1);
+    for (int c = 0; c < k_steps; ++c) {
+      Imagine(q_.q(), epsilon, c, 1);
+      PlanUpdate(c);
+    }
+  }
+}
+
+void DynaQAgent::LearnThreaded(double epsilon) {
+  if (!thread_) thread_ = std::make_unique<PlanningThread>();
+  const int k_steps = def_.planning_steps;
+  // Everything the planning thread touches is its own for the call: the model, rng_model_ and
+  // rng_plan_, the imagining workspaces, the planning batches and this copy of the Q-network.
+  // Both threads only read the replay, which nothing writes during a call.
+  policy_.CopyFrom(q_.q());
+  if (int(plan_batches_.size()) < k_steps) plan_batches_.resize(size_t(k_steps));
+  thread_->Start([this, epsilon, k_steps] {
+    UpdateModel();  // 2.
+    if (model_->updates() < uint64_t(def_.model_warmup_updates)) return;
+    if (def_.batched_planning) {
+      if (k_steps > 0) Imagine(policy_, epsilon, 0, k_steps);
+      thread_->Publish(k_steps);
+    } else {
+      for (int c = 0; c < k_steps; ++c) {
+        Imagine(policy_, epsilon, c, 1);
+        thread_->Publish(c + 1);
+      }
+    }
+  });
+  try {
+    // 1. Direct RL on real experience, meanwhile.
+    for (int u = 0; u < def_.updates_per_step; ++u) {
+      replay_.Sample(def_.batch_size, rng_q_, &batch_);
+      stats_.q_loss = q_.Update(batch_);
+    }
+    // 3. Each planning update as soon as its batch is ready (none before the warm-up).
+    for (int c = 0; c < k_steps && thread_->WaitFor(c + 1) > c; ++c) PlanUpdate(c);
+  } catch (...) {
+    try {
+      thread_->Finish();  // the job uses this agent: it must end before the error leaves
+    } catch (...) {       // the first error is the one reported
+    }
+    throw;
+  }
+  thread_->Finish();
+}
+
+void DynaQAgent::UpdateModel() {
+  for (int u = 0; u < def_.model_updates_per_step; ++u) {
+    replay_.Sample(def_.model_batch_size, rng_model_, &model_batch_);
+    stats_.model_loss = model_->Update(model_batch_);
   }
 }
 
@@ -82,15 +134,16 @@ void PutTransition(Batch& to, int k, const float* obs, const float* next_obs, in
 
 }  // namespace
 
-void DynaQAgent::Plan(double epsilon, int count) {
+void DynaQAgent::Imagine(const nn::Mlp& policy, double epsilon, int first, int count) {
   const int b = def_.batch_size;
   const int imagined = std::clamp(int(std::lround(b * def_.imagined_fraction)), 0, b);
   const int horizon = def_.rollout_horizon;
   const int starts = (imagined + horizon - 1) / std::max(horizon, 1);  // per planning batch
   const int all = starts * count;
-  if (int(plan_batches_.size()) < count) plan_batches_.resize(size_t(count));
-  for (int c = 0; c < count; ++c) plan_batches_[size_t(c)].Resize(b);
-  // Batch c holds rollouts c * starts .. (c + 1) * starts - 1, step by step of the horizon.
+  if (int(plan_batches_.size()) < first + count) plan_batches_.resize(size_t(first + count));
+  for (int c = 0; c < count; ++c) plan_batches_[size_t(first + c)].Resize(b);
+  // Batch first + c holds rollouts c * starts .. (c + 1) * starts - 1, step by step of the
+  // horizon.
   int filled = 0;
   if (imagined > 0) {
     replay_.SampleStates(all, rng_plan_, &starts_, &rects_);
@@ -98,7 +151,7 @@ void DynaQAgent::Plan(double epsilon, int count) {
     rewards_.resize(all);
     next_.resize(starts_.size());
     for (int h = 0; h < horizon && filled < imagined; ++h) {
-      q_.EpsilonGreedy(starts_.data(), all, epsilon, rng_plan_, actions_.data());
+      EpsilonGreedyActions(policy, starts_.data(), all, epsilon, rng_plan_, actions_.data());
       model_->Predict(starts_.data(), actions_.data(), rects_.data(), all, rng_plan_, next_.data(),
                       rewards_.data());
       const int take = std::min(starts, imagined - filled);
@@ -106,25 +159,26 @@ void DynaQAgent::Plan(double epsilon, int count) {
         for (int j = 0; j < take; ++j) {
           const int r = c * starts + j;
           // Episodes end by time limit only: an imagined step bootstraps.
-          PutTransition(plan_batches_[size_t(c)], filled + j, starts_.data(), next_.data(), r,
-                        actions_[r], rewards_[r], 0.0f, 0);
+          PutTransition(plan_batches_[size_t(first + c)], filled + j, starts_.data(), next_.data(),
+                        r, actions_[r], rewards_[r], 0.0f, 0);
         }
       filled += take;
       starts_.swap(next_);
     }
   }
-  for (int c = 0; c < count; ++c) {
-    Batch& plan = plan_batches_[size_t(c)];
-    if (filled < b) {  // the real share of the planning batch
+  if (filled < b)  // the real share of each planning batch
+    for (int c = 0; c < count; ++c) {
       replay_.Sample(b - filled, rng_plan_, &real_part_);
       for (int j = 0; j < b - filled; ++j)
-        PutTransition(plan, filled + j, real_part_.obs.data(), real_part_.next_obs.data(), j,
-                      real_part_.action[j], real_part_.reward[j], real_part_.terminal[j],
-                      real_part_.index[j]);
+        PutTransition(plan_batches_[size_t(first + c)], filled + j, real_part_.obs.data(),
+                      real_part_.next_obs.data(), j, real_part_.action[j], real_part_.reward[j],
+                      real_part_.terminal[j], real_part_.index[j]);
     }
-    stats_.plan_loss = q_.Update(plan);
-    ++planning_updates_;
-  }
+}
+
+void DynaQAgent::PlanUpdate(int c) {
+  stats_.plan_loss = q_.Update(plan_batches_[size_t(c)]);
+  ++planning_updates_;
 }
 
 void RememberBatch(const ExperienceBatch& b, DynaQAgent* agent) {

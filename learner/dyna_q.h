@@ -8,17 +8,24 @@
 //      `batched_planning` the K batches are imagined together (one policy and one model pass
 //      over K times the states) before the K updates; without it, each batch just before its
 //      update.
+// With `planning_thread`, stages 2 and 3's imagining run on a second thread (PlanningThread)
+// while this one makes the direct updates, and each imagined batch is handed back for its Q
+// update as soon as it is ready. The imagined actions then come from a copy of the Q-network
+// taken at the start of the call. Still deterministic (the threads meet at fixed points, and
+// each owns its RNG streams), and with epsilon 1 bit-identical to one thread.
 // Real and imagined experience are kept apart: imagined transitions never enter the replay.
 // Each stage draws from its own RNG stream, so with K = 0 the Q-network follows exactly the
 // trajectory DQN does, whatever the model does meanwhile.
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "core/config/arena_def.h"
 #include "core/config/learner_def.h"
 #include "core/roles/experience.h"
 #include "learner/dqn_update.h"
+#include "learner/planning_thread.h"
 #include "learner/replay.h"
 #include "learner/world_model.h"
 
@@ -33,6 +40,7 @@ struct LearnStats {
 class DynaQAgent {
  public:
   DynaQAgent(const ArenaDef& arena, const LearnerDef& def, uint64_t seed);
+  ~DynaQAgent();
 
   // epsilon-greedy actions for n observations (kObsDim x n), from the acting stream.
   void Act(const float* obs, int n, double epsilon, int* actions);
@@ -45,10 +53,12 @@ class DynaQAgent {
   // policy's epsilon from LinearEpsilon (what both trainers do after every environment step).
   void LearnAfter(uint64_t episodes);
 
-  // CPU time of the calling thread spent inside Learn, and the number of calls, since this agent
-  // was made (not checkpointed: it describes this process, not the training state). Both
-  // trainers report it, so a Learn call's cost can be compared between them.
-  double learn_cpu_seconds() const { return learn_cpu_seconds_; }
+  // CPU time spent inside Learn (the calling thread's, plus the planning thread's), and the number
+  // of calls, since this agent was made (not checkpointed: it describes this process, not the
+  // training state). Both trainers report it, so a Learn call's cost can be compared between them.
+  double learn_cpu_seconds() const {
+    return learn_cpu_seconds_ + (thread_ ? thread_->cpu_seconds() : 0.0);
+  }
   uint64_t learn_calls() const { return learn_calls_; }
 
   bool uses_model() const { return model_ != nullptr; }
@@ -66,9 +76,15 @@ class DynaQAgent {
   std::array<const Rng*, 4> rngs() const { return {&rng_act_, &rng_q_, &rng_model_, &rng_plan_}; }
 
  private:
-  // Imagines `count` planning batches in one pass, then makes one Q update on each. With
-  // count 1 it is one step of the paper's planning loop.
-  void Plan(double epsilon, int count);
+  // Stage 2: the world-model updates.
+  void UpdateModel();
+  // Imagines planning batches first .. first + count - 1 of this step in one pass, choosing
+  // actions with `policy`. With count 1 it is one step of the paper's planning loop.
+  void Imagine(const nn::Mlp& policy, double epsilon, int first, int count);
+  // One Q update on planning batch c.
+  void PlanUpdate(int c);
+  // Stages 2 and 3 with the planning thread.
+  void LearnThreaded(double epsilon);
 
   ArenaDef arena_;
   LearnerDef def_;
@@ -80,12 +96,14 @@ class DynaQAgent {
   uint64_t planning_updates_ = 0;
   double learn_cpu_seconds_ = 0;
   uint64_t learn_calls_ = 0;
-  Batch batch_, real_part_;
+  Batch batch_, model_batch_, real_part_;
   std::vector<Batch> plan_batches_;
   std::vector<float> starts_, next_;
   std::vector<StaticRectSet> rects_;
   std::vector<int> actions_;
   std::vector<float> rewards_;
+  nn::Mlp policy_;                          // the planning thread's copy of the Q-network
+  std::unique_ptr<PlanningThread> thread_;  // made by the first threaded Learn call
 };
 
 // Stores every transition of an actor's batch, in order, with its episode's rectangles.

@@ -41,6 +41,7 @@ struct LearnerDef {
   int rollout_horizon = 1;
   double imagined_fraction = 0.5;
   bool batched_planning = false;
+  bool planning_thread = false;
   WorldModelKind model = WorldModelKind::kStructured;
   int model_hidden = 64;
   int model_layers = 2;
@@ -106,6 +107,11 @@ inline void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
   v.Field("batched_planning", d.batched_planning,
           "imagine the K planning batches of a step in one pass, with the policy before their "
           "updates (false: each after the previous update, as the paper's Fig. 7 reads)");
+  // A second learner thread for the world model and imagining (learner/planning_thread.h). It
+  // shortens a Learn call where a core is spare and costs a little CPU; docs/SCALING.md has both.
+  v.Field("planning_thread", d.planning_thread,
+          "update the world model and imagine the planning batches on a second thread while the "
+          "direct Q updates run, with a copy of the Q-network from the start of the step");
   v.Enum("model", d.model,
          {{"structured", WorldModelKind::kStructured}, {"full", WorldModelKind::kFull}},
          "world model: structured (own motion learned, lidar and targets recomputed) or full");

@@ -61,6 +61,7 @@ const std::vector<LaterKey>& LaterConfigKeys() {
       {"arena.box_proximity_margin", nullptr},
       {"train.early_stop_evals", "0"},        // the whole budget
       {"learner.batched_planning", "false"},  // each planning batch imagined on its own
+      {"learner.planning_thread", "false"},   // one learner thread
   };
   return keys;
 }

@@ -90,39 +90,53 @@ nlohmann::json RunLearnerBench(DdqConfig cfg, const LearnerBenchOptions& opts) {
                            LidarScan(cfg.arena, rects[j], {1.0f + 0.01f * float(j), 1.5f}, out);
                        });
   // Whole Learn calls at the configured ratios (direct, model and K planning updates), past the
-  // model's warm-up, with the planning batches imagined together and one by one.
-  auto learn_calls = [&](bool batched) {
+  // model's warm-up: the planning batches imagined together and one by one, and with the
+  // planning thread. The CPU time per call counts both threads.
+  struct LearnRate {
+    double per_second, cpu_us_per_call;
+  };
+  auto learn_calls = [&](bool batched, bool threaded) {
     DdqConfig c = cfg;
     c.learner.batched_planning = batched;
+    c.learner.planning_thread = threaded;
     DynaQAgent a(c.arena, c.learner, c.run.seed);
     FillReplay(c.arena, a, 20000, c.run.seed);
     if (a.model()) a.model()->set_updates(uint64_t(c.learner.model_warmup_updates));
-    return Rate(opts.seconds, [&] { a.LearnAfter(100000); });
+    const double rate = Rate(opts.seconds, [&] { a.LearnAfter(100000); });
+    return LearnRate{rate, 1e6 * a.learn_cpu_seconds() / double(a.learn_calls())};
   };
-  const double learn_batched = learn_calls(true), learn_sequential = learn_calls(false);
+  const LearnRate batched = learn_calls(true, false), sequential = learn_calls(false, false),
+                  threaded = learn_calls(cfg.learner.batched_planning, true);
+  const LearnRate& configured = cfg.learner.planning_thread    ? threaded
+                                : cfg.learner.batched_planning ? batched
+                                                               : sequential;
   const double gflops = MeasureGemmGflops(256, opts.seconds);
   // One Q update at batch 64 does about 6 multiply-adds per weight per sample: forward of
   // online and target (and online for double DQN) on s', forward on s, backward (2x).
   const double q_params = double(agent.q().q().NumParams());
   const double q_gflops = q64 * 64.0 * q_params * 2.0 * 5.0 / 1e9;
-  return {
-      {"q_updates_per_second_b64", q64},
-      {"q_updates_per_second_b256", q256},
-      {"model_updates_per_second", model},
-      {"imagined_per_second", imagine},
-      {"imagined_per_second_256", imagine256},
-      {"lidar_scans_per_second", lidar},
-      {"learn_calls_per_second", cfg.learner.batched_planning ? learn_batched : learn_sequential},
-      {"learn_calls_per_second_batched_planning", learn_batched},
-      {"learn_calls_per_second_sequential_planning", learn_sequential},
-      {"batch_size", cfg.learner.batch_size},
-      {"planning_steps", cfg.learner.planning_steps},
-      {"gemm_gflops", gflops},
-      {"q_update_gflops_b64", q_gflops},
-      {"q_update_fraction_of_gemm", q_gflops / gflops},
-      {"q_layer_sizes", agent.q().q().sizes()},
-      {"model_batch_size", cfg.learner.model_batch_size},
-      {"model", cfg.learner.model}};
+  return {{"q_updates_per_second_b64", q64},
+          {"q_updates_per_second_b256", q256},
+          {"model_updates_per_second", model},
+          {"imagined_per_second", imagine},
+          {"imagined_per_second_256", imagine256},
+          {"lidar_scans_per_second", lidar},
+          {"learn_calls_per_second", configured.per_second},
+          {"learn_cpu_us_per_call", configured.cpu_us_per_call},
+          {"learn_calls_per_second_batched_planning", batched.per_second},
+          {"learn_calls_per_second_sequential_planning", sequential.per_second},
+          {"learn_calls_per_second_planning_thread", threaded.per_second},
+          {"learn_cpu_us_per_call_planning_thread", threaded.cpu_us_per_call},
+          {"learn_cpu_us_per_call_one_thread",
+           (cfg.learner.batched_planning ? batched : sequential).cpu_us_per_call},
+          {"batch_size", cfg.learner.batch_size},
+          {"planning_steps", cfg.learner.planning_steps},
+          {"gemm_gflops", gflops},
+          {"q_update_gflops_b64", q_gflops},
+          {"q_update_fraction_of_gemm", q_gflops / gflops},
+          {"q_layer_sizes", agent.q().q().sizes()},
+          {"model_batch_size", cfg.learner.model_batch_size},
+          {"model", cfg.learner.model}};
 }
 
 }  // namespace ddq::bench
