@@ -32,7 +32,7 @@ DdqConfig PinConfig() {
            "learner.epsilon_decay_episodes=40", "train.eval_interval=16", "train.eval_episodes=4",
            "train.checkpoint_interval=0", "train.episodes=48",
            // The paper's step-by-step planning loop, which the pinned values were recorded with.
-           "learner.batched_planning=false"});
+           "learner.batched_planning=false", "learner.planning_thread=false"});
 }
 
 // The expected hashes depend on the build: Eigen picks its kernels by instruction set
@@ -49,7 +49,11 @@ constexpr bool kSanitizerBuild = true;
 constexpr bool kSanitizerBuild = false;
 #endif
 #if defined(__x86_64__) && defined(__AVX512F__)
-constexpr Pinned kPinned = {false, 0, 0};  // no AVX-512 machine to record on since the split
+// AMD EPYC with AVX-512, recorded from the Release build of 94f12e7 (before the planning thread);
+// no sanitizer pair recorded on it yet.
+constexpr Pinned kPinned = kSanitizerBuild
+                               ? Pinned{false, 0, 0}
+                               : Pinned{true, 0x506a40176ffea163ull, 0x29457d9a37e1b983ull};
 #elif defined(__x86_64__) && defined(__AVX2__) && defined(__FMA__)
 // AMD EPYC, AVX2 + FMA.
 constexpr Pinned kPinned = kSanitizerBuild
