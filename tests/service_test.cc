@@ -31,8 +31,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Domains 120-129 belong to this file (fault_test.cc has 130-135 and 140): parallel ctest runs
-// never hear each other.
+// Domains 120-129 belong to this file (125: early stopping) (fault_test.cc has 130-135 and 140):
+// parallel ctest runs never hear each other.
 DdqConfig SmallConfig(int domain, int episodes) {
   return LoadConfig(
       "", {"dds.domain=" + std::to_string(domain), "run.arenas=4",
@@ -59,16 +59,22 @@ bool WaitFor(Pred pred, double seconds) {
   return pred();
 }
 
+// Runs a learner and one actor until the learner finishes (the actor returns when the learner
+// reports it has), and writes the learner's results.
+void RunToTheEnd(ServiceLearner& learner, DdsActor& actor) {
+  std::atomic<bool> stop_actor{false};
+  std::thread learner_thread([&] { learner.Run(nullptr); });
+  actor.Run(&stop_actor);
+  learner_thread.join();
+  learner.WriteResults();
+}
+
 TEST(Service, LearnerAndActorTrainOverDds) {
   const DdqConfig cfg = SmallConfig(120, 120);
   const std::string dir = TempDir("service_train");
   ServiceLearner learner(cfg, dir);
-  std::atomic<bool> stop_actor{false};
-  std::thread learner_thread([&] { learner.Run(nullptr); });
   DdsActor actor(cfg, 0, 1);
-  actor.Run(&stop_actor);  // returns when the learner reports it has finished
-  learner_thread.join();
-  learner.WriteResults();
+  RunToTheEnd(learner, actor);
 
   EXPECT_TRUE(learner.finished());
   EXPECT_TRUE(actor.counters().learner_finished);
@@ -91,6 +97,34 @@ TEST(Service, LearnerAndActorTrainOverDds) {
   EXPECT_TRUE(fs::exists(dir + "/curve.csv"));
   EXPECT_TRUE(fs::exists(dir + "/final.ddq"));
   EXPECT_FALSE(fs::is_empty(dir + "/checkpoints"));
+  fs::remove_all(dir);
+}
+
+TEST(Service, EarlyStoppingEndsTheRunOnTheValidationLayoutsWithThePlanningThread) {
+  // `ddq train`'s learner with train.early_stop_evals and the planning thread on: the run ends
+  // at its first chance after 2 evaluations that do not beat the best, far inside the budget,
+  // and the actor hears that it finished.
+  DdqConfig cfg = SmallConfig(125, 100000);
+  cfg.train.eval_interval = 8;
+  cfg.train.eval_episodes = 4;
+  cfg.train.early_stop_evals = 2;
+  cfg.learner.planning_thread = true;
+  cfg.learner.model_warmup_updates = 20;
+  const std::string dir = TempDir("service_early_stop");
+  ServiceLearner learner(cfg, dir);
+  DdsActor actor(cfg, 0, 1);
+  RunToTheEnd(learner, actor);
+
+  EXPECT_TRUE(learner.finished());
+  EXPECT_TRUE(actor.counters().learner_finished);
+  const std::vector<EvalPoint>& evals = learner.evals();
+  const int best = BestEvalIndex(evals);
+  ASSERT_GE(best, 0);
+  EXPECT_EQ(int(evals.size()) - 1 - best, 2);  // stopped at the first chance, not later
+  EXPECT_LT(learner.history().size(), 100000u);
+  EXPECT_EQ(evals.back().episode, learner.history().size());
+  EXPECT_GT(learner.last_status().planning_updates(), 0u);  // the thread planned
+  EXPECT_TRUE(fs::exists(dir + "/best.ddq"));
   fs::remove_all(dir);
 }
 

@@ -134,7 +134,11 @@ struct ServiceLearner::Impl {
     while (experience.TakeEpisode(&e)) {
       any = true;
       actors.insert(e.actor_id);
-      if (episodes >= uint64_t(cfg.train.episodes)) continue;  // past the budget
+      // Past the budget, or past the evaluation that stopped the run early: the run's last
+      // episode is the one it stopped at, as in the synchronous trainer.
+      if (episodes >= uint64_t(cfg.train.episodes) ||
+          EarlyStopReached(evaluator.points(), cfg.train.early_stop_evals))
+        continue;
       history.push_back({++episodes, e.stats.total_reward, e.stats.achieved,
                          e.stats.agent_collisions, e.stats.object_collisions});
       const int every = cfg.train.eval_interval;
