@@ -191,14 +191,30 @@ TEST_P(OnnxExportRuntime, MatchesProjectQValuesAndGreedyActions) {
   ASSERT_EQ(q_bytes.size(), 4u * kNumObs * num_actions);
   std::vector<float> q_ort(size_t(kNumObs) * num_actions);
   std::memcpy(q_ort.data(), q_bytes.data(), q_bytes.size());
-  double max_abs = 0, max_rel = 0, max_q = 0;
+  // The float64 forward pass of the same weights, which both float32 results approximate.
+  Eigen::MatrixXd ref = x.cast<double>();
+  for (size_t l = 0; l < policy.q.layers().size(); ++l) {
+    const auto& layer = policy.q.layers()[l];
+    ref = (layer.w.cast<double>() * ref).colwise() + layer.b.cast<double>();
+    if (l + 1 < policy.q.layers().size()) ref = ref.cwiseMax(0.0);
+  }
+  // The magnitude each output is summed at: the same pass with |W|, |b| and |x| (no ReLU, an
+  // upper bound). Float32 rounding error is proportional to it, not to |q| (Higham, 3.1):
+  // an output of 0 summed from terms of 100 carries 100's rounding.
+  Eigen::MatrixXd mag = x.cast<double>().cwiseAbs();
+  for (const auto& layer : policy.q.layers())
+    mag = (layer.w.cast<double>().cwiseAbs() * mag).colwise() + layer.b.cast<double>().cwiseAbs();
+  double max_abs = 0, max_rel = 0, max_q = 0, ours_rel = 0, theirs_rel = 0;
   for (int j = 0; j < kNumObs; ++j) {
     for (int a = 0; a < num_actions; ++a) {
       const double ours = q(a, j), theirs = q_ort[size_t(j) * num_actions + a];
+      const double scale = std::max(1.0, mag(a, j));
       const double d = std::fabs(theirs - ours);
       max_abs = std::max(max_abs, d);
       max_rel = std::max(max_rel, d / std::max(1.0, std::fabs(ours)));
       max_q = std::max(max_q, std::fabs(ours));
+      ours_rel = std::max(ours_rel, std::fabs(ours - ref(a, j)) / scale);
+      theirs_rel = std::max(theirs_rel, std::fabs(theirs - ref(a, j)) / scale);
     }
   }
   int same = 0;
@@ -211,14 +227,19 @@ TEST_P(OnnxExportRuntime, MatchesProjectQValuesAndGreedyActions) {
   }
   std::printf(
       "%s: %d observations, |q| <= %.3f, max |q_ort - q_ddq| = %.3g (%.3g relative to "
-      "max(1, |q|)), greedy actions equal on %d of %d (onnxruntime %s)\n",
-      snapshot.c_str(), kNumObs, max_q, max_abs, max_rel, same, kNumObs,
+      "max(1, |q|)); from float64: ddq %.3g, onnxruntime %.3g relative to the magnitude; greedy "
+      "actions equal on "
+      "%d of %d (onnxruntime %s)\n",
+      snapshot.c_str(), kNumObs, max_q, max_abs, max_rel, ours_rel, theirs_rel, same, kNumObs,
       report["onnxruntime"].value("node", "?").c_str());
-  // Relative to max(1, |q|), not absolute: the service policy's Q-values reach about 95, where
-  // float32 values are 7.6e-6 apart, and onnxruntime's MLAS and Eigen sum in different orders
-  // (each is about 1e-5 relative from the float64 result there), so 1e-5 absolute is out of
-  // float32's reach. The study policy (|q| < 41) is within 1e-5 absolute as well.
-  EXPECT_LE(max_rel, 1e-5);
+  // Each float32 result against the float64 one, relative to the magnitude it was summed at.
+  // onnxruntime's MLAS and Eigen sum in different orders, with kernels each picks by the CPU's
+  // instruction set, so the two differ by up to 1.5e-5 relative to |q| on an AVX-512 machine
+  // (|q| near 95, where float32 values are 7.6e-6 apart) and less on AVX2. Against float64 each
+  // is within a few float32 epsilons (6e-8) of the magnitude, at any instruction set; 1e-6 is
+  // about 17 of them. A wrong graph (a missing bias, a transposed weight) is off by far more.
+  EXPECT_LE(ours_rel, 1e-6);
+  EXPECT_LE(theirs_rel, 1e-6);
   EXPECT_EQ(same, kNumObs);
 }
 
