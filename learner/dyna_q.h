@@ -56,9 +56,10 @@ class DynaQAgent {
   // CPU time spent inside Learn (the calling thread's, plus the planning thread's), and the number
   // of calls, since this agent was made (not checkpointed: it describes this process, not the
   // training state). Both trainers report it, so a Learn call's cost can be compared between them.
-  double learn_cpu_seconds() const {
-    return learn_cpu_seconds_ + (thread_ ? thread_->cpu_seconds() : 0.0);
-  }
+  double learn_cpu_seconds() const { return learn_cpu_seconds_ + planning_thread_cpu_seconds(); }
+  // The planning thread's share of it (0 without one): a caller that reads its own thread's CPU
+  // clock adds this to count the whole of the learner's.
+  double planning_thread_cpu_seconds() const { return thread_ ? thread_->cpu_seconds() : 0.0; }
   uint64_t learn_calls() const { return learn_calls_; }
 
   bool uses_model() const { return model_ != nullptr; }

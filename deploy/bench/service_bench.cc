@@ -198,7 +198,8 @@ struct SyncRun {
 // windows either side of it.
 class SyncMeter {
  public:
-  // Measure on the thread that runs the trainer (it reads that thread's CPU clock).
+  // Measure on the thread that runs the trainer (it reads that thread's CPU clock, plus the
+  // learner's planning thread's).
   SyncMeter(const DdqConfig& cfg, const std::atomic<bool>* stop)
       : cfg_(cfg), trainer_(cfg, ""), stop_(stop) {}
   void Warm(double seconds) { RunFor(seconds); }
@@ -230,7 +231,8 @@ class SyncMeter {
   };
   SyncAgentCounts Counts() {
     return {trainer_.env_steps(), trainer_.agent().q().updates(), trainer_.agent().learn_calls(),
-            trainer_.agent().learn_cpu_seconds(), ThisThreadCpuSeconds()};
+            trainer_.agent().learn_cpu_seconds(),
+            ThisThreadCpuSeconds() + trainer_.agent().planning_thread_cpu_seconds()};
   }
   // Runs the trainer (stopping at its next episode boundary) for `s` seconds, or until a signal.
   void RunFor(double s) {
