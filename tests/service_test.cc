@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -31,8 +33,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Domains 120-129 belong to this file (125: early stopping) (fault_test.cc has 130-135 and 140):
-// parallel ctest runs never hear each other.
+// Domains 120-129 belong to this file (125: early stopping, 126: the shared-memory segment)
+// (fault_test.cc has 130-135 and 140): parallel ctest runs never hear each other.
 DdqConfig SmallConfig(int domain, int episodes) {
   return LoadConfig(
       "", {"dds.domain=" + std::to_string(domain), "run.arenas=4",
@@ -126,6 +128,42 @@ TEST(Service, EarlyStoppingEndsTheRunOnTheValidationLayoutsWithThePlanningThread
   EXPECT_GT(learner.last_status().planning_updates(), 0u);  // the thread planned
   EXPECT_TRUE(fs::exists(dir + "/best.ddq"));
   fs::remove_all(dir);
+}
+
+// Fast DDS's shared-memory segments in /dev/shm (not the port files) and their sizes.
+std::map<std::string, uintmax_t> ShmSegments() {
+  std::map<std::string, uintmax_t> out;
+  for (const auto& e : fs::directory_iterator("/dev/shm")) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("fastrtps_", 0) != 0 || name.find("port") != std::string::npos ||
+        name.size() < 3 || name.compare(name.size() - 3, 3, "_el") == 0)
+      continue;
+    std::error_code ec;
+    const uintmax_t size = fs::file_size(e.path(), ec);
+    if (!ec) out[name] = size;
+  }
+  return out;
+}
+
+TEST(Service, AParticipantsSharedMemorySegmentHasTheConfiguredSize) {
+  // dds.shm_segment_kb reaches the transport: Fast DDS's 512 KB default stalled the transitions
+  // channel on repairs (docs/SCALING.md, "Ingest"). 1,536 KiB here, a size no other test uses,
+  // so a segment made by a test running alongside is not mistaken for this one.
+  DdqConfig cfg = SmallConfig(126, 1);
+  cfg.dds.shm_segment_kb = 1536;
+  const auto before = ShmSegments();
+  std::vector<uintmax_t> sizes;
+  {
+    dds::Participant p(cfg.dds, "shm-size-test");
+    for (const auto& [name, size] : ShmSegments())
+      if (!before.count(name)) sizes.push_back(size);
+  }
+  const uintmax_t want = 1536u * 1024u;
+  // The segment is the configured size plus Fast DDS's own bookkeeping (about 25 KB at 4 MB).
+  EXPECT_EQ(std::count_if(sizes.begin(), sizes.end(),
+                          [&](uintmax_t s) { return s >= want && s < want + 64u * 1024u; }),
+            1)
+      << sizes.size() << " new segment(s)";
 }
 
 TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {

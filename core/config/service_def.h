@@ -23,6 +23,7 @@ struct DdsDef {
   std::string interfaces = "127.0.0.1";
   std::string initial_peers;
   bool shared_memory = true;
+  int shm_segment_kb = 4096;
   std::string security_dir;
   std::string security_role;
   double transitions_nack_ms = 5.0;
@@ -55,6 +56,16 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
           "unicast "
           "instead of through discovery_server (\"\" = use the discovery server)");
   v.Field("shared_memory", d.shared_memory, "also use the shared-memory transport");
+  // Each participant's shared-memory segment holds the samples its writers have sent until every
+  // reader has let go of them: for an actor, its writer's and the learner's reader's windows of
+  // transition batches (2 x service.history_depth x about 27 KB at the defaults). Fast DDS's
+  // 512 KB default was nearly full at that, a full segment turns a write into a repair, and the
+  // channel stalled at 0.3 M transitions/s; at 4 MB it carries 0.85-0.97 M/s at an actor's
+  // 96-transition batch (docs/SCALING.md, "Ingest"). The segment is a sparse file in /dev/shm,
+  // filled as it is used.
+  v.Field("shm_segment_kb", d.shm_segment_kb, 64, 1048576,
+          "KiB of each participant's shared-memory segment (Fast DDS's default: 512); it must hold "
+          "the transition batches in flight, 2 x service.history_depth of them");
   // How long an actor's writer waits before resending transition batches the learner's reader
   // asked for again. Shorter lets a fast learner take more (docs/SCALING.md: at 20 ms the
   // channel stalled at 0.3 M transitions/s, at 5 ms it passes 1 M/s); longer costs a throttled

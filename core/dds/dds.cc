@@ -89,6 +89,9 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
     // A port left by a killed process is declared dead after this long (default 1 s), which is
     // what a restarted peer waits for before it can talk to the survivors.
     shm->healthy_check_timeout_ms(200);
+    // Room for the transition batches in flight (dds.shm_segment_kb): with Fast DDS's 512 KB
+    // the channel stalled on repairs at a third of its rate.
+    shm->segment_size(uint32_t(def.shm_segment_kb) * 1024u);
     t.user_transports.push_back(shm);
   }
   auto udp = std::make_shared<UDPv4TransportDescriptor>();
