@@ -521,7 +521,11 @@ TEST(ModelServer, KillNineDuringPublishesLeavesTheIndexIntact) {
         if (r && r->status == 201) ++accepted;
       }
     });
-    std::this_thread::sleep_for(std::chrono::milliseconds(150 + 170 * round));
+    // Killed once pushes are landing (the first can take longer than 150 ms under TSan), a
+    // different time into them each round.
+    for (int waited = 0; accepted.load() == 0 && waited < 3000; ++waited)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50 + 170 * round));
     ASSERT_NO_FATAL_FAILURE(server.Kill9());
     done = true;
     pusher.join();

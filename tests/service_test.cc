@@ -111,7 +111,9 @@ TEST(Service, EarlyStoppingEndsTheRunOnTheValidationLayoutsWithThePlanningThread
   cfg.train.eval_episodes = 4;
   cfg.train.early_stop_evals = 2;
   cfg.learner.planning_thread = true;
-  cfg.learner.model_warmup_updates = 20;
+  // Planning from the first Learn call: however slowly the learner runs next to its actor (under
+  // TSan it trails the episode count by far), the thread has planned by the time the run stops.
+  cfg.learner.model_warmup_updates = 0;
   const std::string dir = TempDir("service_early_stop");
   ServiceLearner learner(cfg, dir);
   DdsActor actor(cfg, 0, 1);
