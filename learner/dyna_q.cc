@@ -51,10 +51,7 @@ void DynaQAgent::Learn(double epsilon) {
   if (replay_.size() < def_.learning_starts) return;
   if (model_ && def_.planning_thread) return LearnThreaded(epsilon);
   // 1. Direct RL on real experience.
-  for (int u = 0; u < def_.updates_per_step; ++u) {
-    replay_.Sample(def_.batch_size, rng_q_, &batch_);
-    stats_.q_loss = q_.Update(batch_);
-  }
+  UpdateQ();
   if (!model_) return;
   // 2. World-model learning on real experience.
   UpdateModel();
@@ -94,11 +91,7 @@ void DynaQAgent::LearnThreaded(double epsilon) {
     }
   });
   try {
-    // 1. Direct RL on real experience, meanwhile.
-    for (int u = 0; u < def_.updates_per_step; ++u) {
-      replay_.Sample(def_.batch_size, rng_q_, &batch_);
-      stats_.q_loss = q_.Update(batch_);
-    }
+    UpdateQ();  // 1., meanwhile
     // 3. Each planning update as soon as its batch is ready (none before the warm-up).
     for (int c = 0; c < k_steps && thread_->WaitFor(c + 1) > c; ++c) PlanUpdate(c);
   } catch (...) {
@@ -109,6 +102,13 @@ void DynaQAgent::LearnThreaded(double epsilon) {
     throw;
   }
   thread_->Finish();
+}
+
+void DynaQAgent::UpdateQ() {
+  for (int u = 0; u < def_.updates_per_step; ++u) {
+    replay_.Sample(def_.batch_size, rng_q_, &batch_);
+    stats_.q_loss = q_.Update(batch_);
+  }
 }
 
 void DynaQAgent::UpdateModel() {

@@ -77,6 +77,8 @@ class DynaQAgent {
   std::array<const Rng*, 4> rngs() const { return {&rng_act_, &rng_q_, &rng_model_, &rng_plan_}; }
 
  private:
+  // Stage 1: the direct Q updates on real experience.
+  void UpdateQ();
   // Stage 2: the world-model updates.
   void UpdateModel();
   // Imagines planning batches first .. first + count - 1 of this step in one pass, choosing
