@@ -138,7 +138,7 @@ std::map<std::string, uintmax_t> ShmSegments() {
   for (const auto& e : fs::directory_iterator("/dev/shm")) {
     const std::string name = e.path().filename().string();
     if (name.rfind("fastrtps_", 0) != 0 || name.find("port") != std::string::npos ||
-        name.size() < 3 || name.compare(name.size() - 3, 3, "_el") == 0)
+        name.compare(name.size() - 3, 3, "_el") == 0)
       continue;
     std::error_code ec;
     const uintmax_t size = fs::file_size(e.path(), ec);
