@@ -227,11 +227,12 @@ TEST_P(OnnxExportRuntime, MatchesProjectQValuesAndGreedyActions) {
   }
   std::printf(
       "%s: %d observations, |q| <= %.3f, max |q_ort - q_ddq| = %.3g (%.3g relative to "
-      "max(1, |q|)); from float64: ddq %.3g, onnxruntime %.3g relative to the magnitude; greedy "
+      "max(1, |q|)); from float64: ddq %.3g, onnxruntime %.3g relative to the magnitude (up to "
+      "%.0f); greedy "
       "actions equal on "
       "%d of %d (onnxruntime %s)\n",
-      snapshot.c_str(), kNumObs, max_q, max_abs, max_rel, ours_rel, theirs_rel, same, kNumObs,
-      report["onnxruntime"].value("node", "?").c_str());
+      snapshot.c_str(), kNumObs, max_q, max_abs, max_rel, ours_rel, theirs_rel, mag.maxCoeff(),
+      same, kNumObs, report["onnxruntime"].value("node", "?").c_str());
   // Each float32 result against the float64 one, relative to the magnitude it was summed at.
   // onnxruntime's MLAS and Eigen sum in different orders, with kernels each picks by the CPU's
   // instruction set, so the two differ by up to 1.5e-5 relative to |q| on an AVX-512 machine
