@@ -62,6 +62,7 @@ Vec2 Geofence(const BridgeDef& def, double robot_radius, const FieldLayout& fiel
   v = Fence(v, {0, 1}, p.y - r, fm, h, &any);
   v = Fence(v, {0, -1}, field.height - p.y - r, fm, h, &any);
   for (const Obb& b : field.rects) {
+    if (!Present(b)) continue;
     // The closest point of the rectangle, in its own frame, then back.
     const float c = std::cos(b.angle), s = std::sin(b.angle);
     const Vec2 d = p - b.center;

@@ -26,7 +26,10 @@ std::string LayoutFromMessage(const ddq_msgs::msg::Layout& m, FieldLayout* out) 
   };
   for (size_t b = 0; b < size_t(kNumBoxes); ++b)
     if (!rect(m.boxes()[b], &f.rects[b])) return "box " + std::to_string(b) + " is not a rectangle";
-  for (size_t k = 0; k < size_t(kNumObstacles); ++k)
+  if (m.obstacles().size() > size_t(kMaxObstacles))
+    return "it lists " + std::to_string(m.obstacles().size()) + " obstacles, more than " +
+           std::to_string(kMaxObstacles);
+  for (size_t k = 0; k < m.obstacles().size(); ++k)
     if (!rect(m.obstacles()[k], &f.rects[size_t(kNumBoxes) + k]))
       return "obstacle " + std::to_string(k) + " is not a rectangle";
   for (size_t j = 0; j < size_t(kNumTargets); ++j) {

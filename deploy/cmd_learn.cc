@@ -7,6 +7,8 @@
 #include "core/io/snapshot_io.h"
 #include "core/nn/gemm.h"
 #include "core/policy/policy.h"
+#include "core/sim/oracle.h"
+#include "core/sim/suite.h"
 #include "deploy/cli.h"
 #include "deploy/signals.h"
 #include "learner//study.h"
@@ -97,6 +99,46 @@ void RegisterTrainSync(CLI::App& app) {
   });
 }
 
+// ddq eval --suite: each family's episodes with the policy and with the oracle beside it, and
+// the families pooled (each family the same number of episodes, so the pool weighs them alike).
+nlohmann::json EvaluateSuite(const LoadedPolicy& p, const std::string& path, int episodes,
+                             EvalSplit split, bool with_oracle) {
+  const Suite suite = LoadSuite(p.config.arena, path);
+  if (episodes <= 0) episodes = suite.episodes;
+  GreedyController greedy(p.q);
+  std::vector<EpisodeStats> all, all_oracle;
+  nlohmann::json families = nlohmann::json::object();
+  std::string worst;
+  double worst_rate = 2;
+  for (const SuiteFamily& f : suite.families) {
+    const auto eps = SuiteEpisodes(f, greedy, episodes, split);
+    nlohmann::json fj = {{"policy", ToJson(Summarise(eps))}};
+    all.insert(all.end(), eps.begin(), eps.end());
+    const double rate = Summarise(eps).achievement_rate;
+    if (with_oracle) {
+      Oracle oracle(f.arena, p.config.oracle);
+      const auto oeps = SuiteEpisodes(f, oracle, episodes, split);
+      const EvalMetrics om = Summarise(oeps);
+      fj["oracle"] = ToJson(om);
+      fj["below_oracle"] = om.achievement_rate - rate;
+      all_oracle.insert(all_oracle.end(), oeps.begin(), oeps.end());
+    }
+    if (rate < worst_rate) worst_rate = rate, worst = f.name;
+    spdlog::info("suite family {}: achievement {:.3f} over {} episodes", f.name, rate, eps.size());
+    families[f.name] = fj;
+  }
+  nlohmann::json j;
+  j["suite"] = path;
+  j["split"] = EvalSplitName(split);
+  j["episodes_per_family"] = episodes;
+  j["families"] = families;
+  j["overall"] = {{"policy", ToJson(Summarise(all))}};
+  if (with_oracle) j["overall"]["oracle"] = ToJson(Summarise(all_oracle));
+  j["worst_family"] = worst;
+  j["worst_family_achievement_rate"] = worst_rate;
+  return j;
+}
+
 void RegisterEval(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "eval", "evaluate a snapshot's greedy policy on the held-out test layouts");
@@ -116,6 +158,13 @@ void RegisterEval(CLI::App& app) {
                   "a layout file (configs/layouts/): --episodes per layout, metrics per layout "
                   "and overall, instead of the evaluation layouts");
   cmd->add_option("--episodes", *episodes, "evaluation episodes")->check(CLI::Range(1, 1000000));
+  auto suite = std::make_shared<std::string>();
+  auto no_oracle = std::make_shared<bool>(false);
+  cmd->add_option("--suite", *suite,
+                  "a generalisation suite (configs/suite.yaml): every family's own layouts on "
+                  "the split, metrics per family and overall, the oracle beside each")
+      ->excludes("--layout");
+  cmd->add_flag("--no-oracle", *no_oracle, "with --suite: leave out the oracle's episodes");
   auto split = std::make_shared<std::string>();
   AddSplitOption(cmd, split.get());
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
@@ -126,9 +175,22 @@ void RegisterEval(CLI::App& app) {
       "--contacts-csv", *contacts_csv,
       "also write one row per robot-robot contact (episode, seed, step, the pair, their "
       "distances to their targets and speeds) to this CSV file");
-  cmd->callback([snapshot, episodes, json, csv, contacts_csv, token_file, layout, split] {
+  cmd->callback([cmd, snapshot, episodes, json, csv, contacts_csv, token_file, layout, split, suite,
+                 no_oracle] {
     const LoadedPolicy p = LoadPolicyArg(*snapshot, *token_file);
     GreedyController greedy(p.q);
+    if (!suite->empty()) {
+      if (!csv->empty() || !contacts_csv->empty())
+        throw ConfigError("--episodes-csv and --contacts-csv do not go with --suite");
+      // The suite file's episodes per family, unless --episodes says otherwise.
+      const int n = cmd->count("--episodes") > 0 ? *episodes : 0;
+      nlohmann::json j = EvaluateSuite(p, *suite, n, ParseEvalSplit(*split), !*no_oracle);
+      j["snapshot"] = *snapshot;
+      j["algorithm"] = p.snapshot.algorithm();
+      j["policy_version"] = p.snapshot.version();
+      PrintMetrics(j, *json);
+      return;
+    }
     if (!layout->empty()) {
       if (!contacts_csv->empty()) throw ConfigError("--contacts-csv does not go with --layout");
       std::vector<EpisodeStats> eps;

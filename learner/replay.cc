@@ -93,7 +93,12 @@ struct Reader {
     Raw(v.data(), v.size() * sizeof(T));
   }
 };
-constexpr uint32_t kReplayMagic = 0x31504552;  // "REP1"
+// REP2: a layout's rectangles are its two boxes and kMaxObstacles obstacle slots. REP1 (before
+// layouts had a variable number of obstacles) held the two boxes and exactly two obstacles; it
+// still restores, its rectangles moved into the new slots and the rest absent.
+constexpr uint32_t kReplayMagic = 0x32504552;    // "REP2"
+constexpr uint32_t kReplayMagicV1 = 0x31504552;  // "REP1"
+constexpr int kV1Rects = kNumBoxes + 2;
 }  // namespace
 
 std::string ReplayBuffer::Serialize() const {
@@ -121,7 +126,9 @@ uint64_t ReplayBuffer::SerializedBytes(int capacity) {
 
 void ReplayBuffer::Restore(const std::string& bytes) {
   Reader r{bytes};
-  if (r.Get<uint32_t>() != kReplayMagic) throw std::runtime_error("replay state has a bad magic");
+  const uint32_t magic = r.Get<uint32_t>();
+  if (magic != kReplayMagic && magic != kReplayMagicV1)
+    throw std::runtime_error("replay state has a bad magic");
   const int cap = r.Get<int32_t>();
   if (cap != capacity_)
     throw std::runtime_error("replay state has capacity " + std::to_string(cap) + ", expected " +
@@ -136,7 +143,14 @@ void ReplayBuffer::Restore(const std::string& bytes) {
   r.GetVec(reward_);
   r.GetVec(terminal_);
   r.GetVec(action_);
-  r.GetVec(rects_);
+  if (magic == kReplayMagic) {
+    r.GetVec(rects_);
+  } else {
+    for (StaticRectSet& set : rects_) {
+      set = {};
+      r.Raw(set.data(), kV1Rects * sizeof(Obb));
+    }
+  }
   if (r.pos != bytes.size()) throw std::runtime_error("replay state has trailing bytes");
 }
 

@@ -41,6 +41,35 @@ TEST(Replay, RingKeepsTheNewestCapacityTransitions) {
   EXPECT_EQ(seen.size(), 5u);  // uniform sampling reaches every slot
 }
 
+// A checkpoint written before layouts had a variable number of obstacles (REP1: two boxes and
+// exactly two obstacles per slot) restores, its rectangles in the first slots and the rest
+// absent, so a run resumed across the change keeps its replay.
+TEST(Replay, RestoresTheTwoObstacleFormatOfOlderCheckpoints) {
+  ReplayBuffer rb(3);
+  for (int t = 0; t < 3; ++t) {
+    float obs[kObsDim] = {}, next[kObsDim] = {};
+    StaticRectSet rects{};
+    for (int r = 0; r < kNumBoxes + 2; ++r)
+      rects[size_t(r)] = {{float(t), float(r)}, {0.1f, 0.2f}, 0.5f};
+    rb.Add(obs, t, -1, next, false, rects);
+  }
+  const std::string v2 = rb.Serialize();
+  const size_t rect_bytes = 3 * sizeof(StaticRectSet);
+  std::string v1 = v2.substr(0, v2.size() - rect_bytes);
+  const uint32_t magic_v1 = 0x31504552;  // "REP1"
+  std::memcpy(&v1[0], &magic_v1, 4);
+  for (int slot = 0; slot < 3; ++slot)
+    v1.append(v2.data() + (v2.size() - rect_bytes) + size_t(slot) * sizeof(StaticRectSet),
+              (kNumBoxes + 2) * sizeof(Obb));
+  ReplayBuffer restored(3);
+  restored.Restore(v1);
+  EXPECT_EQ(restored.Serialize(), v2);
+  EXPECT_FALSE(Present(restored.rects(1)[kNumBoxes + 2]));
+  EXPECT_EQ(restored.rects(2)[kNumBoxes + 1].center.y, 3.0f);
+  v1[1] = 'X';
+  EXPECT_THROW(restored.Restore(v1), std::runtime_error);
+}
+
 // Regression (tests/fuzz, fuzz_checkpoint): a checkpoint whose replay held action -1832808004
 // was restored, and the first Q update threw std::out_of_range out of the trainer.
 TEST(Replay, CheckRefusesAnActionOutsideTheNetworksOutputs) {

@@ -567,6 +567,7 @@ TEST(Bridge, TakesTheLayoutTopicAndRefusesABadOne) {
   ddq_msgs::msg::Layout m;
   m.field_width(cfg.arena.field_width);
   m.field_height(cfg.arena.field_height);
+  m.obstacles().resize(2);
   for (size_t b = 0; b < 2; ++b) {
     auto set = [](ddq_msgs::msg::Rect& r, const Obb& o) {
       r.center_x(o.center.x);

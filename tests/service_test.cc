@@ -212,7 +212,7 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
 TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
   const DdqConfig cfg = SmallConfig(123, 1000000);
   const int m = cfg.run.arenas, n = m * kNumRobots;
-  const int per_layout = (kNumBoxes + kNumObstacles) * kRectFloats;
+  const int per_layout = (kNumBoxes + kMaxObstacles) * kRectFloats;
   dds::Participant learner_side(cfg.dds, "fake-learner");
   dds::Reader<wire::TransitionBatch, wire::TransitionBatchPubSubType> tr(
       learner_side, dds::kTransitionsTopic, dds::Channel::kTransitions, 256);
@@ -267,9 +267,9 @@ TEST(Service, ActorBatchesCarryEachEpisodesLayoutOnce) {
         if (arena_of[l] < 0) arena_of[l] = i;
         ASSERT_EQ(arena_of[l], i) << "layout entry " << l << " of batch " << bi;
         const auto want = StaticRects(replay.arena(i).layout());
-        for (int r = 0; r < kNumBoxes + kNumObstacles; ++r) {
+        for (int r = 0; r < kNumBoxes + kMaxObstacles; ++r) {
           const Obb got =
-              RectAt(batch.rects(), size_t(l) * size_t(kNumBoxes + kNumObstacles) + size_t(r));
+              RectAt(batch.rects(), size_t(l) * size_t(kNumBoxes + kMaxObstacles) + size_t(r));
           ASSERT_EQ(got.center.x, want[size_t(r)].center.x);
           ASSERT_EQ(got.center.y, want[size_t(r)].center.y);
           ASSERT_EQ(got.half.x, want[size_t(r)].half.x);
@@ -403,7 +403,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
     b.reward() = {0, 0};
     b.terminal() = {0, uint8_t(k == 3 ? 7 : 0)};
     b.layout() = {0, 0};
-    b.rects().assign(k == 4 ? 3 : size_t(kNumBoxes + kNumObstacles) * kRectFloats, 0.2f);
+    b.rects().assign(k == 4 ? 3 : size_t(kNumBoxes + kMaxObstacles) * kRectFloats, 0.2f);
     ASSERT_TRUE(tw.Write(b));
   }
   // Three implausible episodes.

@@ -24,7 +24,7 @@ inline wire::TransitionBatch TwoTransitions(const std::string& run_id, uint32_t 
   b.reward() = {0, 0};
   b.terminal() = {0, 0};
   b.layout() = {0, 0};
-  b.rects().assign(size_t(kNumBoxes + kNumObstacles) * kRectFloats, 0.2f);
+  b.rects().assign(size_t(kNumBoxes + kMaxObstacles) * kRectFloats, 0.2f);
   return b;
 }
 

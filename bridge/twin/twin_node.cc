@@ -132,8 +132,8 @@ struct TwinNode::Impl {
     msg.field_height(cfg.arena.field_height);
     for (int b = 0; b < kNumBoxes; ++b)
       msg.boxes()[size_t(b)] = ToRect(team.layout.boxes[size_t(b)]);
-    for (int k = 0; k < kNumObstacles; ++k)
-      msg.obstacles()[size_t(k)] = ToRect(team.layout.obstacles[size_t(k)]);
+    for (const Obb& o : team.layout.obstacles)
+      if (Present(o)) msg.obstacles().push_back(ToRect(o));
     for (int i = 0; i < kNumRobots; ++i)
       msg.starts()[size_t(i)] = ToPoint(team.layout.starts[size_t(i)]);
     for (int j = 0; j < kNumTargets; ++j)

@@ -28,6 +28,10 @@ struct Obb {
   float angle = 0;
 };
 
+// A rectangle slot that holds a body: one with a positive size. An absent slot (a layout's
+// unused obstacle places) is all zero.
+inline bool Present(const Obb& r) { return r.half.x > 0 && r.half.y > 0; }
+
 // Distance from a point to the rectangle (0 inside).
 float PointObbDistance(Vec2 p, const Obb& box);
 

@@ -27,6 +27,18 @@ void ValidateArenaDef(const ArenaDef& d) {
        << " substeps";
     fail(os.str());
   }
+  auto range = [&](double lo, double hi, const char* a, const char* b) {
+    if (lo > hi)
+      fail(std::string("config key 'arena.") + a + "' must not exceed 'arena." + b + "'");
+  };
+  range(d.door_width_min, d.door_width_max, "door_width_min", "door_width_max");
+  range(d.blocks_min, d.blocks_max, "blocks_min", "blocks_max");
+  range(d.block_length_min, d.block_length_max, "block_length_min", "block_length_max");
+  range(d.block_width_min, d.block_width_max, "block_width_min", "block_width_max");
+  if (d.family_gate + d.family_wall + d.family_blocks + d.family_none <= 0)
+    fail(
+        "config keys 'arena.family_gate', 'arena.family_wall', 'arena.family_blocks' and "
+        "'arena.family_none': at least one obstacle family needs a weight above 0");
   const double longest = std::max({d.box_small_length, d.box_medium_length, d.box_big_length});
   if (longest + 2 * d.layout_clearance >= std::min(d.field_width, d.field_height))
     fail(

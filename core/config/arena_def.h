@@ -12,7 +12,10 @@ namespace ddq {
 constexpr int kNumRobots = 3;
 constexpr int kNumTargets = 3;
 constexpr int kNumBoxes = 2;
-constexpr int kNumObstacles = 2;
+// Room for static obstacles in one layout: 0 up to this many (a wall with a door is two, the
+// scattered-blocks family up to blocks_max). Absent ones are zero-size rectangles everywhere a
+// layout travels (StaticRectSet, the transitions' rects, the replay buffer).
+constexpr int kMaxObstacles = 6;
 constexpr int kNumLidarRays = 16;
 // P(2) V(2) G1-3(6) R1-2(4) L1-16(16), paper §3.2 / Fig. 8.
 constexpr int kObsDim = 2 + 2 + 2 * kNumTargets + 2 * (kNumRobots - 1) + kNumLidarRays;
@@ -42,6 +45,28 @@ struct ArenaDef {
   double layout_clearance = 0.12;
   double min_box_distance = 1.2;
   double max_box_distance = 2.2;
+  double box_size_jitter = 0.0;
+
+  // --- the world distribution (paper §6: "various random layouts, positions, and obstacle
+  // sizes"): relative weights of the obstacle families, and each family's ranges ---
+  double family_gate = 1.0;
+  double family_wall = 0.0;
+  double family_blocks = 0.0;
+  double family_none = 0.0;
+  double divider_thickness = 0.15;
+  double door_width_min = 0.7, door_width_max = 1.0;
+  double divider_end_gap = 0.05;
+  double divider_tilt_deg = 30.0;
+  double door_offset = 0.6;
+  int blocks_min = 3, blocks_max = 4;
+  double block_length_min = 0.15, block_length_max = 0.6;
+  double block_width_min = 0.1, block_width_max = 0.3;
+
+  // --- dynamics randomisation (sim-to-real), drawn per episode; all 0 = the paper's robots ---
+  double actuation_gain_spread = 0.0;
+  double actuation_dead_zone = 0.0;
+  double command_latency = 0.0;
+  double position_noise = 0.0;
 
   // --- dynamics (paper §3.1, §5.1) ---
   int episode_steps = 35;
@@ -109,6 +134,53 @@ inline void VisitArenaDef(ArenaDef& d, FieldVisitor& v) {
   v.Field("min_box_distance", d.min_box_distance, 0.0, 50.0, "metres between box centres");
   v.Field("max_box_distance", d.max_box_distance, 0.1, 50.0,
           "metres between box centres; bounds the travel per episode");
+  v.Field("box_size_jitter", d.box_size_jitter, 0.0, 0.5,
+          "each box side is its size class's times U(1 - jitter, 1 + jitter), per layout (0: the "
+          "paper's three sizes exactly)");
+  // The obstacle families. Each layout draws one family in proportion to these weights; with
+  // only family_gate > 0 (the default) no family is drawn, so the paper's world and its seeds
+  // are what they were before the families existed.
+  v.Field("family_gate", d.family_gate, 0.0, 1000.0,
+          "weight of the paper's gate: two obstacle_length x obstacle_width obstacles with "
+          "obstacle_gap between them");
+  v.Field("family_wall", d.family_wall, 0.0, 1000.0,
+          "weight of a wall across the field, between the two boxes, with one door");
+  v.Field("family_blocks", d.family_blocks, 0.0, 1000.0,
+          "weight of blocks_min..blocks_max scattered rectangular blocks");
+  v.Field("family_none", d.family_none, 0.0, 1000.0, "weight of a field with no obstacles");
+  v.Field("divider_thickness", d.divider_thickness, 0.02, 1.0, "metres; the wall family's wall");
+  v.Field("door_width_min", d.door_width_min, 0.1, 5.0,
+          "metres; the wall family's door width is U(door_width_min, door_width_max)");
+  v.Field("door_width_max", d.door_width_max, 0.1, 5.0, "metres");
+  v.Field("divider_end_gap", d.divider_end_gap, 0.0, 1.0,
+          "metres; each end of the wall stops U(0, this) short of the field wall (under the "
+          "robot diameter, so the door is the only way through)");
+  v.Field("divider_tilt_deg", d.divider_tilt_deg, 0.0, 90.0,
+          "degrees; the wall is square to the line between the boxes, tilted by U(-this, this)");
+  v.Field("door_offset", d.door_offset, 0.0, 5.0,
+          "metres; the door's centre is U(-this, this) along the wall from where the line between "
+          "the boxes crosses it");
+  v.Field("blocks_min", d.blocks_min, 0, kMaxObstacles, "blocks per layout, at least");
+  v.Field("blocks_max", d.blocks_max, 0, kMaxObstacles, "blocks per layout, at most");
+  v.Field("block_length_min", d.block_length_min, 0.02, 5.0, "metres; a block's long side");
+  v.Field("block_length_max", d.block_length_max, 0.02, 5.0, "metres");
+  v.Field("block_width_min", d.block_width_min, 0.02, 5.0, "metres; a block's short side");
+  v.Field("block_width_max", d.block_width_max, 0.02, 5.0, "metres");
+  // Dynamics randomisation: what a real robot does wrong, drawn per episode from the episode's
+  // seed on a stream of its own (docs/LEARNING.md, "Dynamics randomisation"). Every default is
+  // 0, and then nothing is drawn: the study's runs are the paper's perfect robots.
+  v.Field("actuation_gain_spread", d.actuation_gain_spread, 0.0, 0.5,
+          "each robot tracks its command times U(1 - spread, 1 + spread), per episode (the "
+          "twin's worn wheels: gain 0.85, spread 0.08)");
+  v.Field("actuation_dead_zone", d.actuation_dead_zone, 0.0, 0.2,
+          "metres/second; per episode and robot, a dead zone of U(0, this): commands slower "
+          "than it do not move the robot (the twin: 0.015)");
+  v.Field("command_latency", d.command_latency, 0.0, 5.0,
+          "seconds; per episode and robot, a command takes effect U(0, this) late, rounded "
+          "to substeps, at most one decision (the twin: 0.03 s camera latency plus the lag)");
+  v.Field("position_noise", d.position_noise, 0.0, 0.2,
+          "metres; standard deviation of the noise on every position a robot observes, per "
+          "step (the twin's camera: 0.003)");
   v.Field("episode_steps", d.episode_steps, 1, 100000, "decisions per episode (paper: 35)");
   v.Field("decision_dt", d.decision_dt, 0.01, 5.0, "seconds per decision");
   v.Field("substeps", d.substeps, 1, 100,

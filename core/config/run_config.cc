@@ -62,6 +62,29 @@ const std::vector<LaterKey>& LaterConfigKeys() {
       {"train.early_stop_evals", "0"},        // the whole budget
       {"learner.batched_planning", "false"},  // each planning batch imagined on its own
       {"learner.planning_thread", "false"},   // one learner thread
+      // The world distribution and dynamics randomisation (issue 30): today's defaults are the
+      // paper's gate world with perfect robots, which is what every run before them had.
+      {"arena.box_size_jitter", nullptr},
+      {"arena.family_gate", nullptr},
+      {"arena.family_wall", nullptr},
+      {"arena.family_blocks", nullptr},
+      {"arena.family_none", nullptr},
+      {"arena.divider_thickness", nullptr},
+      {"arena.door_width_min", nullptr},
+      {"arena.door_width_max", nullptr},
+      {"arena.divider_end_gap", nullptr},
+      {"arena.divider_tilt_deg", nullptr},
+      {"arena.door_offset", nullptr},
+      {"arena.blocks_min", nullptr},
+      {"arena.blocks_max", nullptr},
+      {"arena.block_length_min", nullptr},
+      {"arena.block_length_max", nullptr},
+      {"arena.block_width_min", nullptr},
+      {"arena.block_width_max", nullptr},
+      {"arena.actuation_gain_spread", nullptr},
+      {"arena.actuation_dead_zone", nullptr},
+      {"arena.command_latency", nullptr},
+      {"arena.position_noise", nullptr},
   };
   return keys;
 }

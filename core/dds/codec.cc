@@ -28,7 +28,7 @@ void DecodeBatch(const wire::TransitionBatch& in, ExperienceBatch* out) {
   out->action.assign(in.action().begin(), in.action().end());
   out->reward.assign(in.reward().begin(), in.reward().end());
   out->terminal.assign(in.terminal().begin(), in.terminal().end());
-  const size_t per_layout = size_t(kNumBoxes + kNumObstacles);
+  const size_t per_layout = size_t(kNumBoxes + kMaxObstacles);
   const size_t layouts = in.rects().size() / (per_layout * kRectFloats);
   out->layouts.resize(layouts);
   for (size_t l = 0; l < layouts; ++l)

@@ -1,5 +1,6 @@
 #include "core/dds/wire_check.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -49,7 +50,7 @@ std::string CheckTransitionBatch(const wire::TransitionBatch& b, int num_actions
   if (b.terminal().size() != n) return Count("terminal", b.terminal().size(), n);
   if (b.layout().size() != n) return Count("layout", b.layout().size(), n);
   const size_t floats = b.rects().size();
-  const size_t per_layout = size_t(kNumBoxes + kNumObstacles) * kRectFloats;
+  const size_t per_layout = size_t(kNumBoxes + kMaxObstacles) * kRectFloats;
   if (floats == 0 || floats % per_layout != 0)
     return "rects has " + std::to_string(floats) + " values, not a positive multiple of " +
            std::to_string(per_layout);
@@ -61,9 +62,14 @@ std::string CheckTransitionBatch(const wire::TransitionBatch& b, int num_actions
     return "reward holds a non-finite or out-of-range value";
   if (!AllFinite(b.rects(), kGeometryBound))
     return "rects holds a non-finite or out-of-range value";
-  for (size_t r = 0; r < floats; r += kRectFloats)
-    if (b.rects()[r + 2] <= 0 || b.rects()[r + 3] <= 0)
+  // A box always has a size; an obstacle slot either has one or is absent: all zero.
+  for (size_t r = 0; r < floats; r += kRectFloats) {
+    const float* x = b.rects().data() + r;
+    const bool box = (r % per_layout) / kRectFloats < size_t(kNumBoxes);
+    const bool absent = std::all_of(x, x + kRectFloats, [](float v) { return v == 0; });
+    if ((box || !absent) && (x[2] <= 0 || x[3] <= 0))
       return "a rectangle has a non-positive half extent";
+  }
   for (size_t k = 0; k < n; ++k) {
     if (b.action()[k] < 0 || b.action()[k] >= num_actions)
       return "action " + std::to_string(b.action()[k]) + " is not in [0, " +

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -32,13 +33,28 @@ wire::TransitionBatch GoodBatch(uint32_t n = 6) {
   r.center = {1.0f, 0.5f};
   r.half = {0.2f, 0.1f};
   r.angle = 0.3f;
-  std::vector<Obb> rects(size_t(kNumBoxes + kNumObstacles) * ((n + 2) / 3), r);
+  std::vector<Obb> rects(size_t(kNumBoxes + kMaxObstacles) * ((n + 2) / 3), r);
   AppendRects(rects.data(), int(rects.size()), &b.rects());
   return b;
 }
 
 TEST(WireCheck, AcceptsAWellFormedBatch) {
   EXPECT_EQ(CheckTransitionBatch(GoodBatch(), kActions), "");
+}
+
+// An obstacle slot may be absent (all zero: a layout with fewer than kMaxObstacles); a box may
+// not, and a slot that is zero in part is a malformed rectangle, not an absent one.
+TEST(WireCheck, AbsentObstacleSlotsAreAllZeroAndOnlyObstaclesMayBeAbsent) {
+  constexpr size_t kPerLayout = size_t(kNumBoxes + kMaxObstacles) * kRectFloats;
+  wire::TransitionBatch b = GoodBatch();
+  const size_t last_obstacle = kPerLayout - kRectFloats;
+  std::fill_n(b.rects().begin() + long(last_obstacle), kRectFloats, 0.0f);
+  EXPECT_EQ(CheckTransitionBatch(b, kActions), "");
+  b.rects()[last_obstacle + 4] = 0.5f;  // an angle on an absent slot
+  EXPECT_NE(CheckTransitionBatch(b, kActions).find("half extent"), std::string::npos);
+  wire::TransitionBatch no_box = GoodBatch();
+  std::fill_n(no_box.rects().begin() + long(kRectFloats), kRectFloats, 0.0f);  // box 1
+  EXPECT_NE(CheckTransitionBatch(no_box, kActions).find("half extent"), std::string::npos);
 }
 
 TEST(WireCheck, RefusesEachMalformedBatchField) {

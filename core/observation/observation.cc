@@ -22,10 +22,10 @@ const std::array<Vec2, kNumLidarRays>& LidarDirections() {
 }
 
 LidarScene::LidarScene(const StaticRectSet& rects) {
-  for (size_t k = 0; k < rects.size(); ++k) {
-    const Obb& r = rects[k];
-    rects_[k] = {r.center, r.half, std::cos(r.angle), std::sin(r.angle), Length(r.half)};
-  }
+  for (const Obb& r : rects)
+    if (Present(r))
+      rects_[size_t(count_++)] = {r.center, r.half, std::cos(r.angle), std::sin(r.angle),
+                                  Length(r.half)};
 }
 
 void LidarScene::Scan(const ArenaDef& def, Vec2 p, float* out) const {
@@ -35,10 +35,11 @@ void LidarScene::Scan(const ArenaDef& def, Vec2 p, float* out) const {
   // (each is clamped to the range), so it is left out of every ray: the same readings, bit for
   // bit, for about half the work when the robot is not near all four rectangles. The 1 mm
   // keeps float rounding in this bound from ever dropping a rectangle a ray could hit.
-  std::array<const Rect*, kNumBoxes + kNumObstacles> near;
+  std::array<const Rect*, kNumBoxes + kMaxObstacles> near;
   int n = 0;
-  for (const Rect& r : rects_)
-    if (Length(p - r.center) - r.radius < range + 1e-3f) near[n++] = &r;
+  for (int k = 0; k < count_; ++k)
+    if (const Rect& r = rects_[size_t(k)]; Length(p - r.center) - r.radius < range + 1e-3f)
+      near[n++] = &r;
   const auto& dirs = LidarDirections();
   for (int k = 0; k < kNumLidarRays; ++k) {
     const Vec2 d = dirs[k];

@@ -11,8 +11,9 @@
 
 namespace ddq {
 
-// The static rectangles of one layout: the two boxes, then the two obstacles.
-using StaticRectSet = std::array<Obb, kNumBoxes + kNumObstacles>;
+// The static rectangles of one layout: the two boxes, then the kMaxObstacles obstacle slots
+// (an absent obstacle is all zero, see Present in core/base/geometry.h; the lidar skips it).
+using StaticRectSet = std::array<Obb, kNumBoxes + kMaxObstacles>;
 
 // Offsets into one robot's kObsDim floats, in the paper's order.
 namespace obs {
@@ -40,7 +41,8 @@ class LidarScene {
     float c = 1, s = 0;  // cos and sin of the rectangle's angle
     float radius = 0;    // of its circumscribed circle
   };
-  std::array<Rect, kNumBoxes + kNumObstacles> rects_{};
+  std::array<Rect, kNumBoxes + kMaxObstacles> rects_{};
+  int count_ = 0;  // present rectangles, packed at the front of rects_
 };
 
 // The analytic lidar from p against the field walls and `rects`, without a prepared scene (the

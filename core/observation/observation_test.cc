@@ -10,7 +10,7 @@ namespace {
 StaticRectSet FarRects() {
   // Four small rectangles in the far corner, out of a 1 m lidar's reach from the test point.
   StaticRectSet r;
-  for (int k = 0; k < kNumBoxes + kNumObstacles; ++k) r[k] = {{3.8f, 2.8f}, {0.05f, 0.05f}, 0.0f};
+  for (int k = 0; k < kNumBoxes + kMaxObstacles; ++k) r[k] = {{3.8f, 2.8f}, {0.05f, 0.05f}, 0.0f};
   return r;
 }
 

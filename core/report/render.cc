@@ -81,7 +81,8 @@ void RenderRunsPng(const ArenaDef& def, const Layout& layout,
   cairo_fill(cr);
 
   for (const Obb& b : layout.boxes) FillObb(cr, b, {0.80, 0.65, 0.45});
-  for (const Obb& o : layout.obstacles) FillObb(cr, o, {0.45, 0.45, 0.45});
+  for (const Obb& o : layout.obstacles)
+    if (Present(o)) FillObb(cr, o, {0.45, 0.45, 0.45});
 
   // Targets: numbered circles.
   for (int j = 0; j < kNumTargets; ++j) {

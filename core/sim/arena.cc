@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "core/base/rng.h"
 #include "core/sim/world.h"
 
 namespace ddq {
@@ -31,7 +32,47 @@ struct Arena::Impl {
   bool record = false;
   std::vector<std::array<Vec2, kNumRobots>> trajectory;
 
-  explicit Impl(const ArenaDef& d) : def(d), world(d) {}
+  // Dynamics randomisation (arena.actuation_*, command_latency, position_noise): this
+  // episode's draws. With every range 0 nothing is drawn and the robots do what they are told.
+  bool randomised = false;
+  std::array<float, kNumRobots> gain{1, 1, 1};
+  std::array<float, kNumRobots> dead_zone{};   // metres/second
+  std::array<int, kNumRobots> latency{};       // substeps the command takes effect late
+  std::array<Vec2, kNumRobots> seen_offset{};  // this step's noise on each observed position
+  Rng noise_rng;
+
+  explicit Impl(const ArenaDef& d) : def(d), world(d) {
+    randomised = d.actuation_gain_spread > 0 || d.actuation_dead_zone > 0 ||
+                 d.command_latency > 0 || d.position_noise > 0;
+  }
+
+  // Per-episode draws, from the episode's seed on a stream of their own, so that the layout
+  // and everything else an episode draws are the same with randomisation on or off.
+  void DrawDynamics(uint64_t seed) {
+    Rng rng(MixSeed(seed, 0x44594E414D494353ull /* "DYNAMICS" */));
+    const double sub_dt = def.SubstepDt();
+    for (int i = 0; i < kNumRobots; ++i) {
+      gain[i] = float(1 + rng.Uniform(-def.actuation_gain_spread, def.actuation_gain_spread));
+      dead_zone[i] = float(rng.Uniform(0, def.actuation_dead_zone));
+      latency[i] =
+          std::min(def.substeps, int(std::lround(rng.Uniform(0, def.command_latency) / sub_dt)));
+    }
+    noise_rng.Seed(MixSeed(seed, 0x4F42534E4F495345ull /* "OBSNOISE" */));
+    DrawNoise();
+  }
+  void DrawNoise() {
+    if (def.position_noise <= 0) return;
+    for (Vec2& o : seen_offset)
+      o = {float(def.position_noise * noise_rng.Normal()),
+           float(def.position_noise * noise_rng.Normal())};
+  }
+  // What robot i's wheels make of its command during substep s of a decision, given the
+  // command of the decision before.
+  Vec2 Actuated(int i, int s, Vec2 previous) const {
+    Vec2 v = s < latency[i] ? previous : command[i];
+    if (Length(v) < dead_zone[i]) return {0, 0};
+    return gain[i] * v;
+  }
 
   void Build(const Layout& l, uint64_t seed) {
     layout = l;
@@ -42,6 +83,7 @@ struct Arena::Impl {
     trajectory.clear();
     world.Build(layout);
     scene = LidarScene(StaticRects(layout));
+    if (randomised) DrawDynamics(seed);
     if (record) Record();
   }
 
@@ -74,7 +116,12 @@ struct Arena::Impl {
   }
 
   void Observe(float* out) const {
-    BuildObservation(def, world.Positions(), command, layout.targets, scene, out);
+    auto seen = world.Positions();
+    // A camera's noise: the robot sees itself and the others where the noise puts them, and its
+    // lidar is cast from there (as the bridge casts it from the camera's poses).
+    if (def.position_noise > 0)
+      for (int i = 0; i < kNumRobots; ++i) seen[i] = seen[i] + seen_offset[i];
+    BuildObservation(def, seen, command, layout.targets, scene, out);
     if (def.lidar == LidarMethod::kBox2d)
       for (int i = 0; i < kNumRobots; ++i)
         world.LidarBox2d(world.Position(i), out + i * kObsDim + obs::kL);
@@ -92,6 +139,7 @@ void Arena::Reset(const Layout& layout, uint64_t seed) { impl_->Build(layout, se
 bool Arena::Step(const int* actions, float* rewards) {
   Impl& m = *impl_;
   const ArenaDef& d = m.def;
+  const std::array<Vec2, kNumRobots> previous = m.command;
   for (int i = 0; i < kNumRobots; ++i) {
     const int a = std::clamp(actions[i], 0, d.NumActions() - 1);
     m.command[i] = NextVelocity(d, m.command[i], a);
@@ -100,9 +148,16 @@ bool Arena::Step(const int* actions, float* rewards) {
   m.world.ClearContacts();
   const float sub_dt = float(d.SubstepDt());
   for (int s = 0; s < d.substeps; ++s) {
-    m.world.Substep(m.command, sub_dt);
+    if (m.randomised) {
+      std::array<Vec2, kNumRobots> actuated;
+      for (int i = 0; i < kNumRobots; ++i) actuated[i] = m.Actuated(i, s, previous[i]);
+      m.world.Substep(actuated, sub_dt);
+    } else {
+      m.world.Substep(m.command, sub_dt);
+    }
     if (m.record) m.Record();
   }
+  if (m.randomised) m.DrawNoise();
   m.ScoreContacts();
   const auto pos = m.world.Positions();
   const Assignment as = EuclideanAssignment(pos, m.layout.targets);
@@ -137,6 +192,11 @@ bool Arena::done() const { return impl_->step >= impl_->def.episode_steps; }
 Vec2 Arena::position(int robot) const { return impl_->world.Position(robot); }
 Vec2 Arena::velocity(int robot) const { return impl_->command[robot]; }
 
+Actuation Arena::actuation(int robot) const {
+  const Impl& m = *impl_;
+  return {m.gain[robot], m.dead_zone[robot], m.latency[robot]};
+}
+
 Assignment Arena::CurrentAssignment() const {
   return EuclideanAssignment(impl_->world.Positions(), impl_->layout.targets);
 }
@@ -167,7 +227,9 @@ uint64_t Arena::StateHash() const {
   HashValue(h, m.stats.total_reward);
   HashValue(h, m.stats.agent_collisions), HashValue(h, m.stats.object_collisions);
   HashValue(h, m.stats.obstacle_collisions), HashValue(h, m.stats.wall_collisions);
-  for (const Obb& r : StaticRects(m.layout)) HashValue(h, r);
+  // Present rectangles only, so the paper's two-obstacle layouts hash as they always have.
+  for (const Obb& r : StaticRects(m.layout))
+    if (Present(r)) HashValue(h, r);
   HashValue(h, m.layout.starts), HashValue(h, m.layout.targets);
   return h;
 }

@@ -18,6 +18,14 @@
 
 namespace ddq {
 
+// One robot's actuation errors in the current episode (arena.actuation_gain_spread,
+// actuation_dead_zone, command_latency): all neutral unless dynamics randomisation is on.
+struct Actuation {
+  float gain = 1;            // the robot moves at gain x its command
+  float dead_zone = 0;       // metres/second; slower commands do not move it
+  int latency_substeps = 0;  // substeps of each decision that still run the previous command
+};
+
 class Arena {
  public:
   explicit Arena(const ArenaDef& def);
@@ -48,6 +56,7 @@ class Arena {
   Vec2 position(int robot) const;
   // The commanded (filtered) velocity, metres/second.
   Vec2 velocity(int robot) const;
+  Actuation actuation(int robot) const;
   // Least-cost assignment of the current positions to the targets.
   Assignment CurrentAssignment() const;
   // True if every target is held by a distinct robot now.

@@ -436,3 +436,123 @@ TEST(Arena, SameSeedSameEpisodeBitForBit) {
 
 }  // namespace
 }  // namespace ddq
+
+namespace ddq {
+namespace {
+
+// Every robot pushed the same way for one decision from rest, on the open layout.
+std::array<Vec2, kNumRobots> MovesAfterOnePush(Arena& arena, uint64_t seed, int action) {
+  arena.Reset(OpenLayout(kApart), seed);
+  const int push[kNumRobots] = {action, action, action};
+  float rewards[kNumRobots];
+  arena.Step(push, rewards);
+  std::array<Vec2, kNumRobots> moved;
+  for (int i = 0; i < kNumRobots; ++i) moved[i] = arena.position(i) - kApart[size_t(i)];
+  return moved;
+}
+
+TEST(ArenaRandomisation, GainScalesWhatEachRobotMakesOfItsCommand) {
+  ArenaDef d = DefaultArenaDef();
+  Arena perfect(d);
+  const auto nominal = MovesAfterOnePush(perfect, 3, Toward(0));
+  d.actuation_gain_spread = 0.2;
+  Arena worn(d);
+  bool any_off = false;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    const auto moved = MovesAfterOnePush(worn, seed, Toward(0));
+    for (int i = 0; i < kNumRobots; ++i) {
+      const Actuation a = worn.actuation(i);
+      ASSERT_GE(a.gain, 0.8f);
+      ASSERT_LE(a.gain, 1.2f);
+      EXPECT_NEAR(moved[size_t(i)].x, a.gain * nominal[size_t(i)].x, 2e-4f) << "robot " << i;
+      any_off |= std::fabs(a.gain - 1) > 0.02f;
+    }
+  }
+  EXPECT_TRUE(any_off) << "the gains are drawn, not all 1";
+  // The draws are the episode's: the same seed, the same robots.
+  worn.Reset(OpenLayout(kApart), 4);
+  const float g = worn.actuation(2).gain;
+  worn.Reset(OpenLayout(kApart), 9);
+  worn.Reset(OpenLayout(kApart), 4);
+  EXPECT_EQ(worn.actuation(2).gain, g);
+}
+
+TEST(ArenaRandomisation, ACommandInsideTheDeadZoneDoesNotMoveTheRobot) {
+  ArenaDef d = DefaultArenaDef();
+  d.actuation_dead_zone = 0.2;  // U(0, 0.2) m/s per robot
+  Arena arena(d);
+  int stuck = 0, moving = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    const auto moved = MovesAfterOnePush(arena, seed, Toward(90));
+    for (int i = 0; i < kNumRobots; ++i) {
+      const float command = Length(arena.velocity(i));
+      if (command < arena.actuation(i).dead_zone) {
+        EXPECT_EQ(Length(moved[size_t(i)]), 0.0f) << "seed " << seed << " robot " << i;
+        ++stuck;
+      } else {
+        EXPECT_GT(moved[size_t(i)].y, 0.0f) << "seed " << seed << " robot " << i;
+        ++moving;
+      }
+    }
+  }
+  EXPECT_GT(stuck, 0);
+  EXPECT_GT(moving, 0);
+}
+
+TEST(ArenaRandomisation, LatencyHoldsThePreviousCommandForItsSubsteps) {
+  ArenaDef d = DefaultArenaDef();
+  Arena perfect(d);
+  const auto nominal = MovesAfterOnePush(perfect, 3, Toward(0));
+  d.command_latency = d.decision_dt;  // up to a whole decision
+  Arena late(d);
+  bool partial = false;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const auto moved = MovesAfterOnePush(late, seed, Toward(0));
+    for (int i = 0; i < kNumRobots; ++i) {
+      const int l = late.actuation(i).latency_substeps;
+      ASSERT_GE(l, 0);
+      ASSERT_LE(l, d.substeps);
+      // From rest the previous command is zero: only the substeps after the latency move it.
+      EXPECT_NEAR(moved[size_t(i)].x, nominal[size_t(i)].x * float(d.substeps - l) / d.substeps,
+                  2e-4f)
+          << "seed " << seed << " robot " << i << " latency " << l;
+      partial |= l > 0 && l < d.substeps;
+    }
+  }
+  EXPECT_TRUE(partial);
+}
+
+TEST(ArenaRandomisation, PositionNoiseMovesWhatTheRobotsSeeNotWhereTheyAre) {
+  ArenaDef d = DefaultArenaDef();
+  Arena clean(d);
+  d.position_noise = 0.01;
+  Arena noisy(d);
+  clean.Reset(OpenLayout(kApart), 7);
+  noisy.Reset(OpenLayout(kApart), 7);
+  float a[kNumRobots * kObsDim], b[kNumRobots * kObsDim], again[kNumRobots * kObsDim];
+  double sum_sq = 0;
+  int n = 0;
+  const int still[kNumRobots] = {0, 0, 0};
+  float rewards[kNumRobots];
+  for (int step = 0; step < 20; ++step) {
+    clean.Observe(a);
+    noisy.Observe(b);
+    noisy.Observe(again);
+    for (int k = 0; k < kNumRobots * kObsDim; ++k) ASSERT_EQ(b[k], again[k]) << "one draw a step";
+    for (int i = 0; i < kNumRobots; ++i)
+      for (int c = 0; c < 2; ++c) {
+        const double e =
+            (b[i * kObsDim + obs::kP + c] - a[i * kObsDim + obs::kP + c]) * d.position_scale;
+        sum_sq += e * e, ++n;
+      }
+    for (int i = 0; i < kNumRobots; ++i) ASSERT_EQ(clean.position(i).x, noisy.position(i).x);
+    clean.Step(still, rewards);
+    noisy.Step(still, rewards);
+  }
+  const double rms = std::sqrt(sum_sq / n);
+  EXPECT_GT(rms, 0.007);
+  EXPECT_LT(rms, 0.013);
+}
+
+}  // namespace
+}  // namespace ddq

@@ -51,6 +51,7 @@ std::string CheckDisc(const ArenaDef& d, const Layout& l, Vec2 p, float r, int o
   if (WallDistance(d, p) < r) return name + " is outside the field";
   const auto rects = StaticRects(l);
   for (int k = 0; k < int(rects.size()); ++k) {
+    if (!Present(rects[k])) continue;
     const float need = (k == own_box) ? r : r + kPointClearance;
     if (PointObbDistance(p, rects[k]) < need - 1e-4f)
       return name + " overlaps " + (k < kNumBoxes ? "box " : "obstacle ") +
@@ -61,8 +62,32 @@ std::string CheckDisc(const ArenaDef& d, const Layout& l, Vec2 p, float r, int o
 
 }  // namespace
 
-std::array<Obb, kNumBoxes + kNumObstacles> StaticRects(const Layout& l) {
-  return {l.boxes[0], l.boxes[1], l.obstacles[0], l.obstacles[1]};
+const char* Name(ObstacleFamily f) {
+  switch (f) {
+    case ObstacleFamily::kGate:
+      return "gate";
+    case ObstacleFamily::kWall:
+      return "wall";
+    case ObstacleFamily::kBlocks:
+      return "blocks";
+    case ObstacleFamily::kNone:
+      return "none";
+    case ObstacleFamily::kFile:
+      break;
+  }
+  return "file";
+}
+
+int ObstacleCount(const Layout& l) {
+  return int(std::count_if(l.obstacles.begin(), l.obstacles.end(), Present));
+}
+
+std::array<Obb, kNumBoxes + kMaxObstacles> StaticRects(const Layout& l) {
+  std::array<Obb, kNumBoxes + kMaxObstacles> out{};
+  out[0] = l.boxes[0];
+  out[1] = l.boxes[1];
+  for (int k = 0; k < kMaxObstacles; ++k) out[size_t(kNumBoxes + k)] = l.obstacles[size_t(k)];
+  return out;
 }
 
 std::array<Vec2, 3> GraspPoints(const ArenaDef& d, const Obb& box) {
@@ -78,11 +103,13 @@ namespace {
 std::string CheckGeometry(const ArenaDef& d, const Layout& l) {
   const auto rects = StaticRects(l);
   for (int k = 0; k < int(rects.size()); ++k) {
+    if (!Present(rects[k])) continue;
     const std::string name =
         (k < kNumBoxes ? "box " : "obstacle ") + std::to_string(k < kNumBoxes ? k : k - kNumBoxes);
     if (!InsideField(d, rects[k], 0)) return name + " is outside the field";
     for (int j = k + 1; j < int(rects.size()); ++j)
-      if (ObbsOverlap(rects[k], rects[j], 0)) return name + " overlaps another body";
+      if (Present(rects[j]) && ObbsOverlap(rects[k], rects[j], 0))
+        return name + " overlaps another body";
   }
   const float r = float(d.robot_diameter) / 2;
   for (int i = 0; i < kNumRobots; ++i) {
@@ -111,6 +138,113 @@ std::string CheckLayout(const ArenaDef& d, const Layout& l) {
   return "";
 }
 
+namespace {
+
+// The family of one layout, drawn in proportion to the arena's weights. With the gate alone
+// weighted (the paper's world) nothing is drawn, so those layouts and their seeds are unchanged.
+ObstacleFamily DrawFamily(const ArenaDef& d, Rng& rng) {
+  if (d.family_wall <= 0 && d.family_blocks <= 0 && d.family_none <= 0)
+    return ObstacleFamily::kGate;
+  const double w[4] = {d.family_gate, d.family_wall, d.family_blocks, d.family_none};
+  double u = rng.Uniform() * (w[0] + w[1] + w[2] + w[3]);
+  for (int k = 0; k < 3; ++k) {
+    if (u < w[k]) return ObstacleFamily(k);
+    u -= w[k];
+  }
+  return ObstacleFamily::kNone;
+}
+
+bool ClearOfBoxes(const Layout& l, const Obb& o, float clear) {
+  for (const Obb& box : l.boxes)
+    if (ObbsOverlap(o, box, clear)) return false;
+  return true;
+}
+
+// The paper's gate: two obstacles on one axis with obstacle_gap of clear space between them.
+bool PlaceGate(const ArenaDef& d, Rng& rng, Layout& l) {
+  const float clear = float(d.layout_clearance);
+  // The field's sides as floats, as the generator has always drawn them (the same layouts).
+  const float W = float(d.field_width), H = float(d.field_height);
+  const Vec2 gate = {float(rng.Uniform(0, W)), float(rng.Uniform(0, H))};
+  const float gate_angle = float(rng.Uniform(0, kPi));
+  const Vec2 axis = Rotate({1, 0}, gate_angle);
+  const float reach = float(d.obstacle_gap + d.obstacle_length) / 2;
+  bool ok = true;
+  for (int o = 0; o < 2; ++o) {
+    l.obstacles[o].center = gate + (o == 0 ? -reach : reach) * axis;
+    l.obstacles[o].half = {float(d.obstacle_length) / 2, float(d.obstacle_width) / 2};
+    l.obstacles[o].angle = gate_angle;
+    ok = ok && InsideField(d, l.obstacles[o], clear) && ClearOfBoxes(l, l.obstacles[o], clear);
+  }
+  return ok;
+}
+
+// A wall across the field between the two boxes, in two pieces either side of one door. Each
+// piece runs from the door to within divider_end_gap of the field's edge (its nearest corner:
+// a slanted end is shortened until both corners are inside), so the door is the way through.
+bool PlaceWall(const ArenaDef& d, Rng& rng, Layout& l) {
+  const float clear = float(d.layout_clearance);
+  const float W = float(d.field_width), H = float(d.field_height);
+  const Vec2 a = l.boxes[0].center, b = l.boxes[1].center;
+  const Vec2 ab = b - a;
+  const float len = Length(ab);
+  if (len <= 0) return false;
+  const Vec2 n = (1.0f / len) * ab;
+  const float tilt = float(rng.Uniform(-d.divider_tilt_deg, d.divider_tilt_deg)) * kPi / 180;
+  const Vec2 u = Rotate({-n.y, n.x}, tilt);  // along the wall
+  const Vec2 cross = a + float(rng.Uniform(0.35, 0.65)) * ab;
+  const Vec2 door = cross + float(rng.Uniform(-d.door_offset, d.door_offset)) * u;
+  const float door_width = float(rng.Uniform(d.door_width_min, d.door_width_max));
+  const float gap = float(rng.Uniform(0, d.divider_end_gap));
+  const float half_t = float(d.divider_thickness) / 2;
+  if (door.x < 0 || door.y < 0 || door.x > W || door.y > H) return false;
+  // The doorway itself stays clear of the boxes: a box standing in it would be a second wall.
+  const Obb doorway{door, {door_width / 2, half_t}, std::atan2(u.y, u.x)};
+  if (!ClearOfBoxes(l, doorway, clear)) return false;
+  for (int side = 0; side < 2; ++side) {
+    const Vec2 dir = side == 0 ? u : -1.0f * u;
+    const Vec2 from = door + (door_width / 2) * dir;
+    if (from.x < 0 || from.y < 0 || from.x > W || from.y > H) return false;
+    Obb& piece = l.obstacles[size_t(side)];
+    piece.angle = std::atan2(dir.y, dir.x);
+    for (float length = RayFieldWalls(from, dir, W, H) - gap;; length -= 0.005f) {
+      if (length < 0.1f) return false;  // the door is at the field's edge: not one door
+      piece.center = from + (length / 2) * dir;
+      piece.half = {length / 2, half_t};
+      // Inside with `gap` to spare at its nearest corner.
+      if (InsideField(d, piece, gap)) break;
+    }
+    if (!ClearOfBoxes(l, piece, clear)) return false;
+  }
+  return true;
+}
+
+// blocks_min..blocks_max rectangles, each clear of the boxes, the walls and one another.
+bool PlaceBlocks(const ArenaDef& d, Rng& rng, Layout& l) {
+  const float clear = float(d.layout_clearance);
+  const int count = d.blocks_min + int(rng.Below(uint32_t(d.blocks_max - d.blocks_min + 1)));
+  for (int k = 0; k < count; ++k) {
+    bool placed = false;
+    for (int tries = 0; tries < 50 && !placed; ++tries) {
+      Obb block;
+      const float length = float(rng.Uniform(d.block_length_min, d.block_length_max));
+      const float width = float(rng.Uniform(d.block_width_min, d.block_width_max));
+      block.half = {length / 2, std::min(width, length) / 2};
+      block.angle = float(rng.Uniform(0, kPi));
+      block.center = {float(rng.Uniform(0, float(d.field_width))),
+                      float(rng.Uniform(0, float(d.field_height)))};
+      placed = InsideField(d, block, clear) && ClearOfBoxes(l, block, clear);
+      for (int j = 0; j < k && placed; ++j)
+        placed = !ObbsOverlap(block, l.obstacles[size_t(j)], clear);
+      if (placed) l.obstacles[size_t(k)] = block;
+    }
+    if (!placed) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
   Rng rng(seed);
   const float clear = float(d.layout_clearance);
@@ -120,7 +254,12 @@ Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
     bool ok = true;
     for (int b = 0; b < kNumBoxes && ok; ++b) {
       l.box_size[b] = int(rng.Below(3));
-      l.boxes[b].half = 0.5f * BoxSize(d, l.box_size[b]);
+      Vec2 size = BoxSize(d, l.box_size[b]);
+      if (d.box_size_jitter > 0) {
+        size.x *= float(rng.Uniform(1 - d.box_size_jitter, 1 + d.box_size_jitter));
+        size.y *= float(rng.Uniform(1 - d.box_size_jitter, 1 + d.box_size_jitter));
+      }
+      l.boxes[b].half = 0.5f * size;
       l.boxes[b].angle = float(rng.Uniform(0, kPi));
       l.boxes[b].center = {float(rng.Uniform(0, W)), float(rng.Uniform(0, H))};
       ok = InsideField(d, l.boxes[b], clear);
@@ -129,18 +268,19 @@ Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
     const float centre_gap = Distance(l.boxes[0].center, l.boxes[1].center);
     if (centre_gap < d.min_box_distance || centre_gap > d.max_box_distance) continue;
     if (ObbsOverlap(l.boxes[0], l.boxes[1], clear)) continue;
-    // The gate: two obstacles on one axis with obstacle_gap of clear space between them.
-    const Vec2 gate = {float(rng.Uniform(0, W)), float(rng.Uniform(0, H))};
-    const float gate_angle = float(rng.Uniform(0, kPi));
-    const Vec2 axis = Rotate({1, 0}, gate_angle);
-    const float reach = float(d.obstacle_gap + d.obstacle_length) / 2;
-    for (int o = 0; o < kNumObstacles; ++o) {
-      l.obstacles[o].center = gate + (o == 0 ? -reach : reach) * axis;
-      l.obstacles[o].half = {float(d.obstacle_length) / 2, float(d.obstacle_width) / 2};
-      l.obstacles[o].angle = gate_angle;
-      ok = ok && InsideField(d, l.obstacles[o], clear);
-      for (int b = 0; b < kNumBoxes; ++b)
-        ok = ok && !ObbsOverlap(l.obstacles[o], l.boxes[b], clear);
+    l.family = DrawFamily(d, rng);
+    switch (l.family) {
+      case ObstacleFamily::kGate:
+        ok = PlaceGate(d, rng, l);
+        break;
+      case ObstacleFamily::kWall:
+        ok = PlaceWall(d, rng, l);
+        break;
+      case ObstacleFamily::kBlocks:
+        ok = PlaceBlocks(d, rng, l);
+        break;
+      default:
+        break;
     }
     if (!ok) continue;
     const auto start_grasp = GraspPoints(d, l.boxes[0]);
@@ -153,8 +293,10 @@ Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
     // When every pair of static bodies (and each body and the walls) is further apart than a
     // robot is wide, the free space is connected: the grown bodies are disjoint convex holes in
     // the shrunk field. Then the grid search of CheckLayout cannot fail and is skipped here;
-    // the layout test runs the full CheckLayout on 10,000 layouts to back this up.
-    const bool connected_by_construction = d.layout_clearance > d.robot_diameter;
+    // the layout test runs the full CheckLayout on 10,000 layouts to back this up. A wall
+    // family's pieces reach the field's edge on purpose, so those layouts always get the search.
+    const bool connected_by_construction =
+        d.layout_clearance > d.robot_diameter && l.family != ObstacleFamily::kWall;
     if ((connected_by_construction ? CheckGeometry(d, l) : CheckLayout(d, l)).empty()) return l;
   }
   throw std::runtime_error("no valid layout found in 5000 attempts for seed " +
@@ -173,6 +315,7 @@ FreeSpaceGrid::FreeSpaceGrid(const ArenaDef& d, const Layout& l, float cell, flo
       free_[size_t(iy) * nx_ + ix] = WallDistance(d, CenterOf(ix, iy)) >= inflate;
   // Block the cells within `inflate` of each rect, visiting only the rect's grown bounding box.
   for (const Obb& r : StaticRects(l)) {
+    if (!Present(r)) continue;
     const float c = std::fabs(std::cos(r.angle)), s = std::fabs(std::sin(r.angle));
     const float ex = c * r.half.x + s * r.half.y + inflate,
                 ey = s * r.half.x + c * r.half.y + inflate;

@@ -1,5 +1,7 @@
-// Random formation-change layouts (DESIGN §4): two transport boxes, two obstacles forming a
-// 0.90 m gate, starts at the grasp points of box 1 and targets at the grasp points of box 2.
+// Random formation-change layouts (DESIGN §4): two transport boxes, 0 to kMaxObstacles static
+// obstacles from one of the world's families (the paper's 0.90 m gate by default; a wall with a
+// door, scattered blocks, none), starts at the grasp points of box 1 and targets at the grasp
+// points of box 2.
 #pragma once
 
 #include <array>
@@ -12,10 +14,15 @@
 
 namespace ddq {
 
+// Where a layout's obstacles came from.
+enum class ObstacleFamily : uint8_t { kGate = 0, kWall = 1, kBlocks = 2, kNone = 3, kFile = 4 };
+const char* Name(ObstacleFamily f);
+
 struct Layout {
-  std::array<Obb, kNumBoxes> boxes;       // [0] robots start here, [1] targets are here
-  std::array<int, kNumBoxes> box_size{};  // 0 small, 1 medium, 2 big
-  std::array<Obb, kNumObstacles> obstacles;
+  std::array<Obb, kNumBoxes> boxes;            // [0] robots start here, [1] targets are here
+  std::array<int, kNumBoxes> box_size{};       // 0 small, 1 medium, 2 big (-1: not a size class)
+  std::array<Obb, kMaxObstacles> obstacles{};  // present ones (Present) first, the rest zero
+  ObstacleFamily family = ObstacleFamily::kGate;
   std::array<Vec2, kNumRobots> starts;
   std::array<Vec2, kNumTargets> targets;
 };
@@ -32,8 +39,12 @@ Layout GenerateLayout(const ArenaDef& def, uint64_t seed);
 // start through the free space.
 std::string CheckLayout(const ArenaDef& def, const Layout& layout);
 
-// Every static rectangle of a layout (boxes then obstacles).
-std::array<Obb, kNumBoxes + kNumObstacles> StaticRects(const Layout& layout);
+// The number of present obstacles.
+int ObstacleCount(const Layout& layout);
+
+// Every static rectangle slot of a layout (boxes, then the kMaxObstacles obstacle slots, absent
+// ones zero).
+std::array<Obb, kNumBoxes + kMaxObstacles> StaticRects(const Layout& layout);
 
 // A grid over the field marking where a robot centre (grown by `inflate`) is free.
 class FreeSpaceGrid {

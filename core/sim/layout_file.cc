@@ -85,14 +85,18 @@ Layout OneLayout(const ArenaDef& def, const YAML::Node& n, const std::string& at
   if (!boxes || !boxes.IsSequence() || boxes.size() != kNumBoxes)
     Fail(at + "boxes", "must list exactly " + std::to_string(kNumBoxes) +
                            " boxes: where the robots start, then where they re-form");
-  if (!obstacles || !obstacles.IsSequence() || obstacles.size() != kNumObstacles)
-    Fail(at + "obstacles", "must list exactly " + std::to_string(kNumObstacles) + " obstacles");
+  // Obstacles are optional (an empty field), up to the room a layout has for them.
+  if (obstacles && !obstacles.IsSequence()) Fail(at + "obstacles", "must be a list of obstacles");
+  if (obstacles && obstacles.size() > size_t(kMaxObstacles))
+    Fail(at + "obstacles", "lists " + std::to_string(obstacles.size()) + " obstacles; a layout " +
+                               "holds at most " + std::to_string(kMaxObstacles));
   Layout l;
+  l.family = ObstacleFamily::kFile;
   for (size_t b = 0; b < kNumBoxes; ++b) {
     l.boxes[b] = Body(boxes[b], at + "boxes[" + std::to_string(b) + "]");
     l.box_size[b] = -1;  // not one of the paper's three sizes
   }
-  for (size_t o = 0; o < kNumObstacles; ++o)
+  for (size_t o = 0; obstacles && o < obstacles.size(); ++o)
     l.obstacles[o] = Body(obstacles[o], at + "obstacles[" + std::to_string(o) + "]");
   const auto grasp_start = GraspPoints(def, l.boxes[0]),
              grasp_target = GraspPoints(def, l.boxes[1]);

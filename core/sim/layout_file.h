@@ -4,7 +4,7 @@
 //   boxes:      # exactly two: the first is where the robots start, the second where they re-form
 //     - {size: [0.87, 0.575], center: [0.95, 2.00], angle_deg: 15}
 //     - {size: [0.58, 0.43], center: [3.10, 1.20], angle_deg: -30}
-//   obstacles:  # exactly two
+//   obstacles:  # 0 to kMaxObstacles (6); optional, none when left out
 //     - {size: [0.30, 0.15], center: [1.90, 1.05], angle_deg: 90}
 //     - {size: [0.30, 0.15], center: [2.10, 2.10], angle_deg: 90}
 //   starts:  [[x, y], [x, y], [x, y]]   # optional: default, the first box's grasp points
@@ -28,9 +28,9 @@ struct NamedLayout {
 };
 
 // Every layout in the file, in file order, each checked with CheckLayout. Throws ConfigError
-// naming the file, the layout and the reason: a missing or malformed field, a wrong count, a body
-// outside the field, overlapping bodies, a start or target inside a body, or a target unreachable
-// from its start.
+// naming the file, the layout and the reason: a missing or malformed field, more obstacles than a
+// layout holds, a body outside the field, overlapping bodies, a start or target inside a body, or a
+// target unreachable from its start.
 std::vector<NamedLayout> LoadLayouts(const ArenaDef& def, const std::string& path);
 // The same from YAML text, named `origin` in errors.
 std::vector<NamedLayout> ParseLayouts(const ArenaDef& def, const std::string& yaml,

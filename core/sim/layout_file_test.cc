@@ -105,7 +105,20 @@ TEST(LayoutFile, RefusesMalformedFieldsByName) {
   EXPECT_NE(ErrorOf("boxes: [1, 2]\nobstacles: [1, 2]\n").find("f.yaml: boxes[0]: must be"),
             std::string::npos)
       << ErrorOf("boxes: [1, 2]\nobstacles: [1, 2]\n");
-  EXPECT_NE(ErrorOf(base.substr(0, base.find("obstacles"))).find("obstacles"), std::string::npos);
+  // No obstacles is an empty field, and more than a layout holds is refused by count.
+  const auto open = ParseLayouts(ArenaDef{}, base.substr(0, base.find("obstacles")), "f.yaml", "f");
+  ASSERT_EQ(open.size(), 1u);
+  EXPECT_EQ(ObstacleCount(open[0].layout), 0);
+  EXPECT_EQ(open[0].layout.family, ObstacleFamily::kFile);
+  std::string seven = base.substr(0, base.find("obstacles")) + "obstacles:\n";
+  for (int k = 0; k < 7; ++k)
+    seven += "  - {size: [0.1, 0.1], center: [" + std::to_string(0.3 + 0.4 * k) + ", 0.2]}\n";
+  EXPECT_NE(ErrorOf(seven).find("f.yaml: obstacles: lists 7 obstacles; a layout holds at most 6"),
+            std::string::npos)
+      << ErrorOf(seven);
+  EXPECT_NE(ErrorOf(base.substr(0, base.find("obstacles")) + "obstacles: {a: 1}\n")
+                .find("obstacles: must be a list"),
+            std::string::npos);
   std::string three_boxes = base;
   three_boxes.insert(three_boxes.find("obstacles"),
                      "  - {size: [0.5, 0.4], center: [2.0, 2.7], angle_deg: 0}\n");

@@ -31,7 +31,8 @@ bool Oracle::StraightClear(const Arena& arena, Vec2 p, Vec2 goal) const {
   for (float t = 0; t < len - 0.03f; t += 0.01f) {
     const Vec2 q = p + (t / len) * (goal - p);
     for (const Obb& r : rects)
-      if (PointObbDistance(q, r) < need && PointObbDistance(q, r) < PointObbDistance(p, r))
+      if (Present(r) && PointObbDistance(q, r) < need &&
+          PointObbDistance(q, r) < PointObbDistance(p, r))
         return false;
   }
   return true;

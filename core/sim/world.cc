@@ -93,6 +93,7 @@ void World::Build(const Layout& layout) {
   const auto rects = StaticRects(layout);
   for (int k = 0; k < int(rects.size()); ++k) {
     const Obb& r = rects[k];
+    if (!Present(r)) continue;
     b2BodyDef bd;
     bd.position = ToB2(r.center);
     bd.angle = r.angle;

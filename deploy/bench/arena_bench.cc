@@ -32,6 +32,7 @@ class RawScene {
       walls->CreateFixture(&s, 0);
     }
     for (const Obb& r : StaticRects(l)) {
+      if (!Present(r)) continue;
       b2BodyDef bd;
       bd.position.Set(r.center.x, r.center.y);
       bd.angle = r.angle;

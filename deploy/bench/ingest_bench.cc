@@ -30,11 +30,11 @@ wire::TransitionBatch SyntheticBatch(const DdqConfig& cfg, int n, uint32_t actor
   b.actor_id(actor);
   b.count(uint32_t(n));
   const int layouts = (n + kNumRobots - 1) / kNumRobots;
-  std::vector<std::array<Obb, kNumBoxes + kNumObstacles>> pool;
+  std::vector<std::array<Obb, kNumBoxes + kMaxObstacles>> pool;
   for (int k = 0; k < 8; ++k)
     pool.push_back(StaticRects(GenerateLayout(cfg.arena, MixSeed(seed, 0xB47Cu, uint64_t(k)))));
   for (int l = 0; l < layouts; ++l)
-    AppendRects(pool[size_t(l) % pool.size()].data(), kNumBoxes + kNumObstacles, &b.rects());
+    AppendRects(pool[size_t(l) % pool.size()].data(), kNumBoxes + kMaxObstacles, &b.rects());
   b.obs().resize(size_t(n) * kObsDim);
   b.next_obs().resize(size_t(n) * kObsDim);
   for (float& x : b.obs()) x = float(rng.Uniform() * 2 - 1);
@@ -205,7 +205,7 @@ std::optional<nlohmann::json> RunIngestBench(DdqConfig cfg, const IngestBenchOpt
   if (!why.empty()) throw std::runtime_error("bench ingest: synthetic batch is invalid: " + why);
   ReplayBuffer replay(cfg.learner.replay_capacity);
   StaticRectSet rects{};
-  for (int r = 0; r < kNumBoxes + kNumObstacles; ++r)
+  for (int r = 0; r < kNumBoxes + kMaxObstacles; ++r)
     rects[size_t(r)] = RectAt(sample.rects(), size_t(r));
   t0 = Clock::now();
   for (int r = 0; r < reps; ++r)

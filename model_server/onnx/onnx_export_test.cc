@@ -113,7 +113,8 @@ std::vector<float> RandomObservations(const ArenaDef& def, uint64_t seed) {
       const auto& b = box_halves[rng.Below(3)];
       rects[k] = {point(0.5f), {b[0] / 2, b[1] / 2}, float(rng.Uniform(0, std::numbers::pi))};
     }
-    for (int k = 0; k < kNumObstacles; ++k) {
+    rects = {};
+    for (int k = 0; k < 2; ++k) {  // the paper's two; the other slots absent
       rects[kNumBoxes + k] = {point(0.3f),
                               {float(def.obstacle_length) / 2, float(def.obstacle_width) / 2},
                               float(rng.Uniform(0, std::numbers::pi))};

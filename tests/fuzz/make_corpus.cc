@@ -76,7 +76,7 @@ void CdrSeeds(Out& out, const Layout& layout) {
   const StaticRectSet rects = [&] {
     StaticRectSet r{};
     for (size_t b = 0; b < size_t(kNumBoxes); ++b) r[b] = layout.boxes[b];
-    for (size_t k = 0; k < size_t(kNumObstacles); ++k)
+    for (size_t k = 0; k < size_t(kMaxObstacles); ++k)
       r[size_t(kNumBoxes) + k] = layout.obstacles[k];
     return r;
   }();
@@ -173,7 +173,8 @@ void CdrSeeds(Out& out, const Layout& layout) {
     return r;
   };
   for (size_t k = 0; k < size_t(kNumBoxes); ++k) lm.boxes()[k] = rect(layout.boxes[k]);
-  for (size_t k = 0; k < size_t(kNumObstacles); ++k) lm.obstacles()[k] = rect(layout.obstacles[k]);
+  for (const Obb& o : layout.obstacles)
+    if (Present(o)) lm.obstacles().push_back(rect(o));
   for (size_t k = 0; k < size_t(kNumTargets); ++k) {
     lm.starts()[k].x(layout.starts[k].x);
     lm.starts()[k].y(layout.starts[k].y);
