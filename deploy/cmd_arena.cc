@@ -11,6 +11,7 @@
 #include "core/report/render.h"
 #include "core/sim/layout_file.h"
 #include "core/sim/oracle.h"
+#include "core/sim/suite.h"
 #include "deploy/cli.h"
 #include "learner//trainer.h"
 
@@ -69,6 +70,7 @@ void RegisterRender(CLI::App& app) {
     std::string out = "episode.png";
     std::string snapshot;
     std::string layout, layout_name;
+    std::string suite, family;
   };
   auto args = std::make_shared<Args>();
   AddConfigOptions(cmd, opts.get());
@@ -83,14 +85,33 @@ void RegisterRender(CLI::App& app) {
                   "draw a layout from this file (configs/layouts/) instead of a seed's");
   cmd->add_option("--layout-name", args->layout_name,
                   "which layout of the file (default: the first)");
+  cmd->add_option("--suite", args->suite,
+                  "with --family: draw that family's first test-split episode of this suite "
+                  "(configs/suite.yaml), as ddq eval --suite plays it")
+      ->excludes("--layout");
+  cmd->add_option("--family", args->family, "the suite's family to draw");
   cmd->callback([opts, args] {
     DdqConfig cfg = Load(*opts);
     std::unique_ptr<Controller> ctl;
     std::optional<LoadedPolicy> policy;
     std::string label = args->policy;
-    if (!args->snapshot.empty()) {
-      policy = LoadPolicyArg(args->snapshot);
-      cfg.arena = policy->config.arena;
+    if (!args->snapshot.empty()) policy = LoadPolicyArg(args->snapshot);
+    if (policy) cfg.arena = policy->config.arena;
+    std::optional<SuiteFamily> family;
+    if (args->suite.empty() != args->family.empty())
+      throw ConfigError("--suite and --family go together");
+    if (!args->suite.empty()) {
+      const Suite suite = LoadSuite(cfg.arena, args->suite);
+      std::string names;
+      for (const SuiteFamily& f : suite.families) {
+        if (f.name == args->family) family = f;
+        names += (names.empty() ? "" : ", ") + f.name;
+      }
+      if (!family)
+        throw ConfigError("--family '" + args->family + "': " + args->suite + " has " + names);
+      cfg.arena = family->arena;
+    }
+    if (policy) {
       ctl = std::make_unique<GreedyController>(policy->q);
       label = "greedy (" + std::filesystem::path(args->snapshot).filename().string() + ")";
     } else if (args->policy == "oracle") {
@@ -101,7 +122,15 @@ void RegisterRender(CLI::App& app) {
     Arena arena(cfg.arena);
     arena.set_record(true);
     std::string where = "seed " + std::to_string(args->seed);
-    if (!args->layout.empty()) {
+    if (family) {
+      const uint64_t seed = SuiteSeed(family->name, EvalSplit::kTest, 0);
+      if (family->layouts.empty()) {
+        PlayEpisode(arena, *ctl, seed);
+      } else {
+        PlayEpisode(arena, *ctl, JitterStarts(cfg.arena, family->layouts[0].layout, seed), seed);
+      }
+      where = "family " + family->name;
+    } else if (!args->layout.empty()) {
       const std::vector<NamedLayout> layouts = LoadLayouts(cfg.arena, args->layout);
       const NamedLayout* pick = &layouts.front();
       if (!args->layout_name.empty()) {

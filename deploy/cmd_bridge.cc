@@ -310,6 +310,7 @@ void RegisterFleet(CLI::App& app) {
     std::string snapshot, token_file, control = "both", out;
     int teams = 10, episodes = 100, first = 0;
     uint64_t plant_seed = 1;
+    std::string split, suite, family;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--set", a->opts.sets,
@@ -321,26 +322,52 @@ void RegisterFleet(CLI::App& app) {
   cmd->add_option("--token-file", a->token_file, "the model server's bearer token, if needed");
   cmd->add_option("--teams", a->teams, "teams driven at once (each on its own layout)")
       ->check(CLI::Range(1, 100));
-  cmd->add_option("--episodes", a->episodes, "layouts: EvalSeed(first .. first + episodes - 1)")
+  cmd->add_option("--episodes", a->episodes,
+                  "layouts: the split's seeds first .. first + episodes - 1")
       ->check(CLI::Range(1, 100000));
-  cmd->add_option("--first", a->first,
-                  "the first layout's index (0: the evaluation layouts; 1000 and up: validation "
-                  "layouts no figure is reported on)")
+  cmd->add_option("--first", a->first, "the first layout's index on the split")
       ->check(CLI::Range(0, 1000000));
+  AddSplitOption(cmd, &a->split);
+  cmd->add_option("--suite", a->suite,
+                  "with --family: that family's world and seeds (configs/suite.yaml) instead of "
+                  "the snapshot's world");
+  cmd->add_option("--family", a->family, "the suite's family (a generated one)");
   cmd->add_option("--control", a->control, "the twin's wheel controller: mec, pid or both")
       ->check(CLI::IsMember({"mec", "pid", "both"}));
   cmd->add_option("--plant-seed", a->plant_seed, "draws robot k's wheel errors: MixSeed(seed, k)");
   cmd->add_option("--out", a->out, "directory for fleet.json (every episode)");
   cmd->callback([a] {
     const LoadedPolicy p = LoadPolicyArg(a->snapshot, a->token_file);
-    const DdqConfig cfg = LoadConfigText(ConfigToYaml(p.config), a->snapshot, a->opts.sets);
+    DdqConfig cfg = LoadConfigText(ConfigToYaml(p.config), a->snapshot, a->opts.sets);
+    // The twin's plants are the robots' errors: the arena beside them runs perfect robots.
+    cfg.arena.actuation_gain_spread = cfg.arena.actuation_dead_zone = 0;
+    cfg.arena.command_latency = cfg.arena.position_noise = 0;
+    const EvalSplit split = ParseEvalSplit(a->split);
     std::vector<uint64_t> seeds;
-    for (int k = 0; k < a->episodes; ++k) seeds.push_back(EvalSeed(a->first + k));
+    if (a->suite.empty() != a->family.empty())
+      throw ConfigError("--suite and --family go together");
+    if (!a->suite.empty()) {
+      const Suite suite = LoadSuite(cfg.arena, a->suite);
+      const SuiteFamily* f = nullptr;
+      for (const SuiteFamily& s : suite.families)
+        if (s.name == a->family) f = &s;
+      if (!f) throw ConfigError("--family '" + a->family + "' is not in " + a->suite);
+      if (!f->layouts.empty())
+        throw ConfigError("--family '" + a->family +
+                          "' is a family of file layouts; ddq fleet draws generated families");
+      cfg.arena = f->arena;
+      for (int k = 0; k < a->episodes; ++k)
+        seeds.push_back(SuiteSeed(f->name, split, a->first + k));
+    } else {
+      for (int k = 0; k < a->episodes; ++k) seeds.push_back(SplitSeed(split, a->first + k));
+    }
     const auto* stop = InstallStopSignals();
     nlohmann::json j = {
         {"snapshot", a->snapshot},
         {"episodes", a->episodes},
         {"first_layout", a->first},
+        {"split", EvalSplitName(split)},
+        {"family", a->family},
         {"teams", a->teams},
         {"ros_domain", RosDomainId()},
         {"interpolation",

@@ -6,6 +6,7 @@
 
 #include "core/io/nn_snapshot.h"
 #include "core/io/snapshot_io.h"
+#include "core/sim/suite.h"
 
 namespace ddq {
 namespace {
@@ -28,7 +29,10 @@ SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
       actor_(
           cfg,
           ActorSetup{0, 1, cfg.run.seed, /*batch_steps=*/1, [this](uint64_t) { return Epsilon(); }},
-          weights_, sink_, *agent_.rngs()[0]) {}
+          weights_, sink_, *agent_.rngs()[0]) {
+  // A suite that cannot be read fails the start, not the first evaluation minutes later.
+  if (!cfg_.train.eval_suite.empty()) (void)LoadSuite(cfg_.arena, cfg_.train.eval_suite);
+}
 
 double SyncTrainer::Epsilon() const { return LinearEpsilon(cfg_.learner, uint64_t(episodes_)); }
 
@@ -46,7 +50,7 @@ ExperienceSink::Result SyncTrainer::LearnerSink::Send(const ExperienceBatch& b) 
 void SyncTrainer::Step() { actor_.Step(); }
 
 EvalMetrics SyncTrainer::Evaluate(int episodes, EvalSplit split) const {
-  return EvaluateGreedy(cfg_.arena, agent_.q().q(), episodes, split);
+  return EvaluateGreedyFor(cfg_.arena, cfg_.train.eval_suite, agent_.q().q(), episodes, split);
 }
 
 pb::Snapshot SyncTrainer::MakeSnapshot() const {

@@ -121,6 +121,28 @@ TEST(Study, MeanEvaluationAveragesOnlyThePointsFromTheGivenEpisode) {
   EXPECT_EQ(MeanEvaluation({}, 0).episodes, 0);
 }
 
+// train.eval_suite: the trainer evaluates on the suite's families (validation draws, the
+// episodes shared among them) instead of the training world; a suite it cannot read stops the
+// start.
+TEST(Trainer, EvalSuiteEvaluatesOnTheSuitesFamilies) {
+  const std::string dir = FreshDir("eval_suite");
+  fs::create_directories(dir);
+  const std::string suite = dir + "/suite.yaml";
+  std::ofstream(suite) << "families:\n  gate: {}\n  open:\n    arena: {family_gate: 0, "
+                          "family_none: 1}\n";
+  SyncTrainer trainer(Config(8, {"train.eval_suite=" + suite}), "");
+  const EvalMetrics m = trainer.Evaluate(5, EvalSplit::kValidation);
+  EXPECT_EQ(m.episodes, 6);  // 3 a family
+  GreedyController greedy(trainer.agent().q().q());
+  const EvalMetrics direct =
+      EvaluateOnSuite(LoadSuite(Config(8).arena, suite), greedy, 5, EvalSplit::kValidation);
+  EXPECT_EQ(m.mean_reward, direct.mean_reward);
+  EXPECT_EQ(m.achievement_rate, direct.achievement_rate);
+  SyncTrainer plain(Config(8), "");
+  EXPECT_EQ(plain.Evaluate(5, EvalSplit::kValidation).episodes, 5);
+  EXPECT_THROW(SyncTrainer(Config(8, {"train.eval_suite=" + dir + "/none.yaml"}), ""), ConfigError);
+}
+
 TEST(Trainer, EvaluationPointsKeepEveryMetricThroughACheckpoint) {
   // A resumed run's evaluation points come back from the checkpoint; none of their metrics may
   // come back as 0.

@@ -18,6 +18,7 @@
 #include "PoseStampedPubSubTypes.h"
 #include "TwistPubSubTypes.h"
 #include "bridge/bridge_node.h"
+#include "bridge/ros2_inputs.h"
 #include "core/dds/dds.h"
 #include "core/dds/roles_dds.h"
 #include "core/policy/q_policy.h"
@@ -652,6 +653,47 @@ TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
   EXPECT_GT(j["decisions"].get<int>(), 0);
 }
 
+// A lab's field with four obstacles comes through ddq_msgs/Layout (a bounded sequence of up to
+// six), through CDR and back, into the bridge's field, and its lidar sees them; more than six, or
+// a flat one, is refused by name.
+TEST(RosInputs, ALayoutCarriesAnyNumberOfObstaclesUpToSix) {
+  auto rect = [](double x, double y, double l, double w) {
+    ddq_msgs::msg::Rect r;
+    r.center_x(x), r.center_y(y), r.length(l), r.width(w), r.angle(0);
+    return r;
+  };
+  ddq_msgs::msg::Layout m;
+  m.field_width(4), m.field_height(3);
+  m.boxes()[0] = rect(0.8, 1.5, 0.58, 0.43);
+  m.boxes()[1] = rect(3.2, 1.5, 0.58, 0.43);
+  for (int k = 0; k < 4; ++k) m.obstacles().push_back(rect(1.6 + 0.3 * k, 0.5 + 0.6 * k, 0.1, 0.1));
+  for (size_t j = 0; j < 3; ++j) m.targets()[j].x(3.0 + 0.1 * double(j)), m.targets()[j].y(2.0);
+  ddq_msgs::msg::LayoutPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
+  ASSERT_TRUE(type.serialize(&m, &payload));
+  ddq_msgs::msg::Layout back;
+  ASSERT_TRUE(type.deserialize(&payload, &back));
+  ASSERT_EQ(back.obstacles().size(), 4u);
+  FieldLayout f;
+  ASSERT_EQ(LayoutFromMessage(back, &f), "");
+  int present = 0;
+  for (const Obb& r : f.rects) present += Present(r);
+  EXPECT_EQ(present, 6);  // two boxes, four obstacles
+  EXPECT_FALSE(Present(f.rects[kNumBoxes + 4]));
+  ArenaDef d = DefaultArenaDef();
+  float lidar[kNumLidarRays];
+  LidarScene(f.rects).Scan(d, {1.6f, 0.3f}, lidar);     // 0.15 m below obstacle 0's centre
+  EXPECT_NEAR(lidar[4] * d.lidar_range, 0.15f, 1e-4f);  // ray 4 points up (+y)
+  ddq_msgs::msg::Layout seven = m;
+  seven.obstacles().push_back(rect(0.3, 0.3, 0.1, 0.1));
+  seven.obstacles().push_back(rect(0.3, 2.7, 0.1, 0.1));
+  seven.obstacles().push_back(rect(3.7, 0.3, 0.1, 0.1));
+  EXPECT_NE(LayoutFromMessage(seven, &f).find("lists 7 obstacles, more than 6"), std::string::npos);
+  ddq_msgs::msg::Layout flat = m;
+  flat.obstacles()[2].width(0);
+  EXPECT_EQ(LayoutFromMessage(flat, &f), "obstacle 2 is not a rectangle");
+}
+
 // The closed loop as one command: the twin and the bridge on the ROS 2 domain, two episodes.
 TEST(Fleet, RunsTheTwinAndTheBridgeTogether) {
   const std::string d = testing::FreshDir("bridge", "fleet");
@@ -672,6 +714,33 @@ TEST(Fleet, RunsTheTwinAndTheBridgeTogether) {
   // The policy does move the twin's robots towards their targets: they form at some point in
   // at least one of the two episodes (the arena forms in both).
   EXPECT_GT(j["mec"]["formed_at_some_point"].get<double>(), 0.0) << fleet.err();
+}
+
+// The closed loop on a suite family's world: three or four scattered blocks travel to the
+// bridge as the twin's layout, and the run says which family and split it drew.
+TEST(Fleet, DrivesASuiteFamilysWorld) {
+  const std::string d = testing::FreshDir("bridge", "fleet_suite");
+  ::setenv("ROS_DOMAIN_ID", "161", 1);
+  testing::Proc fleet(
+      {testing::DdqBinary(), "fleet", "--snapshot", TrainedSnapshot(), "--teams", "2", "--episodes",
+       "2", "--control", "mec", "--suite", std::string(DDQ_SOURCE_DIR) + "/configs/suite.yaml",
+       "--family", "scattered", "--json"},
+      d + "/fleet.out", d + "/fleet.err");
+  ::unsetenv("ROS_DOMAIN_ID");
+  ASSERT_TRUE(fleet.Wait(120));
+  ASSERT_EQ(fleet.exit_code(), 0) << fleet.err();
+  const auto j = nlohmann::json::parse(fleet.out());
+  EXPECT_EQ(j["family"], "scattered");
+  EXPECT_EQ(j["split"], "test");
+  EXPECT_EQ(j["mec"]["episodes"], 2);
+  EXPECT_EQ(j["mec"]["unfinished"], 0) << fleet.err();
+  testing::Proc files(
+      {testing::DdqBinary(), "fleet", "--snapshot", TrainedSnapshot(), "--suite",
+       std::string(DDQ_SOURCE_DIR) + "/configs/suite.yaml", "--family", "paper_layouts"},
+      d + "/files.out", d + "/files.err");
+  ASSERT_TRUE(files.Wait(60));
+  EXPECT_EQ(files.exit_code(), 2);
+  EXPECT_NE(files.err().find("a family of file layouts"), std::string::npos) << files.err();
 }
 
 }  // namespace

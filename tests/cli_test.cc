@@ -227,6 +227,56 @@ TEST(Cli, AnInvalidLayoutFileIsRefusedWithItsReason) {
   EXPECT_NE(named.err.find("has paper, layout1, layout2"), std::string::npos) << named.err;
 }
 
+// The shipped suite: every family reported with the oracle beside it, pooled overall, and the
+// suite's own episodes per family unless --episodes says otherwise.
+TEST(Cli, EvalSuiteReportsEveryFamilyWithTheOracleBesideIt) {
+  const std::string suite = kSrc + "/configs/suite.yaml";
+  const Result r = Ddq("eval --snapshot " + kPolicy + " --suite " + suite +
+                       " --episodes 3 --split validation --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["split"], "validation");
+  EXPECT_EQ(j["episodes_per_family"], 3);
+  const std::set<std::string> want = {"paper_gate",  "wall_door",   "scattered",    "large_rotated",
+                                      "boxes_close", "far_corners", "paper_layouts"};
+  std::set<std::string> got;
+  double worst = 2;
+  for (const auto& [name, f] : j["families"].items()) {
+    got.insert(name);
+    EXPECT_EQ(f["policy"]["episodes"], 3) << name;
+    EXPECT_EQ(f["oracle"]["episodes"], 3) << name;
+    EXPECT_NEAR(f["below_oracle"].get<double>(),
+                f["oracle"]["achievement_rate"].get<double>() -
+                    f["policy"]["achievement_rate"].get<double>(),
+                1e-12);
+    worst = std::min(worst, f["policy"]["achievement_rate"].get<double>());
+  }
+  EXPECT_EQ(got, want);
+  EXPECT_EQ(j["overall"]["policy"]["episodes"], 21);
+  EXPECT_DOUBLE_EQ(j["worst_family_achievement_rate"].get<double>(), worst);
+  const Result no_oracle =
+      Ddq("eval --snapshot " + kPolicy + " --suite " + suite + " --episodes 1 --no-oracle --json");
+  ASSERT_EQ(no_oracle.exit_code, 0) << no_oracle.err;
+  EXPECT_FALSE(nlohmann::json::parse(no_oracle.out)["overall"].contains("oracle"));
+  const Result both =
+      Ddq("eval --snapshot " + kPolicy + " --suite " + suite + " --layout " + kLayouts);
+  EXPECT_EQ(both.exit_code, 2);
+  const std::string bad = ::testing::TempDir() + "/bad_suite.yaml";
+  std::ofstream(bad) << "families:\n  walls:\n    arena: {door_width_max: 99}\n";
+  const Result refused = Ddq("eval --snapshot " + kPolicy + " --suite " + bad);
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("door_width_max"), std::string::npos) << refused.err;
+  const std::string png = ::testing::TempDir() + "/wall_door.png";
+  const Result drawn = Ddq("render --policy oracle --suite " + suite +
+                           " --family wall_door --out " + png + " --json");
+  ASSERT_EQ(drawn.exit_code, 0) << drawn.err;
+  std::ifstream f(png, std::ios::binary);
+  EXPECT_TRUE(f.good());
+  const Result no_family = Ddq("render --suite " + suite + " --family attic");
+  EXPECT_EQ(no_family.exit_code, 2);
+  EXPECT_NE(no_family.err.find("has paper_gate, wall_door"), std::string::npos) << no_family.err;
+}
+
 TEST(Cli, RenderDrawsAFileLayout) {
   const std::string png = ::testing::TempDir() + "/layout1.png";
   const Result r = Ddq("render --snapshot " + kPolicy + " --layout " + kLayouts +

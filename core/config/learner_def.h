@@ -150,6 +150,7 @@ struct TrainDef {
   bool checkpoint_replay = true;
   int moving_average = 500;
   double progress_seconds = 10.0;
+  std::string eval_suite;
 };
 
 // The fields' units, ranges and meanings, written once: YAML keys, --set, range checks, the
@@ -171,6 +172,11 @@ inline void VisitTrainDef(TrainDef& d, FieldVisitor& v) {
   v.Field("moving_average", d.moving_average, 1, 1000000, "episodes in the reward moving average");
   v.Field("progress_seconds", d.progress_seconds, 0.0, 86400.0,
           "seconds between progress lines (0 = every episode batch)");
+  v.Field("eval_suite", d.eval_suite, {},
+          "a generalisation suite (configs/suite.yaml): evaluate on its families' validation "
+          "draws, eval_episodes shared evenly among them, instead of the training world's "
+          "validation layouts; it then picks best.ddq and early stopping (empty = the training "
+          "world)");
 }
 void ValidateLearnerDef(const LearnerDef& def);
 

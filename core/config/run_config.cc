@@ -64,6 +64,7 @@ const std::vector<LaterKey>& LaterConfigKeys() {
       {"learner.planning_thread", "false"},   // one learner thread
       // The world distribution and dynamics randomisation (issue 30): today's defaults are the
       // paper's gate world with perfect robots, which is what every run before them had.
+      {"train.eval_suite", nullptr},
       {"arena.box_size_jitter", nullptr},
       {"arena.family_gate", nullptr},
       {"arena.family_wall", nullptr},

@@ -1,9 +1,12 @@
 // The greedy Q-network policy as a Controller (evaluation, rendering).
 #pragma once
 
+#include <string>
+
 #include "core/nn/nn.h"
 #include "core/policy/q_policy.h"
 #include "core/sim/evaluate.h"
+#include "core/sim/suite.h"
 
 namespace ddq {
 
@@ -24,6 +27,17 @@ inline EvalMetrics EvaluateGreedy(const ArenaDef& def, const nn::Mlp& q, int epi
                                   EvalSplit split = EvalSplit::kValidation) {
   GreedyController greedy(q);
   return Evaluate(def, greedy, episodes, split);
+}
+
+// What the trainers evaluate on: the training world's layouts on `split` (suite empty), or every
+// family of the suite file `suite` (train.eval_suite) on that split, `episodes` shared among
+// them.
+inline EvalMetrics EvaluateGreedyFor(const ArenaDef& def, const std::string& suite,
+                                     const nn::Mlp& q, int episodes,
+                                     EvalSplit split = EvalSplit::kValidation) {
+  if (suite.empty()) return EvaluateGreedy(def, q, episodes, split);
+  GreedyController greedy(q);
+  return EvaluateOnSuite(LoadSuite(def, suite), greedy, episodes, split);
 }
 
 }  // namespace ddq

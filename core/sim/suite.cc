@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -155,6 +156,18 @@ std::vector<EpisodeStats> SuiteEpisodes(const SuiteFamily& family, Controller& c
     }
   }
   return out;
+}
+
+EvalMetrics EvaluateOnSuite(const Suite& suite, Controller& controller, int episodes,
+                            EvalSplit split) {
+  const int n = int(suite.families.size());
+  const int each = std::max(1, (episodes + n - 1) / std::max(1, n));
+  std::vector<EpisodeStats> all;
+  for (const SuiteFamily& f : suite.families) {
+    const auto eps = SuiteEpisodes(f, controller, each, split);
+    all.insert(all.end(), eps.begin(), eps.end());
+  }
+  return Summarise(all);
 }
 
 }  // namespace ddq

@@ -62,4 +62,8 @@ uint64_t SuiteSeed(const std::string& family, EvalSplit split, int k);
 std::vector<EpisodeStats> SuiteEpisodes(const SuiteFamily& family, Controller& controller,
                                         int episodes, EvalSplit split);
 
+// Every family's episodes on a split, `episodes` shared evenly (at least one each), pooled.
+EvalMetrics EvaluateOnSuite(const Suite& suite, Controller& controller, int episodes,
+                            EvalSplit split);
+
 }  // namespace ddq

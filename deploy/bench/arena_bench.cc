@@ -3,6 +3,7 @@
 #include <box2d/box2d.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 
@@ -119,6 +120,21 @@ double RawRate(const ArenaDef& d, int m, int rounds, uint64_t seed) {
   return double(rounds) * m / secs;
 }
 
+// Microseconds to draw one layout (GenerateLayout, every check included): the mean over `n`
+// seeds and the slowest one. An arena pays it once per episode, inside ArenaRate's figure.
+std::pair<double, double> GenerationCost(const ArenaDef& d, int n, uint64_t seed) {
+  double total = 0, worst = 0;
+  volatile float sink = 0;
+  for (int k = 0; k < n; ++k) {
+    const auto t0 = Clock::now();
+    const Layout l = GenerateLayout(d, MixSeed(seed, 0x47454Eu /* "GEN" */, uint64_t(k)));
+    const double us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+    sink = sink + l.boxes[0].center.x;
+    total += us, worst = std::max(worst, us);
+  }
+  return {total / n, worst};
+}
+
 // Nanoseconds for one decision's worth of lidar (3 robots x 16 rays) by each method.
 std::pair<double, double> LidarCost(const ArenaDef& d, int reps) {
   Arena arena(d);
@@ -154,6 +170,7 @@ nlohmann::json RunArenaBench(const DdqConfig& cfg, const ArenaBenchOptions& opts
   const double fast = ArenaRate(analytic, m, rounds, cfg.run.seed);
   const double slow = ArenaRate(box2d, m, rounds, cfg.run.seed);
   const auto [lidar_analytic_ns, lidar_box2d_ns] = LidarCost(cfg.arena, 20000);
+  const auto [generation_us, generation_worst_us] = GenerationCost(cfg.arena, 2000, cfg.run.seed);
   const bool is_analytic = cfg.arena.lidar == LidarMethod::kAnalytic;
   return {
       {"arenas", m},
@@ -169,6 +186,12 @@ nlohmann::json RunArenaBench(const DdqConfig& cfg, const ArenaBenchOptions& opts
       {"lidar_ns_per_decision_analytic", lidar_analytic_ns},
       {"lidar_ns_per_decision_box2d", lidar_box2d_ns},
       {"lidar_speedup", lidar_box2d_ns / lidar_analytic_ns},
+      {"layout_generation_us", generation_us},
+      {"layout_generation_worst_us", generation_worst_us},
+      // The share of an episode's time (episode_steps decisions at steps_per_second) that its
+      // layout costs.
+      {"layout_generation_share",
+       generation_us * 1e-6 * (is_analytic ? fast : slow) / cfg.arena.episode_steps},
   };
 }
 

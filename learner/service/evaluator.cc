@@ -6,14 +6,18 @@
 
 #include "core/io/snapshot_io.h"
 #include "core/sim/greedy_controller.h"
+#include "core/sim/suite.h"
 
 namespace ddq {
 
 Evaluator::Evaluator(const DdqConfig& cfg, std::string out_dir)
-    : cfg_(cfg), out_dir_(std::move(out_dir)) {}
+    : cfg_(cfg), out_dir_(std::move(out_dir)) {
+  // A suite that cannot be read fails the start, not the first evaluation minutes later.
+  if (!cfg_.train.eval_suite.empty()) (void)LoadSuite(cfg_.arena, cfg_.train.eval_suite);
+}
 
 EvalMetrics Evaluator::Measure(const nn::Mlp& q, int episodes) const {
-  return EvaluateGreedy(cfg_.arena, q, episodes);
+  return EvaluateGreedyFor(cfg_.arena, cfg_.train.eval_suite, q, episodes);
 }
 
 const EvalPoint& Evaluator::Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,
