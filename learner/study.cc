@@ -142,7 +142,8 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   r.final_eval = trainer.Evaluate(n, EvalSplit::kTest);
   if (fs::exists(dir + "/best.ddq")) {
     const LoadedPolicy best = LoadPolicy(dir + "/best.ddq");
-    r.best_eval = EvaluateGreedy(r.config.arena, best.q, n, EvalSplit::kTest);
+    r.best_eval =
+        EvaluateGreedyFor(r.config.arena, r.config.train.eval_suite, best.q, n, EvalSplit::kTest);
     r.best_episode = best.snapshot.episodes();
     r.has_best = true;
   }

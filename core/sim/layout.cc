@@ -249,7 +249,11 @@ Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
   Rng rng(seed);
   const float clear = float(d.layout_clearance);
   const float W = float(d.field_width), H = float(d.field_height);
-  for (int attempt = 0; attempt < 5000; ++attempt) {
+  // Rejection sampling. The paper's world needs a few tries; a narrow world (boxes at the field's
+  // far corners: 2.8-3.6 m apart) needs thousands, so the cap is far above either. A layout the
+  // paper's world found below the old cap of 5,000 is found at the same attempt, the same layout.
+  constexpr int kMaxAttempts = 200000;
+  for (int attempt = 0; attempt < kMaxAttempts; ++attempt) {
     Layout l;
     bool ok = true;
     for (int b = 0; b < kNumBoxes && ok; ++b) {
@@ -299,8 +303,9 @@ Layout GenerateLayout(const ArenaDef& d, uint64_t seed) {
         d.layout_clearance > d.robot_diameter && l.family != ObstacleFamily::kWall;
     if ((connected_by_construction ? CheckGeometry(d, l) : CheckLayout(d, l)).empty()) return l;
   }
-  throw std::runtime_error("no valid layout found in 5000 attempts for seed " +
-                           std::to_string(seed) + "; the arena config is too tight");
+  throw std::runtime_error("no valid layout found in " + std::to_string(kMaxAttempts) +
+                           " attempts for seed " + std::to_string(seed) +
+                           "; the arena config is too tight");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -118,6 +118,32 @@ TEST(Suite, EachFamilyHasItsOwnSeedsAndTheSplitsNeverMeet) {
   EXPECT_NE(SuiteSeed("gate", EvalSplit::kValidation, 0), EvalSeed(0));
 }
 
+// Every generated family of the shipped suite draws valid layouts of its own world, on both
+// splits. Regression: far_corners (boxes 2.8-3.6 m apart) needs thousands of rejections for some
+// seeds, and one test seed ran out of the generator's old 5,000 attempts.
+TEST(Suite, EveryShippedFamilyDrawsValidLayouts) {
+  const Suite s = LoadSuite(DefaultArenaDef(), DDQ_SOURCE_DIR "/configs/suite.yaml");
+  ASSERT_EQ(s.families.size(), 7u);
+  for (const SuiteFamily& f : s.families) {
+    if (!f.layouts.empty()) continue;
+    for (EvalSplit split : {EvalSplit::kValidation, EvalSplit::kTest}) {
+      for (int k = 0; k < 150; ++k) {
+        const Layout l = GenerateLayout(f.arena, SuiteSeed(f.name, split, k));
+        ASSERT_EQ(CheckLayout(f.arena, l), "") << f.name << " " << k;
+        const float d = Distance(l.boxes[0].center, l.boxes[1].center);
+        ASSERT_GE(d, f.arena.min_box_distance - 1e-4) << f.name;
+        ASSERT_LE(d, f.arena.max_box_distance + 1e-4) << f.name;
+      }
+    }
+  }
+  // The seed that ran out.
+  for (const SuiteFamily& f : s.families) {
+    if (f.name == "far_corners") {
+      EXPECT_NO_THROW(GenerateLayout(f.arena, 10879421939871035606ull));
+    }
+  }
+}
+
 // The oracle solves the wall family's layouts: the door is found and passed.
 TEST(Suite, TheOracleFindsTheDoor) {
   const Suite s =
