@@ -139,6 +139,27 @@ nlohmann::json EvaluateSuite(const LoadedPolicy& p, const std::string& path, int
   return j;
 }
 
+// The suite's report for a person: one row a family, the oracle beside it, then the pool.
+void PrintSuiteTable(const nlohmann::json& j) {
+  auto row = [](const std::string& name, const nlohmann::json& f) {
+    const auto& p = f["policy"];
+    std::string line = fmt::format(
+        "{:<16} {:>6.1f}%  {:>5.2f} / {:<5.2f}", name, 100 * p["achievement_rate"].get<double>(),
+        p["agent_collisions"].get<double>(), p["object_collisions"].get<double>());
+    if (f.contains("oracle"))
+      line += fmt::format("  {:>6.1f}%", 100 * f["oracle"]["achievement_rate"].get<double>());
+    std::cout << line << "\n";
+  };
+  std::cout << fmt::format("suite {} ({} split, {} episodes a family), {} (version {})\n",
+                           j["suite"].get<std::string>(), j["split"].get<std::string>(),
+                           j["episodes_per_family"].get<int>(), j["snapshot"].get<std::string>(),
+                           j["policy_version"].get<uint64_t>());
+  std::cout << "family           achieved  agent / box   oracle\n";
+  for (const auto& [name, f] : j["families"].items()) row(name, f);
+  row("overall", j["overall"]);
+  std::cout << "worst family: " << j["worst_family"].get<std::string>() << std::endl;
+}
+
 void RegisterEval(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "eval", "evaluate a snapshot's greedy policy on the held-out test layouts");
@@ -165,6 +186,11 @@ void RegisterEval(CLI::App& app) {
                   "the split, metrics per family and overall, the oracle beside each")
       ->excludes("--layout");
   cmd->add_flag("--no-oracle", *no_oracle, "with --suite: leave out the oracle's episodes");
+  auto papers_world = std::make_shared<bool>(false);
+  cmd->add_flag("--papers-world", *papers_world,
+                "play the paper's world (its layouts and perfect robots: the study's held-out "
+                "layouts) instead of the world the snapshot trained in")
+      ->excludes("--suite");
   auto split = std::make_shared<std::string>();
   AddSplitOption(cmd, split.get());
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
@@ -176,8 +202,9 @@ void RegisterEval(CLI::App& app) {
       "also write one row per robot-robot contact (episode, seed, step, the pair, their "
       "distances to their targets and speeds) to this CSV file");
   cmd->callback([cmd, snapshot, episodes, json, csv, contacts_csv, token_file, layout, split, suite,
-                 no_oracle] {
-    const LoadedPolicy p = LoadPolicyArg(*snapshot, *token_file);
+                 no_oracle, papers_world] {
+    LoadedPolicy p = LoadPolicyArg(*snapshot, *token_file);
+    if (*papers_world) p.config.arena = PapersWorld(p.config.arena);
     GreedyController greedy(p.q);
     if (!suite->empty()) {
       if (!csv->empty() || !contacts_csv->empty())
@@ -188,7 +215,11 @@ void RegisterEval(CLI::App& app) {
       j["snapshot"] = *snapshot;
       j["algorithm"] = p.snapshot.algorithm();
       j["policy_version"] = p.snapshot.version();
-      PrintMetrics(j, *json);
+      if (*json) {
+        PrintMetrics(j, true);
+      } else {
+        PrintSuiteTable(j);
+      }
       return;
     }
     if (!layout->empty()) {
@@ -212,6 +243,7 @@ void RegisterEval(CLI::App& app) {
     const EvalMetrics m = Summarise(eps);
     nlohmann::json j = ToJson(m);
     j["split"] = EvalSplitName(which);
+    j["world"] = *papers_world ? "paper" : "snapshot";
     j["snapshot"] = *snapshot;
     j["algorithm"] = p.snapshot.algorithm();
     j["policy_version"] = p.snapshot.version();
