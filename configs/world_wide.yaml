@@ -29,6 +29,6 @@ arena:
   position_noise: 0.003         # the twin's camera: 3 mm
 learner:
   # Two hidden layers of 128, not the paper world's 64: on the suite's validation draws it lifts
-  # every family (overall 87% -> 91%, walls with a door 70% -> 81%) for 0.46x the Learn
+  # the suite (overall 87% -> 91%, walls with a door 70% -> 81%) for 0.46x the Learn
   # calls per second (docs/LEARNING.md, "The wider world").
   q_hidden: 128
