@@ -143,7 +143,8 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   if (fs::exists(dir + "/best.ddq")) {
     const LoadedPolicy best = LoadPolicy(dir + "/best.ddq");
     r.best_eval =
-        EvaluateGreedyFor(r.config.arena, r.config.train.eval_suite, best.q, n, EvalSplit::kTest);
+        EvaluateGreedyFor(r.config.arena, EvalSuiteOf(r.config.arena, r.config.train.eval_suite),
+                          best.q, n, EvalSplit::kTest);
     r.best_episode = best.snapshot.episodes();
     r.has_best = true;
   }

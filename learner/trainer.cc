@@ -29,10 +29,8 @@ SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
       actor_(
           cfg,
           ActorSetup{0, 1, cfg.run.seed, /*batch_steps=*/1, [this](uint64_t) { return Epsilon(); }},
-          weights_, sink_, *agent_.rngs()[0]) {
-  // A suite that cannot be read fails the start, not the first evaluation minutes later.
-  if (!cfg_.train.eval_suite.empty()) (void)LoadSuite(cfg_.arena, cfg_.train.eval_suite);
-}
+          weights_, sink_, *agent_.rngs()[0]),
+      eval_suite_(EvalSuiteOf(cfg_.arena, cfg_.train.eval_suite)) {}
 
 double SyncTrainer::Epsilon() const { return LinearEpsilon(cfg_.learner, uint64_t(episodes_)); }
 
@@ -50,7 +48,7 @@ ExperienceSink::Result SyncTrainer::LearnerSink::Send(const ExperienceBatch& b) 
 void SyncTrainer::Step() { actor_.Step(); }
 
 EvalMetrics SyncTrainer::Evaluate(int episodes, EvalSplit split) const {
-  return EvaluateGreedyFor(cfg_.arena, cfg_.train.eval_suite, agent_.q().q(), episodes, split);
+  return EvaluateGreedyFor(cfg_.arena, eval_suite_, agent_.q().q(), episodes, split);
 }
 
 pb::Snapshot SyncTrainer::MakeSnapshot() const {

@@ -106,6 +106,7 @@ class SyncTrainer {
   std::vector<EpisodeRecord> history_;
   std::vector<EvalPoint> evals_;
   std::string best_path_;
+  std::optional<Suite> eval_suite_;  // train.eval_suite, read once
 };
 
 }  // namespace ddq

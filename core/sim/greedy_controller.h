@@ -1,6 +1,7 @@
 // The greedy Q-network policy as a Controller (evaluation, rendering).
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "core/nn/nn.h"
@@ -29,15 +30,22 @@ inline EvalMetrics EvaluateGreedy(const ArenaDef& def, const nn::Mlp& q, int epi
   return Evaluate(def, greedy, episodes, split);
 }
 
-// What the trainers evaluate on: the training world's layouts on `split` (suite empty), or every
-// family of the suite file `suite` (train.eval_suite) on that split, `episodes` shared among
-// them.
-inline EvalMetrics EvaluateGreedyFor(const ArenaDef& def, const std::string& suite,
+// The suite a run evaluates on (train.eval_suite), read once when the run starts, so that a
+// file that cannot be read fails the start and a file edited mid-run changes nothing; empty when
+// the run evaluates on its training world.
+inline std::optional<Suite> EvalSuiteOf(const ArenaDef& def, const std::string& path) {
+  if (path.empty()) return std::nullopt;
+  return LoadSuite(def, path);
+}
+
+// What the trainers evaluate on: the training world's layouts on `split` (no suite), or every
+// family of `suite` on that split, `episodes` shared among them.
+inline EvalMetrics EvaluateGreedyFor(const ArenaDef& def, const std::optional<Suite>& suite,
                                      const nn::Mlp& q, int episodes,
                                      EvalSplit split = EvalSplit::kValidation) {
-  if (suite.empty()) return EvaluateGreedy(def, q, episodes, split);
+  if (!suite) return EvaluateGreedy(def, q, episodes, split);
   GreedyController greedy(q);
-  return EvaluateOnSuite(LoadSuite(def, suite), greedy, episodes, split);
+  return EvaluateOnSuite(*suite, greedy, episodes, split);
 }
 
 }  // namespace ddq

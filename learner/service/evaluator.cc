@@ -11,13 +11,12 @@
 namespace ddq {
 
 Evaluator::Evaluator(const DdqConfig& cfg, std::string out_dir)
-    : cfg_(cfg), out_dir_(std::move(out_dir)) {
-  // A suite that cannot be read fails the start, not the first evaluation minutes later.
-  if (!cfg_.train.eval_suite.empty()) (void)LoadSuite(cfg_.arena, cfg_.train.eval_suite);
-}
+    : cfg_(cfg),
+      suite_(EvalSuiteOf(cfg.arena, cfg.train.eval_suite)),
+      out_dir_(std::move(out_dir)) {}
 
 EvalMetrics Evaluator::Measure(const nn::Mlp& q, int episodes) const {
-  return EvaluateGreedyFor(cfg_.arena, cfg_.train.eval_suite, q, episodes);
+  return EvaluateGreedyFor(cfg_.arena, suite_, q, episodes);
 }
 
 const EvalPoint& Evaluator::Run(const nn::Mlp& q, uint64_t episode, double wall_seconds,

@@ -4,12 +4,14 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/config/run_config.h"
 #include "core/nn/nn.h"
 #include "core/sim/evaluate.h"
+#include "core/sim/suite.h"
 #include "snapshot.pb.h"
 
 namespace ddq {
@@ -35,6 +37,7 @@ class Evaluator {
 
  private:
   DdqConfig cfg_;
+  std::optional<Suite> suite_;  // train.eval_suite, read once
   std::string out_dir_;
   std::vector<EvalPoint> points_;
 };
