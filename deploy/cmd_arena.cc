@@ -89,7 +89,8 @@ void RegisterRender(CLI::App& app) {
                   "with --family: draw that family's first test-split episode of this suite "
                   "(configs/suite.yaml), as ddq eval --suite plays it")
       ->excludes("--layout");
-  cmd->add_option("--family", args->family, "the suite's family to draw");
+  cmd->add_option("--family", args->family, "the suite's family to draw")->needs("--suite");
+  cmd->get_option("--suite")->needs("--family");
   cmd->callback([opts, args] {
     DdqConfig cfg = Load(*opts);
     std::unique_ptr<Controller> ctl;
@@ -98,17 +99,8 @@ void RegisterRender(CLI::App& app) {
     if (!args->snapshot.empty()) policy = LoadPolicyArg(args->snapshot);
     if (policy) cfg.arena = policy->config.arena;
     std::optional<SuiteFamily> family;
-    if (args->suite.empty() != args->family.empty())
-      throw ConfigError("--suite and --family go together");
     if (!args->suite.empty()) {
-      const Suite suite = LoadSuite(cfg.arena, args->suite);
-      std::string names;
-      for (const SuiteFamily& f : suite.families) {
-        if (f.name == args->family) family = f;
-        names += (names.empty() ? "" : ", ") + f.name;
-      }
-      if (!family)
-        throw ConfigError("--family '" + args->family + "': " + args->suite + " has " + names);
+      family = FindFamily(LoadSuite(cfg.arena, args->suite), args->family, args->suite);
       cfg.arena = family->arena;
     }
     if (policy) {
@@ -123,12 +115,7 @@ void RegisterRender(CLI::App& app) {
     arena.set_record(true);
     std::string where = "seed " + std::to_string(args->seed);
     if (family) {
-      const uint64_t seed = SuiteSeed(family->name, EvalSplit::kTest, 0);
-      if (family->layouts.empty()) {
-        PlayEpisode(arena, *ctl, seed);
-      } else {
-        PlayEpisode(arena, *ctl, JitterStarts(cfg.arena, family->layouts[0].layout, seed), seed);
-      }
+      PlaySuiteEpisode(arena, *ctl, *family, EvalSplit::kTest, 0);
       where = "family " + family->name;
     } else if (!args->layout.empty()) {
       const std::vector<NamedLayout> layouts = LoadLayouts(cfg.arena, args->layout);

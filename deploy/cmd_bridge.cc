@@ -331,7 +331,8 @@ void RegisterFleet(CLI::App& app) {
   cmd->add_option("--suite", a->suite,
                   "with --family: that family's world and seeds (configs/suite.yaml) instead of "
                   "the snapshot's world");
-  cmd->add_option("--family", a->family, "the suite's family (a generated one)");
+  cmd->add_option("--family", a->family, "the suite's family (a generated one)")->needs("--suite");
+  cmd->get_option("--suite")->needs("--family");
   cmd->add_option("--control", a->control, "the twin's wheel controller: mec, pid or both")
       ->check(CLI::IsMember({"mec", "pid", "both"}));
   cmd->add_option("--plant-seed", a->plant_seed, "draws robot k's wheel errors: MixSeed(seed, k)");
@@ -344,14 +345,9 @@ void RegisterFleet(CLI::App& app) {
     cfg.arena.command_latency = cfg.arena.position_noise = 0;
     const EvalSplit split = ParseEvalSplit(a->split);
     std::vector<uint64_t> seeds;
-    if (a->suite.empty() != a->family.empty())
-      throw ConfigError("--suite and --family go together");
     if (!a->suite.empty()) {
       const Suite suite = LoadSuite(cfg.arena, a->suite);
-      const SuiteFamily* f = nullptr;
-      for (const SuiteFamily& s : suite.families)
-        if (s.name == a->family) f = &s;
-      if (!f) throw ConfigError("--family '" + a->family + "' is not in " + a->suite);
+      const SuiteFamily* f = &FindFamily(suite, a->family, a->suite);
       if (!f->layouts.empty())
         throw ConfigError("--family '" + a->family +
                           "' is a family of file layouts; ddq fleet draws generated families");

@@ -141,20 +141,30 @@ uint64_t SuiteSeed(const std::string& family, EvalSplit split, int k) {
   return MixSeed(SplitSeed(split, k), Fnv1a(family), 0x5355495445ull /* "SUITE" */);
 }
 
+const SuiteFamily& FindFamily(const Suite& suite, const std::string& name,
+                              const std::string& origin) {
+  std::string names;
+  for (const SuiteFamily& f : suite.families) {
+    if (f.name == name) return f;
+    names += (names.empty() ? "" : ", ") + f.name;
+  }
+  throw ConfigError("family '" + name + "': " + origin + " has " + names);
+}
+
+EpisodeStats PlaySuiteEpisode(Arena& arena, Controller& controller, const SuiteFamily& family,
+                              EvalSplit split, int k) {
+  const uint64_t seed = SuiteSeed(family.name, split, k);
+  if (family.layouts.empty()) return PlayEpisode(arena, controller, seed, {}, k);
+  const Layout& l = family.layouts[size_t(k) % family.layouts.size()].layout;
+  return PlayEpisode(arena, controller, JitterStarts(family.arena, l, seed), seed, {}, k);
+}
+
 std::vector<EpisodeStats> SuiteEpisodes(const SuiteFamily& family, Controller& controller,
                                         int episodes, EvalSplit split) {
   std::vector<EpisodeStats> out;
   Arena arena(family.arena);
-  for (int k = 0; k < episodes; ++k) {
-    const uint64_t seed = SuiteSeed(family.name, split, k);
-    if (family.layouts.empty()) {
-      out.push_back(PlayEpisode(arena, controller, seed, {}, k));
-    } else {
-      const Layout& l = family.layouts[size_t(k) % family.layouts.size()].layout;
-      out.push_back(
-          PlayEpisode(arena, controller, JitterStarts(family.arena, l, seed), seed, {}, k));
-    }
-  }
+  for (int k = 0; k < episodes; ++k)
+    out.push_back(PlaySuiteEpisode(arena, controller, family, split, k));
   return out;
 }
 

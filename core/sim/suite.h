@@ -56,6 +56,15 @@ Suite ParseSuite(const ArenaDef& base, const std::string& yaml, const std::strin
 // the split's seed), so families never share draws and validation never meets test.
 uint64_t SuiteSeed(const std::string& family, EvalSplit split, int k);
 
+// The family named `name`; throws ConfigError naming the suite file and the families it has.
+const SuiteFamily& FindFamily(const Suite& suite, const std::string& name,
+                              const std::string& origin);
+
+// Episode k of a family on a split: GenerateLayout(family.arena, seed) for a generated family,
+// else the file's layouts in turn, each with its starts jittered from the seed.
+EpisodeStats PlaySuiteEpisode(Arena& arena, Controller& controller, const SuiteFamily& family,
+                              EvalSplit split, int k);
+
 // `episodes` episodes of one family on a split, with `controller`. A generated family plays
 // GenerateLayout(family.arena, seed); a file family cycles through its layouts, each with its
 // starts jittered from the seed.

@@ -44,6 +44,13 @@ families:
   EXPECT_EQ(wall.family_wall, 1);
   EXPECT_DOUBLE_EQ(wall.door_width_min, 0.7);
   EXPECT_TRUE(s.families[1].layouts.empty());
+  EXPECT_EQ(&FindFamily(s, "wall_door", "suite.yaml"), &s.families[1]);
+  try {
+    FindFamily(s, "attic", "suite.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "family 'attic': suite.yaml has gate, wall_door");
+  }
 }
 
 TEST(Suite, BadSuitesNameTheFamilyAndTheKey) {
