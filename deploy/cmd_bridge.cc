@@ -341,8 +341,7 @@ void RegisterFleet(CLI::App& app) {
     const LoadedPolicy p = LoadPolicyArg(a->snapshot, a->token_file);
     DdqConfig cfg = LoadConfigText(ConfigToYaml(p.config), a->snapshot, a->opts.sets);
     // The twin's plants are the robots' errors: the arena beside them runs perfect robots.
-    cfg.arena.actuation_gain_spread = cfg.arena.actuation_dead_zone = 0;
-    cfg.arena.command_latency = cfg.arena.position_noise = 0;
+    cfg.arena = PerfectRobots(cfg.arena);
     const EvalSplit split = ParseEvalSplit(a->split);
     std::vector<uint64_t> seeds;
     if (!a->suite.empty()) {

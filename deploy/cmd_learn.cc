@@ -112,9 +112,10 @@ nlohmann::json EvaluateSuite(const LoadedPolicy& p, const std::string& path, int
   double worst_rate = 2;
   for (const SuiteFamily& f : suite.families) {
     const auto eps = SuiteEpisodes(f, greedy, episodes, split);
-    nlohmann::json fj = {{"policy", ToJson(Summarise(eps))}};
+    const EvalMetrics pm = Summarise(eps);
+    nlohmann::json fj = {{"policy", ToJson(pm)}};
     all.insert(all.end(), eps.begin(), eps.end());
-    const double rate = Summarise(eps).achievement_rate;
+    const double rate = pm.achievement_rate;
     if (with_oracle) {
       Oracle oracle(f.arena, p.config.oracle);
       const auto oeps = SuiteEpisodes(f, oracle, episodes, split);

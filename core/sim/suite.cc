@@ -57,6 +57,12 @@ ArenaDef PapersWorld(const ArenaDef& def) {
   d.blocks_min = paper.blocks_min, d.blocks_max = paper.blocks_max;
   d.block_length_min = paper.block_length_min, d.block_length_max = paper.block_length_max;
   d.block_width_min = paper.block_width_min, d.block_width_max = paper.block_width_max;
+  return PerfectRobots(d);
+}
+
+ArenaDef PerfectRobots(const ArenaDef& def) {
+  const ArenaDef paper;
+  ArenaDef d = def;
   d.actuation_gain_spread = paper.actuation_gain_spread;
   d.actuation_dead_zone = paper.actuation_dead_zone;
   d.command_latency = paper.command_latency, d.position_noise = paper.position_noise;

@@ -44,6 +44,8 @@ struct Suite {
 // the defaults, i.e. the paper's world with perfect robots. Everything else (dynamics, sensing,
 // reward) is kept: it is part of what the policy was trained for.
 ArenaDef PapersWorld(const ArenaDef& def);
+// `def` with the dynamics randomisation off (the robots do what they are told), all else kept.
+ArenaDef PerfectRobots(const ArenaDef& def);
 
 // Reads a suite file against the policy's arena `base`. Throws ConfigError naming the file, the
 // family and the key on any problem (unknown key, bad value, an unreadable layout file, a world

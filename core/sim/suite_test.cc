@@ -45,6 +45,11 @@ families:
   EXPECT_DOUBLE_EQ(wall.door_width_min, 0.7);
   EXPECT_TRUE(s.families[1].layouts.empty());
   EXPECT_EQ(&FindFamily(s, "wall_door", "suite.yaml"), &s.families[1]);
+  // PerfectRobots turns off only the robots' errors; the world stays the policy's.
+  const ArenaDef perfect = PerfectRobots(Wide());
+  EXPECT_EQ(perfect.actuation_gain_spread, 0);
+  EXPECT_EQ(perfect.family_wall, 1);
+  EXPECT_EQ(perfect.max_box_distance, 3.0);
   try {
     FindFamily(s, "attic", "suite.yaml");
     ADD_FAILURE() << "no error";
