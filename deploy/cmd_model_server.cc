@@ -18,19 +18,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// "127.0.0.1:8470" -> host, port; ":8470" means 127.0.0.1.
-std::pair<std::string, int> ParseListen(const std::string& s) {
-  const size_t colon = s.rfind(':');
-  if (colon == std::string::npos)
-    throw ConfigError("--listen '" + s + "': want HOST:PORT, e.g. 127.0.0.1:8470");
-  const std::string host = colon == 0 ? "127.0.0.1" : s.substr(0, colon);
-  const std::string port = s.substr(colon + 1);
-  if (port.empty() || port.size() > 5 ||
-      port.find_first_not_of("0123456789") != std::string::npos || std::stoi(port) > 65535)
-    throw ConfigError("--listen '" + s + "': the port must be 0-65535");
-  return {host, std::stoi(port)};
-}
-
 void AddClientOptions(CLI::App* cmd, std::string* server, std::string* token_file,
                       std::string* ca_file) {
   cmd->add_option("--server", *server, "the model server, e.g. http://127.0.0.1:8470")->required();
@@ -57,8 +44,10 @@ void RegisterServe(CLI::App& app) {
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--store", a->store, "the store's directory (created if missing)")->required();
-  cmd->add_option("--listen", a->listen,
-                  "HOST:PORT to bind (default 127.0.0.1:8470; port 0 = any free port)");
+  cmd->add_option(
+      "--listen", a->listen,
+      "HOST:PORT or [IPV6]:PORT to bind (default 127.0.0.1:8470; port 0 = any free port; a "
+      "name binds its first IPv4 address, else its first IPv6 one)");
   cmd->add_option("--token-file", a->token_file,
                   "bearer token required on every route but /healthz");
   cmd->add_option("--push-token-file", a->push_token_file,
@@ -79,7 +68,7 @@ void RegisterServe(CLI::App& app) {
   cmd->callback([a] {
     ModelServerOptions o;
     o.store_dir = a->store;
-    std::tie(o.host, o.port) = ParseListen(a->listen);
+    std::tie(o.host, o.port) = SplitListen(a->listen, "--listen");
     if (!a->token_file.empty()) o.token = ReadTokenFile(a->token_file);
     if (!a->push_token_file.empty()) o.push_token = ReadTokenFile(a->push_token_file);
     o.tls_cert_file = a->cert;

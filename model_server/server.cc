@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/config/config.h"
+#include "core/config/host_address.h"
 #include "core/io/files.h"
 #include "core/io/sha256.h"
 #include "core/policy/policy.h"
@@ -151,6 +152,7 @@ struct ModelServer::Impl {
   SnapshotStore store;
   std::unique_ptr<httplib::Server> http;
   int port = 0;
+  std::string address;  // the numeric address bound (ChooseBindAddress)
 
   // --- /metrics ---
   std::mutex metrics_mu;
@@ -497,13 +499,16 @@ ModelServer::ModelServer(ModelServerOptions options)
   m.http->set_write_timeout(10, 0);
   m.Routes();
   if (!m.o.listen) return;
+  const BindAddress bind = ChooseBindAddress(m.o.host, "model server", m.o.resolve);
+  if (!bind.note.empty()) spdlog::info("model server: {}", bind.note);
+  m.address = bind.address;
   if (m.o.port == 0) {
-    m.port = m.http->bind_to_any_port(m.o.host);
+    m.port = m.http->bind_to_any_port(m.address);
   } else {
-    m.port = m.http->bind_to_port(m.o.host, m.o.port) ? m.o.port : -1;
+    m.port = m.http->bind_to_port(m.address, m.o.port) ? m.o.port : -1;
   }
   if (m.port <= 0)
-    throw std::runtime_error("cannot listen on " + m.o.host + ":" + std::to_string(m.o.port) +
+    throw std::runtime_error("cannot listen on " + HostPort(m.address, m.o.port) +
                              " (address in use, or not an address of this host?)");
   RaiseListenBacklog(m.port, 256);
 }
@@ -514,7 +519,11 @@ int ModelServer::port() const { return impl_->port; }
 
 std::string ModelServer::url() const {
   const std::string scheme = impl_->o.tls_cert_file.empty() ? "http" : "https";
-  return scheme + "://" + impl_->o.host + ":" + std::to_string(impl_->port);
+  // Over TLS the certificate names the host, so the URL keeps the name the server was given
+  // (a client tries each of its addresses); over HTTP it names the address bound.
+  const bool name = !impl_->o.tls_cert_file.empty() && !impl_->o.host.empty() &&
+                    !IsIpv4Literal(impl_->o.host) && !IsIpv6Literal(impl_->o.host);
+  return scheme + "://" + HostPort(name ? impl_->o.host : impl_->address, impl_->port);
 }
 
 void ModelServer::Run() { impl_->http->listen_after_bind(); }

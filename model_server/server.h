@@ -18,13 +18,16 @@
 #include <memory>
 #include <string>
 
+#include "core/config/host_address.h"
 #include "model_server/store.h"
 
 namespace ddq {
 
 struct ModelServerOptions {
   std::string store_dir;
+  // An address or a host name; a name is resolved once and one address bound (ChooseBindAddress).
   std::string host = "127.0.0.1";
+  HostResolver resolve = SystemResolve;
   int port = 8470;            // 0: any free port (see ModelServer::port)
   std::string token;          // empty: reads need no token
   std::string push_token;     // empty: writes need `token` (or nothing, when that is empty too)

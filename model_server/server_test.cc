@@ -3,9 +3,13 @@
 #include "model_server/server.h"
 
 #include <gtest/gtest.h>
+#include <httplib.h>
 #include <unistd.h>
 
 #include <filesystem>
+#include <thread>
+
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -13,8 +17,7 @@ namespace {
 class ServerBytes : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = (std::filesystem::temp_directory_path() / "ddq-server-test-XXXXXX").string();
-    ASSERT_NE(mkdtemp(dir_.data()), nullptr);
+    dir_ = testing::OwnedDir("server_bytes");
     ModelServerOptions o;
     o.store_dir = dir_ + "/store";
     o.listen = false;
@@ -55,8 +58,8 @@ TEST_F(ServerBytes, RequestTextThatIsNotUtf8GetsARefusalNotACrash) {
 // httplib's default socket options include SO_REUSEPORT, with which a second server bound the
 // same fixed port and took half the connections.
 TEST(ServerPort, ASecondServerCannotBindATakenPort) {
-  std::string dir = (std::filesystem::temp_directory_path() / "ddq-server-port-XXXXXX").string();
-  ASSERT_NE(mkdtemp(dir.data()), nullptr);
+  testing::TempTree tree("server_port");
+  const std::string& dir = tree.path();
   ModelServerOptions o;
   o.store_dir = dir + "/a";
   o.port = 0;
@@ -70,7 +73,69 @@ TEST(ServerPort, ASecondServerCannotBindATakenPort) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find(std::to_string(o.port)), std::string::npos) << e.what();
   }
-  std::filesystem::remove_all(dir);
+}
+
+// A name that resolves to ::1 first (Debian's stock /etc/hosts for localhost) is served on its
+// IPv4 address, and the URL the server advertises names that address.
+TEST(ServerPort, ANameIsBoundOnceAndItsUrlNamesTheAddressBound) {
+  testing::TempTree dir("ddq-server-name");
+  ModelServerOptions o;
+  o.store_dir = dir.path() + "/a";
+  o.port = 0;
+  o.host = "localhost";
+  o.resolve = [](const std::string& host, std::string* error) -> std::vector<std::string> {
+    if (host == "localhost") return {"::1", "127.0.0.1"};
+    *error = "Name or service not known";
+    return {};
+  };
+  ModelServer server(o);
+  EXPECT_EQ(server.url(), "http://127.0.0.1:" + std::to_string(server.port()));
+  std::thread run([&] { server.Run(); });
+  httplib::Client http("127.0.0.1", server.port());
+  http.set_connection_timeout(5, 0);
+  const auto r = http.Get("/healthz");
+  server.Stop();
+  run.join();
+  ASSERT_TRUE(r) << httplib::to_string(r.error());
+  EXPECT_EQ(r->status, 200);
+
+  o.host = "no-such-host.invalid";
+  try {
+    ModelServer unknown(o);
+    ADD_FAILURE() << "served on an unknown name";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(),
+                 "model server: host name 'no-such-host.invalid' does not resolve (Name or "
+                 "service not known)");
+  }
+}
+
+// This machine's own resolver (and Debian's stock /etc/hosts, under tests/stock_hosts_test.sh):
+// the URL's host is served.
+TEST(ServerPort, LocalhostIsServedWhereItsUrlSays) {
+  std::string error;
+  if (SystemResolve("localhost", &error).empty())
+    GTEST_SKIP() << "'localhost' does not resolve on this machine: " << error;
+  testing::TempTree dir("ddq-server-localhost");
+  ModelServerOptions o;
+  o.store_dir = dir.path() + "/a";
+  o.port = 0;
+  o.host = "localhost";
+  ModelServer server(o);
+  std::thread run([&] { server.Run(); });
+  // The URL it advertises, and, where localhost has an IPv4 address, that address: a server
+  // that bound the first address of Debian's stock /etc/hosts listened on ::1 alone.
+  std::vector<std::string> urls = {server.url()};
+  for (const std::string& a : SystemResolve("localhost", &error))
+    if (IsIpv4Literal(a)) urls.push_back("http://" + HostPort(a, server.port()));
+  for (const std::string& url : urls) {
+    httplib::Client http(url);
+    http.set_connection_timeout(5, 0);
+    const auto r = http.Get("/healthz");
+    EXPECT_TRUE(r && r->status == 200) << url << ": " << httplib::to_string(r.error());
+  }
+  server.Stop();
+  run.join();
 }
 
 }  // namespace

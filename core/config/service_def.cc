@@ -1,10 +1,5 @@
 #include "core/config/service_def.h"
 
-#include <arpa/inet.h>
-#include <netdb.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-
 #include <cctype>
 
 namespace ddq {
@@ -14,10 +9,7 @@ const char* Name(EpsilonSchedule e) { return e == EpsilonSchedule::kApex ? "apex
 
 namespace {
 
-bool IsIpv4(const std::string& s) {
-  in_addr a{};
-  return inet_pton(AF_INET, s.c_str(), &a) == 1;
-}
+bool IsIpv4(const std::string& s) { return IsIpv4Literal(s); }
 
 // A host name as RFC 1123 spells one: dot-separated labels of letters, digits and '-', none
 // starting or ending with '-', at most 63 characters each and 253 in all; the last one not all
@@ -64,9 +56,10 @@ std::vector<std::string> ParseHostList(const std::string& list, const char* key)
   return out;
 }
 
-std::vector<std::string> ResolveAll(const std::string& list, const char* key) {
+std::vector<std::string> ResolveAll(const std::string& list, const char* key,
+                                    const HostResolver& resolve) {
   std::vector<std::string> out;
-  for (const std::string& h : ParseHostList(list, key)) out.push_back(ResolveIpv4(h, key));
+  for (const std::string& h : ParseHostList(list, key)) out.push_back(ResolveIpv4(h, key, resolve));
   return out;
 }
 
@@ -87,34 +80,18 @@ std::pair<std::string, int> SplitHostPort(const std::string& s) {
 
 }  // namespace
 
-std::string ResolveIpv4(const std::string& host, const char* key) {
-  if (IsIpv4(host)) return host;
-  addrinfo hints{};
-  hints.ai_family = AF_INET;
-  hints.ai_socktype = SOCK_DGRAM;
-  addrinfo* found = nullptr;
-  const int rc = getaddrinfo(host.c_str(), nullptr, &hints, &found);
-  if (rc != 0 || !found)
-    throw ConfigError(std::string("config key '") + key + "': host name '" + host +
-                      "' does not resolve to an IPv4 address (" + gai_strerror(rc) + ")");
-  char text[INET_ADDRSTRLEN] = {};
-  inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(found->ai_addr)->sin_addr, text, sizeof(text));
-  freeaddrinfo(found);
-  return text;
+std::vector<std::string> ParseInterfaces(const std::string& list, const HostResolver& resolve) {
+  return ResolveAll(list, "dds.interfaces", resolve);
 }
 
-std::vector<std::string> ParseInterfaces(const std::string& list) {
-  return ResolveAll(list, "dds.interfaces");
-}
-
-std::vector<std::string> ParseInitialPeers(const std::string& list) {
+std::vector<std::string> ParseInitialPeers(const std::string& list, const HostResolver& resolve) {
   if (list.empty()) return {};
-  return ResolveAll(list, "dds.initial_peers");
+  return ResolveAll(list, "dds.initial_peers", resolve);
 }
 
-std::pair<std::string, int> ParseHostPort(const std::string& s) {
+std::pair<std::string, int> ParseHostPort(const std::string& s, const HostResolver& resolve) {
   auto [host, port] = SplitHostPort(s);
-  return {ResolveIpv4(host, "dds.discovery_server"), port};
+  return {ResolveIpv4(host, "dds.discovery_server", resolve), port};
 }
 
 // Syntax only: a host name is resolved where a participant is made, on the host that uses it.

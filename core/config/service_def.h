@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/config/config.h"
+#include "core/config/host_address.h"
 
 namespace ddq {
 
@@ -81,17 +82,17 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
           "bridge, twin)");
 }
 void ValidateDdsDef(const DdsDef& def);
-// `host` itself when it is an IPv4 address; else the first IPv4 address it resolves to. Throws
-// ConfigError naming `key` and the host when it does not resolve.
-std::string ResolveIpv4(const std::string& host, const char* key);
 // "a.b.c.d, node02" -> {"a.b.c.d", node02's address}: IPv4 addresses or host names, resolved
 // here; throws ConfigError naming dds.interfaces.
-std::vector<std::string> ParseInterfaces(const std::string& list);
+std::vector<std::string> ParseInterfaces(const std::string& list,
+                                         const HostResolver& resolve = SystemResolve);
 // The same for dds.initial_peers ("" -> none).
-std::vector<std::string> ParseInitialPeers(const std::string& list);
+std::vector<std::string> ParseInitialPeers(const std::string& list,
+                                           const HostResolver& resolve = SystemResolve);
 // "host:port" -> (IPv4 address, port), the host resolved; throws ConfigError naming
 // dds.discovery_server.
-std::pair<std::string, int> ParseHostPort(const std::string& s);
+std::pair<std::string, int> ParseHostPort(const std::string& s,
+                                          const HostResolver& resolve = SystemResolve);
 
 struct ServiceDef {
   // --- actors ---

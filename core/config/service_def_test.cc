@@ -55,23 +55,10 @@ TEST(ServiceConfig, ParsesAddressLists) {
 }
 
 // Host names are resolved where the participant is made; a bad one names the key.
-TEST(ServiceConfig, AcceptsHostNamesAndResolvesThem) {
-  EXPECT_EQ(ParseHostPort("localhost:11811"), (std::pair<std::string, int>{"127.0.0.1", 11811}));
-  EXPECT_EQ(ParseInterfaces("localhost, 198.51.100.2"),
-            (std::vector<std::string>{"127.0.0.1", "198.51.100.2"}));
-  EXPECT_EQ(ParseInitialPeers("localhost"), std::vector<std::string>{"127.0.0.1"});
-  // Valid names that do not resolve pass the config check and fail at use, naming the key.
-  const DdqConfig cfg = LoadConfig("", {"dds.discovery_server=no-such-host.invalid:11811",
-                                        "dds.interfaces=no-such-host.invalid"});
-  try {
-    ParseHostPort(cfg.dds.discovery_server);
-    FAIL() << "an unresolvable host resolved";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("dds.discovery_server"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("no-such-host.invalid"), std::string::npos) << e.what();
-  }
-  EXPECT_THROW(ParseInterfaces(cfg.dds.interfaces), ConfigError);
-  // Malformed ones fail when the config loads.
+// Resolution itself is tested through a fixed resolver in host_address_test.cc.
+TEST(ServiceConfig, RefusesMalformedHostsWhenTheConfigLoads) {
+  EXPECT_NO_THROW(LoadConfig("", {"dds.discovery_server=no-such-host.invalid:11811",
+                                  "dds.interfaces=node01, 198.51.100.2"}));
   for (const char* bad :
        {"dds.interfaces=bad_name", "dds.interfaces=-x.example", "dds.discovery_server=node01",
         "dds.discovery_server=a b:1", "dds.initial_peers=198.51.100.1,,"}) {

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "core/config/host_address.h"
 #include "core/io/files.h"
 #include "core/metrics/http_bind.h"
 
@@ -129,8 +130,11 @@ struct MetricsServer::Impl {
   std::thread thread;
 };
 
-MetricsServer::MetricsServer(const std::string& host, int port)
-    : impl_(std::make_unique<Impl>()), host_(host) {
+MetricsServer::MetricsServer(const std::string& host, int port, const HostResolver& resolve)
+    : impl_(std::make_unique<Impl>()) {
+  const BindAddress bind = ChooseBindAddress(host, "metrics", resolve);
+  if (!bind.note.empty()) spdlog::info("metrics: {}", bind.note);
+  address_ = bind.address;
   Impl& m = *impl_;
   m.http.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
     std::string page;
@@ -145,10 +149,12 @@ MetricsServer::MetricsServer(const std::string& host, int port)
   });
   m.http.set_keep_alive_max_count(100);
   BindExclusively(m.http);
-  port_ = port == 0 ? m.http.bind_to_any_port(host) : (m.http.bind_to_port(host, port) ? port : -1);
+  port_ = port == 0 ? m.http.bind_to_any_port(address_)
+                    : (m.http.bind_to_port(address_, port) ? port : -1);
   if (port_ <= 0)
-    throw std::runtime_error(fmt::format(
-        "cannot serve metrics on {}:{} (in use, or not an address of this host)", host, port));
+    throw std::runtime_error(
+        fmt::format("cannot serve metrics on {} (in use, or not an address of this host)",
+                    HostPort(address_, port)));
   m.thread = std::thread([&m] { m.http.listen_after_bind(); });
 }
 
@@ -163,12 +169,12 @@ void MetricsServer::Set(std::string text) {
 }
 
 std::string MetricsServer::target() const {
-  std::string host = host_;
-  if (host.empty() || host == "0.0.0.0") {  // every interface: name the machine
+  if (address_ == "0.0.0.0" || address_ == "::") {  // every interface: name the machine
     char name[256] = {};
-    host = gethostname(name, sizeof(name) - 1) == 0 ? name : "127.0.0.1";
+    return fmt::format("{}:{}", gethostname(name, sizeof(name) - 1) == 0 ? name : "127.0.0.1",
+                       port_);
   }
-  return fmt::format("{}:{}", host, port_);
+  return HostPort(address_, port_);
 }
 
 std::string MetricsServer::url() const { return "http://" + target() + "/metrics"; }

@@ -14,6 +14,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/config/host_address.h"
+
 namespace ddq::metrics {
 
 using Labels = std::vector<std::pair<std::string, std::string>>;
@@ -41,8 +43,9 @@ std::string FormatLabels(const Labels& labels);
 class MetricsServer {
  public:
   // Binds host:port (port 0: any free port) and serves from a thread. Throws std::runtime_error
-  // naming the address when it cannot bind. `host` is an IPv4 address or a host name.
-  MetricsServer(const std::string& host, int port);
+  // naming the address when it cannot bind. `host` is an address or a host name; a name is
+  // resolved once and one of its addresses bound, as ChooseBindAddress says (and logs).
+  MetricsServer(const std::string& host, int port, const HostResolver& resolve = SystemResolve);
   ~MetricsServer();  // stops serving
   MetricsServer(const MetricsServer&) = delete;
   MetricsServer& operator=(const MetricsServer&) = delete;
@@ -50,13 +53,15 @@ class MetricsServer {
   // The page that GET /metrics answers with from now on (until then: an empty page).
   void Set(std::string text);
   int port() const { return port_; }
-  std::string target() const;  // "127.0.0.1:9464", as Prometheus names a target
-  std::string url() const;     // "http://127.0.0.1:9464/metrics"
+  // "127.0.0.1:9464", as Prometheus names a target: the address bound, not the name it came
+  // from, so a scraper dials what is served; for 0.0.0.0, this host's name.
+  std::string target() const;
+  std::string url() const;  // "http://127.0.0.1:9464/metrics"
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  std::string host_;
+  std::string address_;  // the numeric address bound
   int port_ = 0;
 };
 

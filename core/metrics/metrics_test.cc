@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 #include <httplib.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -10,17 +12,14 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "tests/temp_tree.h"
+
 namespace ddq::metrics {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / (name + "-" + std::to_string(getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
+std::string TempDir(const std::string& name) { return testing::OwnedDir(name); }
 
 nlohmann::json ReadJson(const std::string& path) {
   std::ifstream f(path);
@@ -72,14 +71,86 @@ TEST(MetricsServer, ServesTheNewestPageOnLoopbackAndRefusesATakenPort) {
   }
 }
 
-TEST(MetricsServer, AcceptsAHostName) {
-  MetricsServer server("localhost", 0);
-  EXPECT_EQ(server.target(), "localhost:" + std::to_string(server.port()));
-  httplib::Client http("127.0.0.1", server.port());
+// Whether this machine can bind the IPv6 loopback (a container may have IPv6 turned off).
+bool HasIpv6Loopback() {
+  const int fd = ::socket(AF_INET6, SOCK_STREAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in6 a{};
+  a.sin6_family = AF_INET6;
+  a.sin6_addr = in6addr_loopback;
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
+  ::close(fd);
+  return ok;
+}
+
+// As Debian 12's stock /etc/hosts answers, with no DNS.
+std::vector<std::string> StockDebian(const std::string& host, std::string* error) {
+  if (host == "localhost") return {"::1", "127.0.0.1"};
+  if (host == "ip6-localhost") return {"::1"};
+  *error = "Name or service not known";
+  return {};
+}
+
+TEST(MetricsServer, ANameThatResolvesToIpv6FirstIsServedOnTheIpv4AddressItAdvertises) {
+  MetricsServer server("localhost", 0, StockDebian);
+  EXPECT_EQ(server.target(), "127.0.0.1:" + std::to_string(server.port()));
   server.Set("b 1\n");
+  httplib::Client http("127.0.0.1", server.port());
+  http.set_connection_timeout(5, 0);
   const auto r = http.Get("/metrics");
-  ASSERT_TRUE(r);
+  ASSERT_TRUE(r) << httplib::to_string(r.error());
   EXPECT_EQ(r->body, "b 1\n");
+}
+
+TEST(MetricsServer, AnIpv6OnlyNameIsServedOnIpv6) {
+  if (!HasIpv6Loopback()) GTEST_SKIP() << "this machine cannot bind the IPv6 loopback ::1";
+  MetricsServer server("ip6-localhost", 0, StockDebian);
+  EXPECT_EQ(server.target(), "[::1]:" + std::to_string(server.port()));
+  EXPECT_EQ(server.url(), "http://[::1]:" + std::to_string(server.port()) + "/metrics");
+  server.Set("c 2\n");
+  httplib::Client http("::1", server.port());
+  http.set_connection_timeout(5, 0);
+  const auto r = http.Get("/metrics");
+  ASSERT_TRUE(r) << httplib::to_string(r.error());
+  EXPECT_EQ(r->body, "c 2\n");
+}
+
+TEST(MetricsServer, AnUnknownNameIsAnErrorNamingIt) {
+  try {
+    MetricsServer server("no-such-host.invalid", 0, StockDebian);
+    FAIL() << "served on an unknown name";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("'no-such-host.invalid' does not resolve"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// With this machine's own resolver (run again under Debian's stock /etc/hosts by
+// tests/stock_hosts_test.sh): what target() names is served, and so is the name itself for a
+// client that tries each of its addresses.
+TEST(MetricsServer, LocalhostIsServedWhereItsTargetSays) {
+  std::string error;
+  if (SystemResolve("localhost", &error).empty())
+    GTEST_SKIP() << "'localhost' does not resolve on this machine: " << error;
+  MetricsServer server("localhost", 0);
+  server.Set("d 3\n");
+  const std::string target = server.target();
+  const size_t colon = target.rfind(':');
+  std::string host = target.substr(0, colon);
+  if (host.front() == '[') host = host.substr(1, host.size() - 2);
+  std::vector<std::string> dials = {host, "localhost"};
+  // A name that has an IPv4 address is served on it, so a client told 127.0.0.1 reaches it too
+  // (with Debian's stock /etc/hosts, a server that bound the first address got ::1).
+  for (const std::string& a : SystemResolve("localhost", &error))
+    if (IsIpv4Literal(a)) dials.push_back(a);
+  for (const std::string& dial : dials) {
+    httplib::Client http(dial, server.port());
+    http.set_connection_timeout(5, 0);
+    const auto r = http.Get("/metrics");
+    ASSERT_TRUE(r) << "dialling " << dial << ": " << httplib::to_string(r.error());
+    EXPECT_EQ(r->body, "d 3\n");
+  }
 }
 
 TEST(Endpoints, ConcurrentRegistrationsLoseNoEntry) {
