@@ -11,13 +11,14 @@
 #include "core/policy/policy.h"
 #include "learner/agent_state.h"
 #include "learner/study.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
 namespace fs = std::filesystem;
 
 std::string FreshDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/ddq_trainer_test_" + name;
+  const std::string dir = ddq::testing::ScratchDir() + "/ddq_trainer_test_" + name;
   fs::remove_all(dir);
   return dir;
 }

@@ -8,6 +8,7 @@
 #include "core/io/files.h"
 #include "core/io/snapshot_io.h"
 #include "model_server/test_snapshots.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -19,9 +20,8 @@ using testing::MakeSnapshot;
 class StoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ddq_store_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = ddq::testing::OwnedDir(std::string("store_") +
+                                  ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }

@@ -10,6 +10,8 @@
 #include <set>
 #include <string>
 
+#include "temp_tree.h"
+
 namespace {
 
 struct Result {
@@ -22,7 +24,7 @@ Result Ddq(const std::string& args) {
   // One file per call: ctest runs these tests as parallel processes, which must not read one
   // another's stderr.
   static int calls = 0;
-  const std::string err_path = ::testing::TempDir() + "/ddq_cli_stderr." +
+  const std::string err_path = ddq::testing::ScratchDir() + "/ddq_cli_stderr." +
                                std::to_string(getpid()) + "." + std::to_string(calls++) + ".txt";
   const std::string cmd = std::string(DDQ_BINARY_DIR) + "/bin/ddq " + args + " 2>" + err_path;
   FILE* pipe = popen(cmd.c_str(), "r");
@@ -51,7 +53,7 @@ TEST(Cli, OracleJsonHasThePaperMetrics) {
 }
 
 TEST(Cli, RenderWritesThePng) {
-  const std::string png = ::testing::TempDir() + "/ddq_cli_render.png";
+  const std::string png = ddq::testing::ScratchDir() + "/ddq_cli_render.png";
   std::remove(png.c_str());
   const Result r = Ddq("render --seed 4 --policy random --out " + png + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -86,7 +88,7 @@ TEST(Cli, BadConfigStopsWithTheKeyNamed) {
 // Run folders (issue 19 §6): a new run beside an old run's checkpoints, and a replay whose
 // checkpoint protobuf could not write, are refused before anything trains (exit 2, the fix named).
 TEST(Cli, ALearnerRefusesAUsedFolderAndAnUncheckpointableReplay) {
-  const std::string d = ::testing::TempDir() + "/ddq_cli_used_" + std::to_string(getpid());
+  const std::string d = ddq::testing::ScratchDir() + "/ddq_cli_used_" + std::to_string(getpid());
   std::system(("rm -rf " + d + " && mkdir -p " + d + "/checkpoints && echo x > " + d +
                "/checkpoints/ckpt-000000040.ddq")
                   .c_str());
@@ -174,7 +176,7 @@ TEST(Cli, EvalAndOracleReportPerLayoutAndOverall) {
 }
 
 TEST(Cli, EvalReportsOnTheTestLayoutsUnlessAskedForValidation) {
-  const std::string d = ::testing::TempDir();
+  const std::string d = ddq::testing::ScratchDir();
   const Result test = Ddq("eval --snapshot " + kPolicy + " --episodes 100 --json --episodes-csv " +
                           d + "/test_eps.csv");
   ASSERT_EQ(test.exit_code, 0) << test.err;
@@ -212,7 +214,7 @@ TEST(Cli, EvalReportsOnTheTestLayoutsUnlessAskedForValidation) {
 }
 
 TEST(Cli, AnInvalidLayoutFileIsRefusedWithItsReason) {
-  const std::string bad = ::testing::TempDir() + "/bad_layouts.yaml";
+  const std::string bad = ddq::testing::ScratchDir() + "/bad_layouts.yaml";
   std::ofstream(bad) << "lab:\n  boxes:\n    - {size: [0.85, 0.43], center: [0.9, 1.5]}\n"
                         "    - {size: [0.58, 0.43], center: [3.9, 1.5]}\n  obstacles:\n"
                         "    - {size: [0.3, 0.15], center: [2.0, 0.9], angle_deg: 90}\n"
@@ -261,12 +263,12 @@ TEST(Cli, EvalSuiteReportsEveryFamilyWithTheOracleBesideIt) {
   const Result both =
       Ddq("eval --snapshot " + kPolicy + " --suite " + suite + " --layout " + kLayouts);
   EXPECT_EQ(both.exit_code, 2);
-  const std::string bad = ::testing::TempDir() + "/bad_suite.yaml";
+  const std::string bad = ddq::testing::ScratchDir() + "/bad_suite.yaml";
   std::ofstream(bad) << "families:\n  walls:\n    arena: {door_width_max: 99}\n";
   const Result refused = Ddq("eval --snapshot " + kPolicy + " --suite " + bad);
   EXPECT_EQ(refused.exit_code, 2) << refused.err;
   EXPECT_NE(refused.err.find("door_width_max"), std::string::npos) << refused.err;
-  const std::string png = ::testing::TempDir() + "/wall_door.png";
+  const std::string png = ddq::testing::ScratchDir() + "/wall_door.png";
   const Result drawn = Ddq("render --policy oracle --suite " + suite +
                            " --family wall_door --out " + png + " --json");
   ASSERT_EQ(drawn.exit_code, 0) << drawn.err;
@@ -278,7 +280,7 @@ TEST(Cli, EvalSuiteReportsEveryFamilyWithTheOracleBesideIt) {
 }
 
 TEST(Cli, RenderDrawsAFileLayout) {
-  const std::string png = ::testing::TempDir() + "/layout1.png";
+  const std::string png = ddq::testing::ScratchDir() + "/layout1.png";
   const Result r = Ddq("render --snapshot " + kPolicy + " --layout " + kLayouts +
                        " --layout-name layout1 --out " + png + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -293,7 +295,7 @@ TEST(Cli, RenderDrawsAFileLayout) {
 // The twin-study smoke test: the paper's three layouts, the figure per layout, the keys the
 // issue names; and at the default model error the MEC tracks the simulation far better.
 TEST(Cli, TwinStudyComparesTheMecWithTheFactoryPid) {
-  const std::string out = ::testing::TempDir() + "/twin_study";
+  const std::string out = ddq::testing::ScratchDir() + "/twin_study";
   const Result r = Ddq("twin-study --snapshot " + kPolicy + " --layout " + kLayouts + " --out " +
                        out + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -16,20 +16,16 @@
 #include <thread>
 #include <vector>
 
+#include "temp_tree.h"
+
 namespace ddq::testing {
 
 inline std::string DdqBinary() { return std::string(DDQ_BINARY_DIR) + "/bin/ddq"; }
 
-// An empty directory of this test process's own: <tmp>/ddq_<suite>_<name>_<pid>, emptied if an
-// earlier run left it.
+// An empty directory of this test process's own: <tmp>/ddqtest_<suite>_<name>_<pid>, emptied if
+// an earlier run left it, removed when the process ends (tests/temp_tree.h).
 inline std::string FreshDir(const std::string& suite, const std::string& name) {
-  namespace fs = std::filesystem;
-  const std::string d =
-      (fs::temp_directory_path() / ("ddq_" + suite + "_" + name + "_" + std::to_string(getpid())))
-          .string();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return OwnedDir(suite + "_" + name);
 }
 
 inline std::string ReadFile(const std::string& path) {

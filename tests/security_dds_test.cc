@@ -13,6 +13,7 @@
 #include "core/config/run_config.h"
 #include "core/dds/dds.h"
 #include "core/security/pki.h"
+#include "tests/temp_tree.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq {
@@ -24,9 +25,7 @@ using StatusOut = dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType
 
 struct SecureDomain {
   explicit SecureDomain(int domain) {
-    dir = (fs::temp_directory_path() /
-           ("ddq_secdds_" + std::to_string(getpid()) + "_" + std::to_string(domain)))
-              .string();
+    dir = testing::OwnedDir("secdds_" + std::to_string(domain));
     fs::remove_all(dir);
     pki::PkiOptions o;
     o.training_domain = domain;

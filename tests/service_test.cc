@@ -24,6 +24,7 @@
 #include "core/policy/q_policy.h"
 #include "core/sim/layout.h"
 #include "core/sim/vec_arena.h"
+#include "tests/temp_tree.h"
 #include "trainingPubSubTypes.h"
 #include "wire_samples.h"
 
@@ -45,8 +46,8 @@ DdqConfig SmallConfig(int domain, int episodes) {
 }
 
 std::string TempDir(const std::string& name) {
-  const std::string d =
-      (fs::temp_directory_path() / ("ddq_" + name + "_" + std::to_string(getpid()))).string();
+  // Owned (removed when the test process ends) but not made: the commands given it make it.
+  const std::string d = testing::OwnedDir(name);
   fs::remove_all(d);
   return d;
 }

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "core/config/run_config.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -73,7 +74,7 @@ TEST(Config, CrossFieldChecksNameTheKey) {
 }
 
 TEST(Config, YamlFileErrors) {
-  const std::string path = ::testing::TempDir() + "/ddq_config_test.yaml";
+  const std::string path = ddq::testing::ScratchDir() + "/ddq_config_test.yaml";
   auto write = [&](const std::string& text) { std::ofstream(path) << text; };
   write("arena:\n  max_speed: 0.2\nrun:\n  seed: 9\n");
   DdqConfig cfg = LoadConfig(path, {"run.seed=10"});
@@ -106,7 +107,7 @@ TEST(Config, ResolvedYamlRoundTrips) {
   const DdqConfig a =
       LoadConfig("", {"arena.max_speed=0.27", "run.arenas=5", "oracle.lookahead=0.3"});
   const std::string yaml = ConfigToYaml(a, true);
-  const std::string path = ::testing::TempDir() + "/ddq_resolved.yaml";
+  const std::string path = ddq::testing::ScratchDir() + "/ddq_resolved.yaml";
   std::ofstream(path) << yaml;
   const DdqConfig b = LoadConfig(path, {});
   EXPECT_EQ(ConfigToYaml(b, false), ConfigToYaml(a, false));

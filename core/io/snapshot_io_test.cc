@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "core/io/sha256.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -65,7 +66,7 @@ class SnapshotIoTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = ::testing::TempDir() + "/ddq_snapshot_io_" + std::to_string(::getpid()) + "_" +
+    dir_ = ddq::testing::ScratchDir() + "/ddq_snapshot_io_" + std::to_string(::getpid()) + "_" +
            info->name();
     fs::remove_all(dir_);
     fs::create_directories(dir_);
@@ -432,7 +433,7 @@ namespace {
 // One run per folder: a second lock is refused with the holder's pid, and a released lock is
 // free again (the kernel also drops it when the holder dies).
 TEST(DirLock, ASecondRunInTheSameFolderIsRefused) {
-  const std::string dir = ::testing::TempDir() + "/ddq_dirlock_" + std::to_string(getpid());
+  const std::string dir = ddq::testing::ScratchDir() + "/ddq_dirlock_" + std::to_string(getpid());
   std::filesystem::remove_all(dir);
   {
     DirLock first(dir);

@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "core/report/curves.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -20,7 +21,7 @@ using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
 std::string TempPath(const std::string& name) {
-  return ::testing::TempDir() + "/ddq_plot_test_" + std::to_string(::getpid()) + "_" + name;
+  return ddq::testing::ScratchDir() + "/ddq_plot_test_" + std::to_string(::getpid()) + "_" + name;
 }
 
 std::string ErrorOf(const std::function<void()>& f) {

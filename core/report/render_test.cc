@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "core/sim/arena.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -19,7 +20,7 @@ TEST(Render, WritesAPngWithTrajectories) {
   while (!arena.Step(act, r)) {
   }
   EXPECT_EQ(arena.trajectory().size(), size_t(1 + d.episode_steps * d.substeps));
-  const std::string path = ::testing::TempDir() + "/ddq_render_test.png";
+  const std::string path = ddq::testing::ScratchDir() + "/ddq_render_test.png";
   RenderEpisodePng(d, arena.layout(), arena.trajectory(), path, {100, "test"});
   std::ifstream in(path, std::ios::binary);
   char sig[8] = {};

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/temp_tree.h"
+
 namespace ddq::pki {
 namespace {
 
@@ -26,7 +28,7 @@ std::string Read(const std::string& path) {
 class PkiTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = (fs::temp_directory_path() / ("ddq_pki_" + std::to_string(getpid()))).string();
+    dir_ = testing::OwnedDir("pki");
     fs::remove_all(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }

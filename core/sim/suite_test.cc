@@ -9,6 +9,7 @@
 #include "core/config/config.h"
 #include "core/config/oracle_def.h"
 #include "core/sim/oracle.h"
+#include "tests/temp_tree.h"
 
 namespace ddq {
 namespace {
@@ -90,8 +91,7 @@ TEST(Suite, BadSuitesNameTheFamilyAndTheKey) {
 }
 
 TEST(Suite, FileFamiliesResolveAgainstTheSuitesFolderAndCycleTheirLayouts) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("ddq_suite_" + std::to_string(getpid()));
+  const std::filesystem::path dir = testing::OwnedDir("suite");
   std::filesystem::create_directories(dir / "layouts");
   std::ofstream(dir / "layouts" / "two.yaml") << R"(
 open:
