@@ -114,7 +114,7 @@ function(ddq_add_test name)
   target_compile_definitions(${name} PRIVATE DDQ_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                             DDQ_BINARY_DIR="${CMAKE_BINARY_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  set(props ENVIRONMENT "${DDQ_TEST_ENV}")
+  set(props ENVIRONMENT "${DDQ_TEST_ENV}" FIXTURES_REQUIRED ddq_leftovers)
   if(T_LABELS)
     list(APPEND props LABELS "${T_LABELS}")
   endif()

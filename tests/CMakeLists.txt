@@ -113,8 +113,37 @@ set_tests_properties(deploy_slurm_job PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
 add_test(NAME deploy_k8s_manifests
          COMMAND ${PROJECT_SOURCE_DIR}/tests/k8s_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:ddq>)
 
+# What a killed test leaves (namespaces, temp folders, shared memory) is swept before the first
+# test and after the last (every test requires the fixture; tests/sweep.sh says what it removes),
+# and a test shows that a test killed midway leaves nothing after the sweep.
+add_test(NAME Leftovers.SweepBefore COMMAND ${PROJECT_SOURCE_DIR}/tests/sweep.sh)
+add_test(NAME Leftovers.SweepAfter COMMAND ${PROJECT_SOURCE_DIR}/tests/sweep.sh)
+set_tests_properties(Leftovers.SweepBefore PROPERTIES FIXTURES_SETUP ddq_leftovers)
+set_tests_properties(Leftovers.SweepAfter PROPERTIES FIXTURES_CLEANUP ddq_leftovers)
+add_test(NAME Leftovers.AKilledTestLeavesNothingAfterTheSweep
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/leftovers_test.sh $<TARGET_FILE:fault_tests>
+                 ${PROJECT_SOURCE_DIR}/tests/sweep.sh)
+set_tests_properties(Leftovers.AKilledTestLeavesNothingAfterTheSweep PROPERTIES
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300 ENVIRONMENT "${DDQ_TEST_ENV}")
+
+# Debian 12's stock /etc/hosts (::1 localhost first), in a mount namespace of the test's own.
+add_test(NAME Hosts.StockDebianLocalhostIsServedAndDialledOnOneFamily
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/stock_hosts_test.sh ${CMAKE_BINARY_DIR}
+                 $<TARGET_FILE:ddq>
+                 ${PROJECT_SOURCE_DIR}/docs/results/study60k_box/ddq_lr0.001_g0.85/final.ddq)
+set_tests_properties(Hosts.StockDebianLocalhostIsServedAndDialledOnOneFamily PROPERTIES
+                     SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT "${DDQ_TEST_ENV}")
+
 # The README's sh examples parse, and every ddq command in them names real options.
 add_test(NAME Readme.ShExamplesParseAndNameRealOptions
          COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/readme_test.py ${PROJECT_SOURCE_DIR}/README.md
                  $<TARGET_FILE:ddq>)
 set_tests_properties(Readme.ShExamplesParseAndNameRealOptions PROPERTIES ENVIRONMENT "${DDQ_TEST_ENV}")
+
+# The script tests of this folder need the sweep too (ddq_add_test's gtest ones have it already).
+get_property(ddq_script_tests DIRECTORY PROPERTY TESTS)
+foreach(t ${ddq_script_tests})
+  if(NOT t MATCHES "^Leftovers\\.Sweep")
+    set_property(TEST ${t} APPEND PROPERTY FIXTURES_REQUIRED ddq_leftovers)
+  endif()
+endforeach()

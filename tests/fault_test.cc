@@ -114,6 +114,27 @@ class ShmZombieCleaner : public ::testing::Environment {
 };
 const auto* const kShmCleaner = ::testing::AddGlobalTestEnvironment(new ShmZombieCleaner);
 
+// Not run by itself (DISABLED_): tests/leftovers_test.sh runs it and kills it with -9 midway, to
+// show that tests/sweep.sh removes what a killed test leaves. It makes one of each: a temp
+// folder, two network namespaces with an /etc/netns hosts file (where it can), and a DDS
+// participant's shared-memory segments; lists them in $DDQ_LEFTOVERS_MARKER; and waits (at most
+// 120 s) to be killed.
+TEST(Leftovers, DISABLED_MakeOneOfEachAndWaitToBeKilled) {
+  const char* marker = std::getenv("DDQ_LEFTOVERS_MARKER");
+  ASSERT_NE(marker, nullptr) << "run by tests/leftovers_test.sh";
+  const std::string d = TempDir("leftover");
+  std::ofstream(d + "/file") << "x";
+  const testing::VethPair net("LM");
+  if (net.made) testing::VethPair::WriteHosts(net.b, "127.0.0.1 localhost\n");
+  StatusWatcher w(139);
+  std::string list = "dir " + d + "\n";
+  if (net.made) list += "netns " + net.a + "\nnetns " + net.b + "\netc /etc/netns/" + net.b + "\n";
+  std::ofstream(std::string(marker) + ".part") << list;
+  fs::rename(std::string(marker) + ".part", marker);
+  for (int i = 0; i < 1200; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  FAIL() << "was not killed within 120 s";
+}
+
 TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
   const int domain = 130;
   const std::string d = TempDir("actor");
@@ -281,7 +302,7 @@ using testing::VethPair;
 TEST(Fault, TwoHostsThroughADiscoveryServer) {
   const int domain = 133;
   const VethPair net("AB");
-  if (!net.made) GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  if (!net.made) GTEST_SKIP() << net.why;
   ASSERT_TRUE(net.set_up);
   const std::string &a = net.a, &b = net.b;
   const std::string d = TempDir("hosts");
@@ -296,10 +317,9 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   Proc learner(in(a, Cmd({DdqBinary(), "learner", "--out", d + "/out", "--json"},
                          Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.1"})))),
                d + "/l.out", d + "/l.err");
-  const std::string hosts_dir = "/etc/netns/" + b;
-  fs::create_directories(hosts_dir);
-  std::ofstream(hosts_dir + "/hosts") << "127.0.0.1 localhost\n198.51.100.1 ddq-learner-host\n"
-                                         "198.51.100.2 ddq-actor-host\n";
+  VethPair::WriteHosts(b,
+                       "127.0.0.1 localhost\n198.51.100.1 ddq-learner-host\n"
+                       "198.51.100.2 ddq-actor-host\n");
   std::vector<std::string> by_name = {
       "dds.profile=cluster", "dds.discovery_server=ddq-learner-host:11811",
       "dds.interfaces=ddq-actor-host", "dds.shared_memory=false", "train.episodes=60"};
@@ -322,7 +342,6 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   EXPECT_GT(ja["weights_received"].get<uint64_t>(), 1u);
   server.Signal(SIGTERM);
   EXPECT_TRUE(server.Wait(10)) << "the discovery server did not stop";
-  fs::remove_all(hosts_dir);
   fs::remove_all(d);
 }
 
@@ -333,7 +352,7 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
 TEST(Fault, TheLocalProfileSendsNothingOnTheNetwork) {
   const int domain = 134;
   const VethPair net("IJ");
-  if (!net.made) GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  if (!net.made) GTEST_SKIP() << net.why;
   ASSERT_TRUE(net.set_up);
   const std::string &a = net.a, &b = net.b, &va = net.va, &vb = net.vb;
   const auto packets = VethPair::Packets;

@@ -31,15 +31,44 @@ inline std::vector<std::string> InNetns(const std::string& ns, std::vector<std::
   return cmd;
 }
 
-// A namespace with IPv6 off for every device made in it from now on (so the kernel's own
-// neighbour discovery sends nothing) and loopback up. False when it cannot be made.
-inline bool AddNetns(const std::string& ns) {
-  return Sh("ip netns add " + ns + " 2>/dev/null") == 0 &&
-         Sh("ip netns exec " + ns +
-            " sysctl -qw net.ipv6.conf.default.disable_ipv6=1 && "
-            "ip -n " +
-            ns + " link set lo up") == 0;
+// What this machine lacks for network namespaces, or "" when it has it all: root, iproute2,
+// and an `ip netns exec` that works (it needs a mount namespace: in some containers `ip netns
+// add` succeeds and `exec` then fails with "mount --make-rslave /" failed). Probed once, with a
+// namespace that is deleted at once.
+inline const std::string& NetnsMissing() {
+  static const std::string missing = [] {
+    if (geteuid() != 0) return std::string("network namespaces need root");
+    if (Sh("command -v ip >/dev/null 2>&1") != 0)
+      return std::string("iproute2 ('ip') is not installed");
+    const std::string ns = "ddqprobe" + std::to_string(getpid());
+    const std::string log = FreshDir("netns", "probe") + "/log";
+    if (Sh("ip netns add " + ns + " > " + log + " 2>&1") != 0)
+      return "'ip netns add' fails here: " + ReadFile(log);
+    const bool exec = Sh("ip netns exec " + ns + " true > " + log + " 2>&1") == 0;
+    Sh("ip netns del " + ns + " 2>/dev/null");
+    if (!exec) return "'ip netns exec' fails here (no mount namespace?): " + ReadFile(log);
+    return std::string();
+  }();
+  return missing;
 }
+
+// A namespace with IPv6 off for every device made in it from now on (so the kernel's own
+// neighbour discovery sends nothing) and loopback up. False when it cannot be made; a namespace
+// made in part is deleted again.
+inline bool AddNetns(const std::string& ns) {
+  if (Sh("ip netns add " + ns + " 2>/dev/null") != 0) return false;
+  if (Sh("ip netns exec " + ns +
+         " sysctl -qw net.ipv6.conf.default.disable_ipv6=1 && "
+         "ip -n " +
+         ns + " link set lo up") == 0)
+    return true;
+  Sh("ip netns del " + ns + " 2>/dev/null");
+  return false;
+}
+
+// Namespaces are named ddq<...><pid> (the test process's whole pid), so that tests/sweep.sh
+// can delete those of a process that was killed before its destructors ran.
+inline std::string NetnsTag() { return std::to_string(getpid()); }
 
 // Waits (up to 5 s) until `dev` in `ns` has its carrier: a veth end reports none for a moment
 // after it is set up, and a participant started then may miss the interface.
@@ -54,11 +83,13 @@ inline bool WaitUp(const std::string& ns, const std::string& dev) {
 // Two namespaces joined by a veth pair, 198.51.100.1 in `a` and .2 in `b`.
 struct VethPair {
   explicit VethPair(const std::string& letters) {
-    const std::string tag = std::to_string(getpid() % 100000);
+    const std::string tag = NetnsTag();
     a = "ddq" + letters.substr(0, 1) + tag, b = "ddq" + letters.substr(1, 1) + tag;
     va = "dq" + letters.substr(0, 1) + tag, vb = "dq" + letters.substr(1, 1) + tag;
-    if (!AddNetns(a)) return;
-    made = AddNetns(b);
+    why = NetnsMissing();
+    if (!why.empty()) return;
+    made = AddNetns(a) && AddNetns(b);
+    if (!made) why = "cannot create network namespaces " + a + " and " + b;
     set_up = made && Sh("ip -n " + a + " link add " + va + " type veth peer name " + vb +
                         " netns " + b) == 0;
     for (const auto& [ns, dev, ip] : {std::tuple{a, va, "198.51.100.1"}, {b, vb, "198.51.100.2"}})
@@ -66,7 +97,17 @@ struct VethPair {
                             ns + " link set " + dev + " up") == 0;
     set_up = set_up && WaitUp(a, va) && WaitUp(b, vb);
   }
-  ~VethPair() { Sh("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null"); }
+  // The namespaces go, and with them any /etc/netns/<namespace> folder (WriteHosts), whatever
+  // the test's outcome.
+  ~VethPair() {
+    for (const std::string& ns : {a, b})
+      Sh("ip netns del " + ns + " 2>/dev/null; rm -rf /etc/netns/" + ns);
+  }
+  // /etc/netns/<ns>/hosts, which `ip netns exec ns` shows its command as /etc/hosts.
+  static void WriteHosts(const std::string& ns, const std::string& text) {
+    std::filesystem::create_directories("/etc/netns/" + ns);
+    std::ofstream("/etc/netns/" + ns + "/hosts") << text;
+  }
   // The kernel's packet counter of `dev` in `ns` ("tx" or "rx").
   static uint64_t Packets(const std::string& ns, const std::string& dev, const char* dir) {
     const std::string path = FreshDir("netns", "count") + "/n";
@@ -75,6 +116,7 @@ struct VethPair {
     return std::stoull(ReadFile(path));
   }
   std::string a, b, va, vb;
+  std::string why;  // when !made: what this machine lacks
   bool made = false, set_up = true;
 };
 
@@ -82,10 +124,15 @@ struct VethPair {
 // every eth0 is a port of a Linux bridge in a hub namespace of its own (where Capture listens).
 struct Lan {
   Lan(const std::string& letter, int hosts) {
-    const std::string tag = letter + std::to_string(getpid() % 100000);
+    const std::string tag = letter + NetnsTag();
     hub = "ddqhub" + tag;
-    if (!AddNetns(hub)) return;
-    made = true;
+    why = NetnsMissing();
+    if (!why.empty()) return;
+    made = AddNetns(hub);
+    if (!made) {
+      why = "cannot create network namespace " + hub;
+      return;
+    }
     set_up = Sh("ip -n " + hub + " link add br0 type bridge stp_state 0 && ip -n " + hub +
                 " link set br0 up") == 0;
     for (int k = 0; k < hosts && set_up; ++k) {
@@ -104,6 +151,7 @@ struct Lan {
   ~Lan() {
     for (const std::string& ns : names) Sh("ip netns del " + ns + " 2>/dev/null");
     if (made) Sh("ip netns del " + hub + " 2>/dev/null");
+    for (const std::string& ns : names) Sh("rm -rf /etc/netns/" + ns);
   }
   const std::string& host(int k) const { return names.at(size_t(k)); }
   static std::string Ip(int k) {
@@ -112,6 +160,7 @@ struct Lan {
   }
   std::string hub;
   std::vector<std::string> names;
+  std::string why;  // when !made: what this machine lacks
   bool made = false, set_up = false;
 };
 

@@ -62,7 +62,7 @@ std::vector<std::string> Sets(const std::vector<std::string>& kv) {
 
 TEST(SecureNetns, IntrudersCannotTakeOverTheRunOrMoveARobotAndNothingCrossesInPlaintext) {
   const testing::Lan lan("S", 4);
-  if (!lan.made) GTEST_SKIP() << "cannot create network namespaces here (needs root and iproute2)";
+  if (!lan.made) GTEST_SKIP() << lan.why;
   ASSERT_TRUE(lan.set_up);
   const std::string d = testing::FreshDir("secnetns", "run");
   const std::string pki = d + "/pki";
