@@ -19,7 +19,7 @@ add_library(ddq_study STATIC study.cc)
 target_include_directories(ddq_study PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_study PUBLIC ddq_learner ddq_report spdlog::spdlog PRIVATE ddq_flags)
 
-ddq_add_test(learner_tests SOURCES replay_test.cc dqn_update_test.cc
+ddq_add_test(learner_tests SOURCES replay_test.cc dqn_update_test.cc world_model_test.cc
              dyna_q_test.cc planning_thread_test.cc trainer_test.cc trainer_pin_test.cc
              LIBS ddq_study)
 
