@@ -170,15 +170,16 @@ void Actor::Run(const std::atomic<bool>* stop, uint64_t max_steps,
     }
     const auto now = Clock::now();
     const double waited = std::chrono::duration<double>(now - wait_start).count();
+    // No article: the error reads "no <what>", the log "waiting for the <what>".
     const std::string what = weights_.weights()
-                                 ? "a transitions reader of the learner that sent weights"
+                                 ? "transitions reader of the learner that sent weights"
                                  : "weights from a learner";
     if (cfg_.service.weights_wait_seconds > 0 && waited > cfg_.service.weights_wait_seconds)
       throw std::runtime_error("actor " + std::to_string(setup_.id) + ": no " + what +
                                " on DDS domain " + std::to_string(cfg_.dds.domain) + " after " +
                                std::to_string(int(waited)) + " s");
     if (std::chrono::duration<double>(now - last_note).count() >= 5) {
-      spdlog::info("actor {}: waiting for {} on DDS domain {} ({:.0f} s)", setup_.id, what,
+      spdlog::info("actor {}: waiting for the {} on DDS domain {} ({:.0f} s)", setup_.id, what,
                    cfg_.dds.domain, waited);
       last_note = now;
     }
