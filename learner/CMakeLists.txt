@@ -19,8 +19,11 @@ add_library(ddq_study STATIC study.cc)
 target_include_directories(ddq_study PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_study PUBLIC ddq_learner ddq_report spdlog::spdlog PRIVATE ddq_flags)
 
+# actors/actor_test.cc runs here too: this binary links ddq_acting already (through
+# ddq_learner), and one binary fewer is one link and one test discovery less in CI.
 ddq_add_test(learner_tests SOURCES replay_test.cc dqn_update_test.cc world_model_test.cc
              dyna_q_test.cc planning_thread_test.cc trainer_test.cc trainer_pin_test.cc
+             ${PROJECT_SOURCE_DIR}/actors/actor_test.cc
              LIBS ddq_study)
 
 add_subdirectory(service)
