@@ -152,6 +152,15 @@ struct Rig {
       s.pose().orientation().w(std::cos(heading / 2));
       pose[size_t(i)]->Write(s);
     }
+    // In the bridge's reader before its next Tick: the writers are reliable, so an
+    // acknowledged sample has arrived (no sleep standing in for delivery).
+    for (int i = 0; i < kNumRobots; ++i) Acked(*pose[size_t(i)]);
+  }
+  template <class W>
+  static void Acked(W& w) {
+    EXPECT_EQ(w.get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
+              eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+        << "a sample was not acknowledged within 10 s";
   }
   void Send(dds::Writer<Bool, BoolPubSubType>& w, bool v) {
     Bool b;
@@ -163,22 +172,34 @@ struct Rig {
   std::array<Twist, kNumRobots> Run(int n, const std::array<Vec2, kNumRobots>* p) {
     std::array<Twist, kNumRobots> last;
     auto drain = [&] {
+      uint64_t taken = 0;
       for (int i = 0; i < kNumRobots; ++i) {
         Twist t;
         while (cmd[size_t(i)]->Take(&t)) {
           last[size_t(i)] = t;
           seen[size_t(i)].push_back(t);
+          ++taken;
         }
       }
+      return taken;
     };
+    // Paced at 20 Hz, as a camera is (the bridge's clock decides when a decision is due); each
+    // tick's commands are waited for by count (the bridge says how many it wrote).
+    const auto t0 = Clock::now();
     for (int k = 0; k < n; ++k) {
+      std::this_thread::sleep_until(t0 + k * std::chrono::milliseconds(50));
       if (p) Poses(*p);
-      Sleep(0.02);  // let the poses arrive
+      const uint64_t before = bridge->counters().commands;
       bridge->Tick();
-      Sleep(0.03);
-      drain();
+      const uint64_t written = bridge->counters().commands - before;
+      const auto deadline = Clock::now() + std::chrono::seconds(10);
+      uint64_t got = drain();
+      while (got < written && Clock::now() < deadline) {
+        for (int i = 0; i < kNumRobots; ++i) cmd[size_t(i)]->Wait(0.005);
+        got += drain();
+      }
+      EXPECT_GE(got, written) << "the bridge's commands did not arrive within 10 s";
     }
-    Sleep(0.05);
     drain();
     return last;
   }
@@ -460,9 +481,14 @@ TEST(Bridge, FollowsLiveWeightsFromTheTrainingDomain) {
   nn::Mlp bad = AlwaysAction(cfg, 1);
   bad.layers()[0].b(0) = std::nanf("");
   pub.Publish(bad, 6, 11);
-  Sleep(0.3);
-  EXPECT_FALSE(feed->Poll()) << "non-finite weights were handed over";
-  EXPECT_GE(feed->rejected(), 1u);
+  bool handed = false;
+  for (int k = 0; k < 400 && feed->rejected() == 0; ++k) {
+    handed = handed || feed->Poll().has_value();
+    Sleep(0.025);
+  }
+  handed = handed || feed->Poll().has_value();
+  EXPECT_FALSE(handed) << "non-finite weights were handed over";
+  EXPECT_GE(feed->rejected(), 1u) << "the bad weights never reached the feed";
   EXPECT_NE(feed->source().find("158"), std::string::npos);
 }
 
@@ -538,16 +564,28 @@ TEST(Bridge, AFaultSendsZeroToEveryRobotBeforeTheErrorGoesOn) {
   });
   EXPECT_THROW(bridge.Run(nullptr, 10), std::runtime_error);
   camera.join();
-  Sleep(0.1);
+  // Every robot's newest command becomes zero (waited for, up to 10 s).
   bool moved = false;
-  for (int i = 0; i < kNumRobots; ++i) {
-    Twist t, last;
-    while (cmd[size_t(i)]->Take(&t)) {
-      moved = moved || t.linear().x() > 0.05;
-      last = t;
+  std::array<Twist, kNumRobots> last;
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  auto all_zero = [&] {
+    bool zero = true;
+    for (int i = 0; i < kNumRobots; ++i) zero = zero && last[size_t(i)].linear().x() == 0.0;
+    return zero;
+  };
+  while (true) {
+    for (int i = 0; i < kNumRobots; ++i) {
+      Twist t;
+      while (cmd[size_t(i)]->Take(&t)) {
+        moved = moved || t.linear().x() > 0.05;
+        last[size_t(i)] = t;
+      }
     }
-    EXPECT_EQ(last.linear().x(), 0.0) << "robot " << i;
+    if ((moved && all_zero()) || Clock::now() >= deadline) break;
+    Sleep(0.02);
   }
+  for (int i = 0; i < kNumRobots; ++i)
+    EXPECT_EQ(last[size_t(i)].linear().x(), 0.0) << "robot " << i;
   EXPECT_TRUE(moved) << "the robots never drove before the fault";
 }
 
@@ -640,10 +678,21 @@ TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
   bridge.Signal(SIGTERM);
   ASSERT_TRUE(bridge.Wait(20));
   EXPECT_EQ(bridge.exit_code(), 143) << bridge.err();
-  Sleep(0.2);
+  // The zeros were written before the exit; they arrive (waited for, up to 10 s).
+  auto zero = [](const Twist& t) {
+    return t.linear().x() == 0.0 && t.linear().y() == 0.0 && t.angular().z() == 0.0;
+  };
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  for (bool all = false; !all && Clock::now() < deadline;) {
+    all = true;
+    for (int i = 0; i < kNumRobots; ++i) {
+      Twist t;
+      while (cmd[size_t(i)]->Take(&t)) last[size_t(i)] = t;
+      all = all && zero(last[size_t(i)]);
+    }
+    if (!all) Sleep(0.02);
+  }
   for (int i = 0; i < kNumRobots; ++i) {
-    Twist t;
-    while (cmd[size_t(i)]->Take(&t)) last[size_t(i)] = t;
     EXPECT_EQ(last[size_t(i)].linear().x(), 0.0) << "robot " << i;
     EXPECT_EQ(last[size_t(i)].linear().y(), 0.0) << "robot " << i;
     EXPECT_EQ(last[size_t(i)].angular().z(), 0.0) << "robot " << i;

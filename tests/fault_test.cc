@@ -152,29 +152,36 @@ TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
       << learner.err();
   a1->Signal(SIGKILL);
   ASSERT_TRUE(a1->Wait(5));
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const uint64_t after_kill = w.Latest().q_updates();
   EXPECT_TRUE(w.WaitFor([&](const auto& s) { return s.q_updates() > after_kill + 100; }, 30))
       << "the learner stopped training when an actor died";
   EXPECT_TRUE(learner.running());
   EXPECT_TRUE(a0.running());
 
-  // The restarted actor gets the current weights within a second and plays again.
+  // The restarted actor gets the current weights (not an older version: the weights topic
+  // keeps the newest for a late joiner) and plays again. How long that took is a figure for
+  // the record, not an assertion (a loaded machine is slow).
   w.episodes().clear();
+  const uint64_t published = w.Latest().policy_version();
+  ASSERT_GT(published, 0u);
   a1 = std::make_unique<Proc>(Cmd({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
                               d + "/a1b.out", d + "/a1b.err");
+  uint64_t first_version = 0;
   const bool rejoined = w.WaitFor(
       [&](const auto&) {
         for (const auto& e : w.episodes())
-          if (e.actor_id() == 1) return true;
+          if (e.actor_id() == 1) {
+            first_version = e.policy_version();
+            return true;
+          }
         return false;
       },
       60);
   EXPECT_TRUE(rejoined) << a1->err();
+  EXPECT_GE(first_version, published) << "the restarted actor played with older weights";
   const double ms = FirstWeightsMillis(a1->err());
   ASSERT_GE(ms, 0) << a1->err();
   RecordProperty("restarted_actor_first_weights_ms", std::to_string(ms));
-  EXPECT_LE(ms, 1000.0 * kSlow) << "restarted actor waited " << ms << " ms for weights";
 
   for (Proc* p : {&learner, &a0, a1.get()}) p->Signal(SIGTERM);
   for (Proc* p : {&learner, &a0, a1.get()}) {

@@ -29,7 +29,10 @@ cleanup() {
   if [ "${keep:-0}" = 1 ]; then echo "kept $dir" >&2; else rm -rf "$dir"; fi
 }
 trap cleanup EXIT
-ip netns add "$ns" || skip "cannot create a network namespace"
+ip netns add "$ns" 2> "$dir/netns.err" || skip "'ip netns add' fails here: $(cat "$dir/netns.err")"
+# `ip netns add` can succeed where `ip netns exec` cannot (it needs a mount namespace).
+ip netns exec "$ns" true 2> "$dir/netns.err" ||
+  skip "'ip netns exec' fails here (no mount namespace?): $(cat "$dir/netns.err")"
 ip netns exec "$ns" ip link set lo up
 ip netns exec "$ns" ip link add ddqs0 type veth peer name ddqs1
 ip netns exec "$ns" ip addr add 198.51.100.31/24 dev ddqs0

@@ -3,6 +3,7 @@
 // joiners, robots that move on cmd_vel and stop when commands stop, bad commands dropped.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -71,15 +72,20 @@ TEST(Twin, PublishesPosesAtItsRateAndLatchesTheLayout) {
   ASSERT_TRUE(poses.Wait(30)) << twin->err();
   while (poses.Take(&s)) {
   }
-  // Count for 2 s: 20 Hz gives 40 (generous bounds; the machine may be busy).
-  int n = 0;
-  const auto t0 = Clock::now();
-  while (Clock::now() - t0 < std::chrono::seconds(2)) {
+  // The rate from the poses' own header stamps, not from this process's clock: the median gap
+  // of 40 in a row is 1/20 s (the twin keeps an absolute schedule; a late pose is followed by
+  // an early one, and a busy machine moves the mean, not the median).
+  std::vector<double> stamps;
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (stamps.size() < 41 && Clock::now() < deadline)
     if (poses.Wait(0.1))
-      while (poses.Take(&s)) ++n;
-  }
-  EXPECT_GE(n, 28) << twin->err();
-  EXPECT_LE(n, 52);
+      while (poses.Take(&s))
+        stamps.push_back(s.header().stamp().sec() + 1e-9 * s.header().stamp().nanosec());
+  ASSERT_GE(stamps.size(), 41u) << twin->err();
+  std::vector<double> gaps;
+  for (size_t k = 1; k < stamps.size(); ++k) gaps.push_back(stamps[k] - stamps[k - 1]);
+  std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
+  EXPECT_NEAR(gaps[gaps.size() / 2], 0.05, 0.01) << twin->err();
   EXPECT_EQ(s.header().frame_id(), "field");
   // Robot 4 is team 1's middle robot, on layout1 (teams take the file's layouts in turn).
   EXPECT_NEAR(s.pose().position().x(), 0.95, 0.6);
@@ -100,7 +106,9 @@ TEST(Twin, PublishesPosesAtItsRateAndLatchesTheLayout) {
 
 TEST(Twin, MovesOnCmdVelAndStopsWhenCommandsStop) {
   const std::string d = TempDir("timeout");
-  auto twin = StartTwin(151, d, {"--set", "twin.pose_noise=0", "twin.command_timeout=0.3"});
+  // A command timeout well above the 50 ms between this test's commands, so that a busy
+  // machine that delays one write does not stop the robot mid-drive.
+  auto twin = StartTwin(151, d, {"--set", "twin.pose_noise=0", "twin.command_timeout=1.0"});
   dds::Participant p(TestDomain(151), "twin-test");
   dds::Reader<PoseStamped, PoseStampedPubSubType> poses(p, "rt/robot0/pose", dds::Channel::kRos2,
                                                         10);
@@ -134,8 +142,14 @@ TEST(Twin, MovesOnCmdVelAndStopsWhenCommandsStop) {
   }
   const double x1 = latest_x(0.1);
   EXPECT_GT(x1 - x0, 0.1) << "the robot did not move on cmd_vel";
-  // No more commands: after the 0.3 s timeout and the wheels' lag it stands still.
-  latest_x(1.0);
+  // No more commands: once the twin says the timeout has passed (its log), and after the
+  // wheels' lag, it stands still.
+  const auto deadline = Clock::now() + std::chrono::seconds(30);
+  while (twin->err().find("robot0 has had no cmd_vel") == std::string::npos &&
+         Clock::now() < deadline)
+    latest_x(0.05);
+  ASSERT_NE(twin->err().find("robot0 has had no cmd_vel"), std::string::npos) << twin->err();
+  latest_x(0.5);
   const double x2 = latest_x(0.1), x3 = latest_x(0.6);
   EXPECT_NEAR(x3, x2, 0.002) << "still moving after the command timeout";
   twin->Signal(SIGTERM);
