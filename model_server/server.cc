@@ -294,9 +294,6 @@ struct ModelServer::Impl {
       const bool inside = first >= 0 && size_t(first) < size && (last < 0 || last >= first);
       if (!suffix && !inside) {
         res.set_header("Content-Range", "bytes */" + std::to_string(size));
-        // httplib would cut the Range out of the error body too; the request is the server's
-        // own object, so the ranges are dropped for the rest of this request.
-        const_cast<httplib::Request&>(req).ranges.clear();
         return Error(res, 416,
                      "range " + req.get_header_value("Range") + " is outside the snapshot's " +
                          std::to_string(size) + " bytes");
@@ -442,6 +439,10 @@ struct ModelServer::Impl {
              [this](const httplib::Request& q, httplib::Response& r) { Pin(q, r, false); });
     s.set_error_handler(
         [max_body = o.max_body_bytes](const httplib::Request& req, httplib::Response& res) {
+          // httplib cuts a Range out of whatever body goes out, error bodies included: a 404 to
+          // a resuming `ddq pull` (bytes=N-) went out sliced, or past its end as an empty 416.
+          // The request is the server's own object, so the ranges are dropped for its reply.
+          const_cast<httplib::Request&>(req).ranges.clear();
           if (!res.body.empty()) return;  // a handler's own error
           if (res.status == 404) {
             Error(res, 404, "no route " + req.method + " " + req.path.substr(0, 80));

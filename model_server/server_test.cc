@@ -52,6 +52,19 @@ TEST_F(ServerBytes, RequestTextThatIsNotUtf8GetsARefusalNotACrash) {
   EXPECT_EQ(r.rfind("HTTP/1.1 400", 0), 0u) << r;
 }
 
+// Regression: httplib cut the Range out of error bodies too, so a resuming pull (bytes=N-) of a
+// snapshot retention had dropped got its 404 sliced, or, past the body's end, an empty 416.
+TEST_F(ServerBytes, AnErrorToARangeRequestGoesOutWhole) {
+  for (const char* range : {"bytes=5-", "bytes=30000-"}) {
+    const std::string r = server_->HandleRequestBytes(
+        std::string("GET /v1/snapshots/99 HTTP/1.1\r\nHost: 127.0.0.1\r\nRange: ") + range +
+        "\r\n\r\n");
+    EXPECT_EQ(r.rfind("HTTP/1.1 404", 0), 0u) << range << ": " << r;
+    EXPECT_NE(r.find("{\"error\":\"no snapshot 99\"}"), std::string::npos) << range << ": " << r;
+    EXPECT_EQ(r.find("Content-Range"), std::string::npos) << range << ": " << r;
+  }
+}
+
 // httplib's default socket options include SO_REUSEPORT, with which a second server bound the
 // same fixed port and took half the connections.
 TEST(ServerPort, ASecondServerCannotBindATakenPort) {
