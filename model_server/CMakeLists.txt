@@ -22,4 +22,6 @@ target_link_libraries(ddq_model_server PUBLIC ddq_model_store
                               OpenSSL::Crypto spdlog::spdlog ddq_flags)
 
 ddq_add_test(model_store_tests SOURCES store_test.cc LIBS ddq_model_store ddq_io ddq_proto)
-ddq_add_test(model_server_unit_tests SOURCES server_test.cc LIBS ddq_model_server)
+# The server without a socket, and the client's pulls against a server each test scripts.
+ddq_add_test(model_server_unit_tests SOURCES server_test.cc client_test.cc
+             LIBS ddq_model_server ddq_model_client ddq_io ddq_proto PkgConfig::HTTPLIB)

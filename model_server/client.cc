@@ -23,13 +23,13 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 // The server's {"error"} text, or the start of whatever body it sent.
-std::string ServerReason(const httplib::Response& res) {
+std::string ServerReason(const std::string& body) {
   try {
-    const json j = json::parse(res.body);
+    const json j = json::parse(body);
     if (j.is_object() && j.contains("error")) return j["error"].get<std::string>();
   } catch (const json::exception&) {
   }
-  return res.body.substr(0, 200);
+  return body.substr(0, 200);
 }
 
 // What went wrong when no response arrived, in words.
@@ -138,7 +138,7 @@ struct ModelClient::Impl {
       throw ModelServerError(server.Text() + ": " + what + ": " + ErrorText(r.error()), 0);
     }
     throw ModelServerError(server.Text() + ": " + what + ": HTTP " + std::to_string(r->status) +
-                               ": " + ServerReason(*r),
+                               ": " + ServerReason(r->body),
                            r->status);
   }
 
@@ -198,9 +198,18 @@ ModelClient::PullResult ModelClient::Pull(const std::string& id, const std::stri
   PullResult result;
   // Pin the snapshot first, so "latest" moving on mid-download cannot splice two files.
   result.meta = Meta(id);
-  const std::string sha = result.meta.at("sha256").get<std::string>();
-  const uint64_t size = result.meta.at("size").get<uint64_t>();
-  const std::string sid = std::to_string(result.meta.at("id").get<uint64_t>());
+  std::string sha, sid;
+  uint64_t size = 0;
+  try {
+    sha = result.meta.at("sha256").get<std::string>();
+    size = result.meta.at("size").get<uint64_t>();
+    sid = std::to_string(result.meta.at("id").get<uint64_t>());
+  } catch (const json::exception& e) {
+    throw ModelServerError(
+        url_ + ": snapshot " + id +
+            ": the server's entry has no usable id, sha256 and size: " + e.what(),
+        200);
+  }
 
   std::error_code ec;
   if (fs::is_regular_file(out, ec)) {
@@ -262,16 +271,47 @@ ModelClient::PullResult ModelClient::Pull(const std::string& id, const std::stri
     httplib::Headers headers = impl_->Headers();
     if (have > 0) headers.emplace("Range", "bytes=" + std::to_string(have) + "-");
     int status = 0;
-    std::string write_error;
+    // The response handler sorts the reply before its body arrives. Only a 200 or 206 of this
+    // snapshot is written to the part; an error's body is kept as the reason. Whatever the
+    // handler refuses is cancelled, which httplib reports as no response at all, so the reason
+    // is kept here, not looked for in the (absent) result.
+    bool taking = false;
+    std::string refused, write_error, error_body;
     const httplib::Result r = impl_->http->Get(
         "/v1/snapshots/" + sid, headers,
         [&](const httplib::Response& res) {
           status = res.status;
-          if (Unquote(res.get_header_value("ETag")) != sha) return false;
-          if (have > 0 && res.status != 206) return false;
-          return res.status == 200 || res.status == 206;
+          if (res.status != 200 && res.status != 206) return true;
+          const std::string etag = Unquote(res.get_header_value("ETag"));
+          if (etag.empty()) {
+            refused = "the reply has no ETag, so its bytes cannot be matched to sha256 " + sha;
+            return false;
+          }
+          if (etag != sha) {
+            refused = "the server's copy changed during the download (its ETag is now " + etag +
+                      ", the snapshot's sha256 " + sha + ")";
+            return false;
+          }
+          if (res.status == 200 && have > 0) {
+            // A server (or proxy) that ignores Range sends the whole file: start over, or the
+            // part would hold its start twice.
+            log("the server ignored the Range and sent the whole snapshot; starting over");
+            if (::ftruncate(fd, 0) != 0) {
+              write_error = "cannot truncate " + part + ": " + ErrnoText(errno);
+              return false;
+            }
+            have = 0;
+            result.resumed_at = 0;
+          }
+          taking = true;
+          return true;
         },
         [&](const char* data, size_t n) {
+          if (!taking) {
+            if (error_body.size() < 4096)
+              error_body.append(data, std::min(n, 4096 - error_body.size()));
+            return true;
+          }
           if (have + n > size) {
             write_error =
                 "the server sent more than the snapshot's " + std::to_string(size) + " bytes";
@@ -298,24 +338,31 @@ ModelClient::PullResult ModelClient::Pull(const std::string& id, const std::stri
           return true;
         });
     if (!write_error.empty()) discard(write_error, status);
-    if (r && (r->status == 200 || r->status == 206) && have == size) break;
-    if (r && status == 404) discard("gone from the server (dropped by retention?)", 404);
-    if (r && status != 0 && status != 200 && status != 206) {
-      if (status >= 400 && status < 500) impl_->Fail("snapshot " + id, r);
+    if (!refused.empty()) discard(refused, status);
+    if (r && taking && have == size) break;
+    if (r && !taking) {
+      const std::string reason = "HTTP " + std::to_string(status) + ": " + ServerReason(error_body);
+      if (status == 404) discard("gone from the server (dropped by retention?): " + reason, 404);
+      if (status == 416)
+        discard("the server cannot resume at byte " + std::to_string(have) + ": " + reason, 416);
+      // A refusal (401, 403, ...): the part may still be right, so it is kept.
+      if (status < 500)
+        throw ModelServerError(url_ + ": snapshot " + id + ": " + reason + "; " +
+                                   std::to_string(have) + " of " + std::to_string(size) +
+                                   " bytes are kept in " + part + " for the next pull",
+                               status);
     }
-    if (r && Unquote(r->get_header_value("ETag")) != sha && !r->get_header_value("ETag").empty())
-      discard("the server's copy changed during the download", r->status);
-    // A lost connection (or a server that went away and came back): retry, then resume.
+    // A lost connection, a short reply or a 5xx: retry, then resume.
     if (lost_since == Clock::time_point{}) lost_since = Clock::now();
     const double lost = std::chrono::duration<double>(Clock::now() - lost_since).count();
-    if (lost > opt.retry_seconds)
+    if (lost >= opt.retry_seconds)
       throw ModelServerError(url_ + ": snapshot " + id + ": no connection for " +
                                  std::to_string(int(opt.retry_seconds)) + " s; " +
                                  std::to_string(have) + " of " + std::to_string(size) +
                                  " bytes are kept in " + part + " for the next pull",
                              0);
     log(std::string("connection lost (") +
-        (r ? "HTTP " + std::to_string(r->status) : ErrorText(r.error())) + ") at byte " +
+        (r ? "HTTP " + std::to_string(status) : ErrorText(r.error())) + ") at byte " +
         std::to_string(have) + " of " + std::to_string(size) + "; retrying");
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     impl_ = std::make_unique<Impl>(url_, impl_->o);  // a fresh connection
