@@ -242,6 +242,20 @@ TEST_F(Pull, ResumesWithinARunAfterALostConnection) {
   ExpectGotTheSnapshot();
 }
 
+// Regression: the retry clock ran from the first loss of the whole download, so a second loss
+// more than retry_seconds later failed at once, however many bytes had come in between. (The
+// retry pause is 0.5 s: with 0.4 s the old code gave up at the second loss.)
+TEST_F(Pull, TheRetryClockRestartsWithEachReplyThatBringsBytes) {
+  server_.SetBody([this](const httplib::Request&, httplib::Response& res, int call) {
+    ServeBytes(res, snap_, sha_, call == 0 ? 20000 : call == 1 ? 40000 : std::string::npos);
+  });
+  const ModelClient::PullResult r = Run(0.4);
+  EXPECT_EQ(server_.ranges(), (std::vector<std::string>{"", "bytes=20000-", "bytes=40000-"}));
+  EXPECT_EQ(r.resumes, 2);
+  EXPECT_EQ(r.resumed_at, 40000u);
+  ExpectGotTheSnapshot();
+}
+
 TEST_F(Pull, GivesUpWhenRetriesBringNoBytesAndKeepsThePart) {
   server_.SetBody([this](const httplib::Request&, httplib::Response& res, int) {
     ServeBytes(res, snap_, sha_, kCut);  // every reply ends at byte kCut: the resumes get none
