@@ -5,8 +5,10 @@
 #include "model_server/client.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -14,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/io/files.h"
 #include "core/io/sha256.h"
 #include "model_server/test_snapshots.h"
 
@@ -469,6 +472,45 @@ TEST_F(Pull, AnEntryRefusedOrWithoutShaAndSizeIsNamedBeforeAnyFileIsMade) {
   EXPECT_TRUE(server_.ranges().empty());
   ExpectNoPart();
   ExpectOldUntouched();
+}
+
+// A write that fails (a full disk, here a file size limit of 20000 bytes, with SIGXFSZ
+// ignored so the write returns EFBIG): named, and the part removed.
+TEST_F(Pull, AWriteThatFailsIsNamedAndThePartRemoved) {
+  ServeWhole();
+  rlimit before{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &before), 0);
+  rlimit small = before;
+  small.rlim_cur = 20000;
+  const auto previous_handler = signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string what;
+  try {
+    Run(0);
+  } catch (const ModelServerError& e) {
+    what = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &before);
+  signal(SIGXFSZ, previous_handler);
+  EXPECT_TRUE(Has(what, "cannot write " + part_ + ": File too large")) << what;
+  ExpectNoPart();
+  ExpectOldUntouched();
+}
+
+// `out` is a directory: the verified part cannot be renamed into place. It is kept (it is
+// right), and the error names both paths.
+TEST_F(Pull, ARenameThatFailsIsNamedAndKeepsTheVerifiedPart) {
+  fs::remove(out_);
+  fs::create_directories(out_ + "/inside");
+  ServeWhole();
+  try {
+    Run(0);
+    ADD_FAILURE() << "the pull succeeded";
+  } catch (const SnapshotError& e) {
+    EXPECT_TRUE(Has(e.what(), out_ + ": cannot rename '" + part_ + "' into place: ")) << e.what();
+  }
+  EXPECT_TRUE(ReadFile(part_) == snap_);
+  EXPECT_TRUE(fs::is_directory(out_ + "/inside"));
 }
 
 TEST_F(Pull, AFileThatAlreadyHoldsTheSnapshotIsLeftAlone) {
