@@ -112,6 +112,7 @@ set_tests_properties(deploy_slurm_job PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
 # deploy/k8s validated against the Kubernetes schemas (npm kubernetes-models).
 add_test(NAME deploy_k8s_manifests
          COMMAND ${PROJECT_SOURCE_DIR}/tests/k8s_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:ddq>)
+set_tests_properties(deploy_k8s_manifests PROPERTIES SKIP_RETURN_CODE 77)
 
 # What a killed test leaves (namespaces, temp folders, shared memory) is swept before the first
 # test and after the last (every test requires the fixture; tests/sweep.sh says what it removes),

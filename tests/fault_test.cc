@@ -308,6 +308,9 @@ using testing::VethPair;
 // `ip netns exec` reads its /etc/hosts from /etc/netns/<namespace>/hosts.
 TEST(Fault, TwoHostsThroughADiscoveryServer) {
   const int domain = 133;
+  if (testing::Sh("command -v fast-discovery-server >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "fast-discovery-server is not on PATH (fastdds-tools; scripts/setup installs "
+                    "it)";
   const VethPair net("AB");
   if (!net.made) GTEST_SKIP() << net.why;
   ASSERT_TRUE(net.set_up);

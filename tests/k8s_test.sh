@@ -4,8 +4,10 @@
 # through ddq itself. Usage: k8s_test.sh SOURCE_DIR DDQ_BINARY
 set -eu
 src=$1 ddq=$2
+# Exit 77 (skipped), naming what is missing, without node or the npm package.
+command -v node >/dev/null || { echo "SKIP: node is not installed (scripts/setup installs nodejs)"; exit 77; }
 [ -d "$src/tests/k8s/node_modules/kubernetes-models" ] ||
-  { echo "tests/k8s/node_modules is missing: run scripts/setup"; exit 1; }
+  { echo "SKIP: tests/k8s/node_modules/kubernetes-models is missing (scripts/setup installs it from npm)"; exit 77; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 node "$src/tests/k8s/validate.js" "$src/deploy/k8s" "$tmp/train.yaml"

@@ -8,10 +8,13 @@
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <netinet/in.h>
+#include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/log/Log.hpp>
 #include <filesystem>
@@ -26,6 +29,16 @@ using eprosima::fastdds::rtps::SharedMemTransportDescriptor;
 using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
 
 namespace {
+
+// Says in the log what the host names of a dds.* key resolved to: the training domain's DDS
+// uses IPv4 alone, so a name is its first IPv4 address (ResolveIpv4).
+template <class Resolved>
+void LogResolved(const char* key, const std::string& given, const Resolved& addresses) {
+  if (std::none_of(given.begin(), given.end(), [](char c) { return std::isalpha(uint8_t(c)); }))
+    return;
+  spdlog::info("dds: {} '{}' is {} (IPv4; DDS here uses IPv4 only)", key, given,
+               fmt::join(addresses, ", "));
+}
 
 // Participants on one host find each other through up to this many loopback ports.
 constexpr uint32_t kLoopbackPeers = 64;
@@ -64,6 +77,7 @@ void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
 // The cluster profile's discovery: a client of the discovery server at dds.discovery_server.
 void AddDiscoveryServer(const DdsDef& def, eprosima::fastrtps::rtps::BuiltinAttributes* b) {
   const auto [host, port] = ParseHostPort(def.discovery_server);
+  LogResolved("dds.discovery_server", def.discovery_server, std::vector<std::string>{host});
   eprosima::fastdds::rtps::RemoteServerAttributes server;
   if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(def.discovery_server_id,
                                                                      server.guidPrefix))
@@ -113,9 +127,12 @@ fdds::DomainParticipantQos MakeParticipantQos(const DdsDef& def, const std::stri
     // peers (e.g. a discovery server next to the learner) to 127.0.0.1, and would drop them
     // if loopback were filtered out.
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
-    for (const std::string& ip : ParseInterfaces(def.interfaces))
+    const std::vector<std::string> interfaces = ParseInterfaces(def.interfaces);
+    LogResolved("dds.interfaces", def.interfaces, interfaces);
+    for (const std::string& ip : interfaces)
       if (ip != "127.0.0.1") udp->interfaceWhiteList.push_back(ip);
     const std::vector<std::string> peers = ParseInitialPeers(def.initial_peers);
+    LogResolved("dds.initial_peers", def.initial_peers, peers);
     if (!peers.empty()) {
       // SIMPLE discovery by unicast only: announcements go to the well-known ports of the first
       // kLoopbackPeers participants on each peer and on this host (127.0.0.1, for the
