@@ -39,23 +39,32 @@ if(DDQ_NATIVE)
   target_compile_options(ddq_arch INTERFACE -march=native)
 endif()
 target_link_libraries(ddq_flags INTERFACE ddq_arch)  # every target of this tree, too
+# DDQ_ASAN: what the code can test for in an ASan build (GCC defines __SANITIZE_ADDRESS__,
+# clang 14 does not): the sanitizer trees run slower and round differently.
+if(DDQ_SANITIZE OR DDQ_FUZZ)
+  target_compile_definitions(ddq_flags INTERFACE DDQ_ASAN=1)
+endif()
 if(DDQ_SANITIZE)
   target_compile_options(ddq_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-                                             -fno-sanitize-recover=undefined
-                                             # GCC 12 reports false maybe-uninitialized inside
-                                             # Eigen's AVX-512 intrinsics under -fsanitize.
-                                             -Wno-maybe-uninitialized)
+                                             -fno-sanitize-recover=undefined)
   target_link_options(ddq_flags INTERFACE -fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 reports false maybe-uninitialized inside Eigen's AVX-512 intrinsics under
+    # -fsanitize.
+    target_compile_options(ddq_flags INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 # The fuzz build instruments every target, the generated wire code included, for coverage and
-# ASan + UBSan; only the fuzz binaries link libFuzzer itself (tests/fuzz/CMakeLists.txt).
+# ASan + UBSan; only the fuzz binaries link libFuzzer itself (tests/fuzz/CMakeLists.txt). With
+# DDQ_SANITIZE as well it is one tree for both (scripts/build asan): the test suite under ASan +
+# UBSan, and the fuzz targets beside it, from one compile of every library.
 if(DDQ_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "DDQ_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++): libFuzzer is clang's")
   endif()
-  if(DDQ_SANITIZE OR DDQ_TSAN)
-    message(FATAL_ERROR "DDQ_FUZZ brings its own sanitizers: leave DDQ_SANITIZE and DDQ_TSAN off")
+  if(DDQ_TSAN)
+    message(FATAL_ERROR "DDQ_FUZZ brings ASan + UBSan: leave DDQ_TSAN off")
   endif()
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
@@ -118,7 +127,9 @@ function(ddq_add_test name)
   if(T_LABELS)
     list(APPEND props LABELS "${T_LABELS}")
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+  # Listed when ctest runs, not after every link: a build step that runs each test binary
+  # (slow under the sanitizers) for a list ctest may never need.
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
 endfunction()
 
 add_subdirectory(idl)

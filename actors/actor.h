@@ -1,5 +1,5 @@
-// The environment actor (DESIGN §2), the one acting loop in the tree: M Box2D arenas played
-// with an epsilon-greedy Q-network policy. It sees only a WeightSource (the latest versioned
+// The environment actor (docs/ARCHITECTURE.md), the one acting loop in the tree: M Box2D arenas
+// played with an epsilon-greedy Q-network policy. It sees only a WeightSource (the latest versioned
 // weights) and an ExperienceSink (core/roles/roles.h): the DDS actor process (dds_actor.h) and
 // the synchronous trainer (learner/trainer.h) are this loop with different implementations.
 // Real transitions go out in batches tagged with the policy version they were played with;
@@ -32,7 +32,7 @@ struct ActorCounters {
   bool learner_finished = false;
 };
 
-// Exploration rate of actor `id` of `num_actors` (DESIGN §6, Ape-X style): `global_episodes`
+// Exploration rate of actor `id` of `num_actors` (docs/SERVICE.md, Ape-X style): `global_episodes`
 // is the run's episode count as far as the actor knows it.
 double ActorEpsilon(const DdqConfig& cfg, int id, int num_actors, uint64_t global_episodes);
 

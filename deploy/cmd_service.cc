@@ -1,6 +1,6 @@
-// ddq learner | actor | train: the distributed actor-learner service (DESIGN §2, §6).
-// `train` is the main job: it starts one learner and N actors on this machine as child
-// processes of this same binary, shows one progress line, and stops them all cleanly.
+// ddq learner | actor | train: the distributed actor-learner service (docs/ARCHITECTURE.md,
+// docs/SERVICE.md). `train` is the main job: it starts one learner and N actors on this machine as
+// child processes of this same binary, shows one progress line, and stops them all cleanly.
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
 

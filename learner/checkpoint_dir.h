@@ -1,4 +1,4 @@
-// A run's folder of rotating checkpoints (DESIGN §7): the synchronous trainer and the service
+// A run's folder of rotating checkpoints (docs/SERVICE.md): the synchronous trainer and the service
 // learner both save and resume through it.
 #pragma once
 

@@ -1,5 +1,5 @@
-// The paper's study (DESIGN §5, paper §4): DDQ at three discount rates and four learning rates,
-// and DQN, on one config; tables 1 and 2, the Fig. 13 curves, trajectory pictures and the
+// The paper's study (docs/LEARNING.md, paper §4): DDQ at three discount rates and four learning
+// rates, and DQN, on one config; tables 1 and 2, the Fig. 13 curves, trajectory pictures and the
 // "episodes to reach DQN's best reward" summary.
 #pragma once
 

@@ -1,6 +1,6 @@
 // Pins the synchronous trainer's output for one seed: a hash of its training curve, its
 // evaluation points and its final networks. The expected values were recorded before the
-// libraries were split by concern (issue 15), so a refactor that changes any figure of a
+// libraries were split by concern, so a refactor that changes any figure of a
 // training run, by even one bit, fails here.
 #include <gtest/gtest.h>
 
@@ -43,7 +43,12 @@ struct Pinned {
   bool known;
   uint64_t curve, weights;
 };
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(__clang__)
+[[maybe_unused]] constexpr bool kClang = true;
+#else
+[[maybe_unused]] constexpr bool kClang = false;
+#endif
+#if defined(DDQ_ASAN)
 constexpr bool kSanitizerBuild = true;
 #else
 constexpr bool kSanitizerBuild = false;
@@ -55,9 +60,9 @@ constexpr Pinned kPinned = kSanitizerBuild
                                ? Pinned{false, 0, 0}
                                : Pinned{true, 0x506a40176ffea163ull, 0x29457d9a37e1b983ull};
 #elif defined(__x86_64__) && defined(__AVX2__) && defined(__FMA__)
-// AMD EPYC, AVX2 + FMA.
+// AMD EPYC, AVX2 + FMA; the sanitizer pair is GCC's (the clang sanitizer tree has none yet).
 constexpr Pinned kPinned = kSanitizerBuild
-                               ? Pinned{true, 0xb2e201b96d398ee2ull, 0x9df8d3337a09ec40ull}
+                               ? Pinned{!kClang, 0xb2e201b96d398ee2ull, 0x9df8d3337a09ec40ull}
                                : Pinned{true, 0x092147b0d873e93dull, 0x637054a98f1e3137ull};
 #else
 constexpr Pinned kPinned = {false, 0, 0};

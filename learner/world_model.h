@@ -1,6 +1,6 @@
-// The Deep Dyna-Q world model (DESIGN §5, paper Fig. 11-12): a transition network that predicts
-// the next state as a Gaussian (mean and log-deviation heads, trained by Gaussian NLL) and a
-// reward network (trained by MSE). Two forms:
+// The Deep Dyna-Q world model (docs/LEARNING.md, paper Fig. 11-12): a transition network that
+// predicts the next state as a Gaussian (mean and log-deviation heads, trained by Gaussian NLL) and
+// a reward network (trained by MSE). Two forms:
 //   structured: the transition net predicts only what the robot cannot know in advance, the
 //     change of its own P and V and of the other robots' offsets R1-2 (8 values); the targets'
 //     offsets G1-3 follow from the robot's own motion, the lidar is recomputed from the known

@@ -1,4 +1,4 @@
-// The model server (DESIGN §8, docs/MODEL_SERVER.md): the snapshot store over HTTP.
+// The model server (docs/MODEL_SERVER.md): the snapshot store over HTTP.
 //
 //   GET    /healthz                        liveness (never needs the token)
 //   GET    /metrics                        Prometheus text

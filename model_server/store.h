@@ -1,4 +1,4 @@
-// The model server's snapshot store (DESIGN §8, docs/MODEL_SERVER.md): a directory of
+// The model server's snapshot store (docs/MODEL_SERVER.md): a directory of
 // content-addressed snapshot files with one index.
 //
 //   DIR/index.json            every stored snapshot's metadata; written atomically, so a crash

@@ -87,7 +87,7 @@ set_tests_properties(deploy_units_verify PROPERTIES SKIP_RETURN_CODE 77)
 ddq_add_test(security_dds_tests SOURCES security_dds_test.cc
              LIBS ddq_dds ddq_security ddq_idl ddq_ros2_idl)
 
-# The network-namespace security test (issue 19 §1) and its intruder, a helper of its own.
+# The network-namespace security test and its intruder, a helper of its own.
 add_executable(dds_intruder dds_intruder.cc)
 target_link_libraries(dds_intruder PRIVATE ddq_dds ddq_policy ddq_idl ddq_ros2_idl ddq_config
                                            nlohmann_json::nlohmann_json ddq_flags)
@@ -99,7 +99,7 @@ ddq_add_test(security_netns_tests SOURCES security_netns_test.cc
              LIBS nlohmann_json::nlohmann_json)
 add_dependencies(security_netns_tests ddq dds_intruder)
 
-# Operations (issue 20): Prometheus scraping a run, promtool, logs.
+# Operations: Prometheus scraping a run, promtool, logs.
 ddq_add_test(ops_tests SOURCES ops_test.cc LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 add_dependencies(ops_tests ddq)
 
@@ -140,6 +140,15 @@ add_test(NAME Readme.ShExamplesParseAndNameRealOptions
          COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/readme_test.py ${PROJECT_SOURCE_DIR}/README.md
                  $<TARGET_FILE:ddq>)
 set_tests_properties(Readme.ShExamplesParseAndNameRealOptions PROPERTIES ENVIRONMENT "${DDQ_TEST_ENV}")
+
+# Manifest, install and machine checks: what they check is the same in every build tree, so
+# scripts/test runs them once, in Release (label "once"; the sanitizer trees run -LE once).
+set_property(TEST Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner
+                  Package.AConsumerBuiltAgainstTheInstallLoadsASnapshotAndActs deploy_units_verify
+                  deploy_slurm_job deploy_k8s_manifests Leftovers.AKilledTestLeavesNothingAfterTheSweep
+                  Hosts.StockDebianLocalhostIsServedAndDialledOnOneFamily
+                  Readme.ShExamplesParseAndNameRealOptions
+             APPEND PROPERTY LABELS once)
 
 # The script tests of this folder need the sweep too (ddq_add_test's gtest ones have it already).
 get_property(ddq_script_tests DIRECTORY PROPERTY TESTS)

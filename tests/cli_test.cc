@@ -85,7 +85,7 @@ TEST(Cli, BadConfigStopsWithTheKeyNamed) {
   EXPECT_NE(r.err.find("--snapshot"), std::string::npos) << r.err;
 }
 
-// Run folders (issue 19 §6): a new run beside an old run's checkpoints, and a replay whose
+// Run folders: a new run beside an old run's checkpoints, and a replay whose
 // checkpoint protobuf could not write, are refused before anything trains (exit 2, the fix named).
 TEST(Cli, ALearnerRefusesAUsedFolderAndAnUncheckpointableReplay) {
   const std::string d = ddq::testing::ScratchDir() + "/ddq_cli_used_" + std::to_string(getpid());
@@ -153,7 +153,7 @@ TEST(Cli, ConfigPrintsTheResolvedYaml) {
 
 }  // namespace
 
-// --- Layout files and the twin study (issue 17) ---
+// --- Layout files and the twin study ---
 
 namespace {
 
@@ -193,7 +193,7 @@ TEST(Cli, EvalReportsOnTheTestLayoutsUnlessAskedForValidation) {
   // trained: the same figures (100%, 0.01 / 0.41 contacts), to the episode, on the instruction
   // set they were recorded on (AVX-512, as the trainer's pin). Elsewhere the network's float
   // sums round differently and a rare tie may go the other way, so only a band is checked.
-#if defined(__x86_64__) && defined(__AVX512F__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__x86_64__) && defined(__AVX512F__) && !defined(DDQ_ASAN)
   constexpr double kContacts = 1e-9, kRate = 0.0;
 #else
   constexpr double kContacts = 0.1, kRate = 0.03;

@@ -1,5 +1,5 @@
 // A test helper, not a product: the intruder of the network-namespace security test
-// (tests/security_netns_test.cc, issue 19 §1). It joins the training domain and the robots'
+// (tests/security_netns_test.cc). It joins the training domain and the robots'
 // domain with whatever identity its --set dds.* gives it (none, or a stolen actor certificate),
 // and for --seconds writes what would take over a run without DDS Security:
 //   - ddq/learner_status: the finished state, as the run's own learner;

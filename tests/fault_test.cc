@@ -32,7 +32,7 @@ using testing::DdqBinary;
 using testing::Proc;
 using Clock = std::chrono::steady_clock;
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(DDQ_ASAN)
 constexpr double kSlow = 5.0;  // sanitizer builds run several times slower
 #else
 constexpr double kSlow = 1.0;
@@ -355,7 +355,7 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   fs::remove_all(d);
 }
 
-// The local profile's isolation (issue 19 §8): a whole `ddq train`, model server included, inside
+// The local profile's isolation: a whole `ddq train`, model server included, inside
 // a network namespace that has a veth with an address on it. Not one packet leaves by the veth:
 // the local profile keeps DDS on shared memory and 127.0.0.1, and the server binds loopback.
 // IPv6 is off on the veth, so the kernel's own neighbour discovery adds nothing to the count.
@@ -418,7 +418,7 @@ nlohmann::json WaitForRunFile(const std::string& out, Proc& train) {
   return {};
 }
 
-// Pinned sources (issue 19 §3): during a default `ddq train`, with no DDS Security, a peer on
+// Pinned sources: during a default `ddq train`, with no DDS Security, a peer on
 // the domain writes what used to stop or freeze a run: finished statuses, weights at version
 // 2^64 - 1, weights from a "newer" learner, and episodes that would fill the budget. The run
 // reaches its budget on its own actor's episodes, and both sides count what they ignored.
@@ -496,7 +496,7 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
   fs::remove_all(d);
 }
 
-// A run that stops making progress ends with an error that says so (issue 19 §3): its only
+// A run that stops making progress ends with an error that says so: its only
 // actor is frozen with SIGSTOP, and `train` stops the run after service.stall_seconds instead
 // of printing the same progress line for ever. The frozen actor is stopped too.
 TEST(Fault, TrainEndsARunThatMakesNoProgress) {

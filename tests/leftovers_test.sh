@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A test killed with -9 midway leaves nothing behind once tests/sweep.sh has run (issue 31 §2):
+# A test killed with -9 midway leaves nothing behind once tests/sweep.sh has run:
 # fault_tests' Leftovers.DISABLED_MakeOneOfEachAndWaitToBeKilled makes a temp folder, network
 # namespaces with an /etc/netns file (as root) and Fast DDS shared-memory segments, and is
 # killed; the sweep must remove every one, and nothing of a live process.

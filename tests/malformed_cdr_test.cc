@@ -1,4 +1,4 @@
-// Crash-proof receive (issue 19 §2): every topic's reader, training and robot, fed malformed CDR
+// Crash-proof receive: every topic's reader, training and robot, fed malformed CDR
 // by a foreign writer that knows only the type name: a bad encapsulation, a truncated sample, a
 // bool byte of 2, a huge sequence or string length, and random bytes. Each is dropped and
 // counted (Reader::malformed), none is handed on, the process lives, and an honest writer's

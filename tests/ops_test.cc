@@ -1,4 +1,4 @@
-// Operations (issue 20 §1, §2): a real Prometheus server, started here on loopback, scrapes a
+// Operations: a real Prometheus server, started here on loopback, scrapes a
 // short `ddq train` through the run's endpoints.json (a file_sd list); its query API shows the
 // learner's update counter rising, and promtool passes every endpoint's page. The run writes
 // metrics.jsonl, progress.csv and curve.png as it goes, and each child's log in logs/, while the

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The installed package (issue 20 §4): `cmake --install` of this build tree into a fresh prefix,
+# The installed package: `cmake --install` of this build tree into a fresh prefix,
 # then a separate project (tests/package) that finds it with find_package(ddq), links
 # ddq::policy, ddq::observation and ddq::io, loads a real snapshot and acts, as the build tree's
 # own policy_probe does, with the same actions. The installed ddq prints its version.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The README's examples run as written (issue 20 §5). For every ```sh block of README.md:
+"""The README's examples run as written. For every ```sh block of README.md:
   - `bash -n` parses it;
   - no command starts with an option (a `\\` continuation broken by a comment leaves the next
     line as a command of its own: `--contacts-csv x.csv`);

@@ -121,7 +121,7 @@ TEST(SecureDds, AnActorsIdentityCannotPublishTheLearnersTopics) {
 // An intruder with a complete PKI of its own (its CA, a "learner" identity that may publish
 // weights and status): its certificate does not chain to the run's CA, so nothing matches it.
 TEST(SecureDds, AnIdentityFromAnotherCaIsNotMatched) {
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(DDQ_ASAN)
   // Fast DDS 2.9.1's PKI-DH leaks libcrypto objects when a handshake with an identity of
   // another CA fails (LeakSanitizer: ~8 KB, every frame inside libcrypto). The Release build
   // runs this test; the leak is not ours to suppress for every test.

@@ -1,4 +1,4 @@
-// DDS Security across hosts (issue 19 §1): four network namespaces on one bridged segment, a
+// DDS Security across hosts: four network namespaces on one bridged segment, a
 // capture on the bridge, and the secure cluster profile (initial peers, no discovery server:
 // Fast DDS 2.9.1 cannot combine the two).
 //   host 0 (198.51.100.1): `ddq learner`, later `ddq bridge`;
@@ -28,7 +28,7 @@ using testing::DdqBinary;
 using testing::InNetns;
 using testing::Proc;
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(DDQ_ASAN)
 constexpr double kSlow = 5.0;  // sanitizer builds run several times slower
 #else
 constexpr double kSlow = 1.0;

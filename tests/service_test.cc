@@ -467,7 +467,7 @@ TEST(Service, RoguePublisherIsDroppedAndCounted) {
   fs::remove_all(dir);
 }
 
-// Whom each side listens to (issue 19 §3): samples of another run, of another learner of this
+// Whom each side listens to: samples of another run, of another learner of this
 // run, weights stamped far in the future, actor ids over service.actors, and a second process
 // with a live actor's id. None of it changes what the actor plays with or when it stops, and
 // none of it is counted as the run's experience; each is counted where an operator sees it.

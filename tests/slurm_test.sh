@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# deploy/slurm/ddq-train.sbatch on a real single-node Slurm (issue 20 §3): munged, slurmctld and
+# deploy/slurm/ddq-train.sbatch on a real single-node Slurm: munged, slurmctld and
 # slurmd from Debian's slurm-wlm, started here, inside a network namespace of this test's own
 # (loopback, plus a veth with a 198.51.100.0/24 address so that getaddrinfo's AI_ADDRCONFIG
 # finds an address), so nothing reaches the host's network. The job trains 200 episodes with

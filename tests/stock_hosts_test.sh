@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 31: every stock Debian 12 machine's /etc/hosts lists `::1 localhost` beside `127.0.0.1
+# Every stock Debian 12 machine's /etc/hosts lists `::1 localhost` beside `127.0.0.1
 # localhost`, and the resolver answers ::1 first (CI's machine has only the IPv4 line). This
 # runs the tests that resolve `localhost` with the system resolver again under that file (a
 # private mount namespace, so the host's own /etc/hosts is never touched), and then the real

@@ -103,7 +103,7 @@ TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
   EXPECT_EQ(version.rfind("ddq ", 0), 0u) << version;
   for (const auto& e : index["snapshots"]) EXPECT_EQ(e["producer"], version);
   EXPECT_NE(testing::ReadFile(out + "/final.ddq").find(version), std::string::npos);
-  // The run's files as it goes (issue 20 §1): progress rows, the status lines, the picture.
+  // The run's files as it goes: progress rows, the status lines, the picture.
   for (const char* f : {"metrics.jsonl", "progress.csv", "curve.png", "logs/learner.log",
                         "logs/actor-0.log", "logs/actor-1.log"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;

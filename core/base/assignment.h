@@ -1,4 +1,4 @@
-// Least-cost assignment of robots to targets (DESIGN §4): targets are not assigned in advance,
+// Least-cost assignment of robots to targets (docs/ARENA.md): targets are not assigned in advance,
 // so the distance term uses the permutation with the least total distance, recomputed every step.
 #pragma once
 

@@ -1,4 +1,4 @@
-// ArenaDef: every number of the formation-change arena (DESIGN §4), with the paper's setup as
+// ArenaDef: every number of the formation-change arena (docs/ARENA.md), with the paper's setup as
 // the defaults. YAML section `arena`. Each field's unit, range and meaning are written once, in
 // VisitArenaDef below; `ddq config --doc` prints them.
 #pragma once

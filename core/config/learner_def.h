@@ -1,7 +1,7 @@
-// LearnerDef: the learning core's hyperparameters (DESIGN §5), YAML section `learner`; TrainDef:
-// a run's budget and cadence, section `train`. Each field's unit, range and meaning are written
-// once, in the Visit functions below; `ddq config --doc` prints them.
-// Plain data in core/ so that every role can read a config; the algorithms live in learner/.
+// LearnerDef: the learning core's hyperparameters (docs/LEARNING.md), YAML section `learner`;
+// TrainDef: a run's budget and cadence, section `train`. Each field's unit, range and meaning are
+// written once, in the Visit functions below; `ddq config --doc` prints them. Plain data in core/
+// so that every role can read a config; the algorithms live in learner/.
 #pragma once
 
 #include <cstdint>

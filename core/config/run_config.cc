@@ -62,7 +62,7 @@ const std::vector<LaterKey>& LaterConfigKeys() {
       {"train.early_stop_evals", "0"},        // the whole budget
       {"learner.batched_planning", "false"},  // each planning batch imagined on its own
       {"learner.planning_thread", "false"},   // one learner thread
-      // The world distribution and dynamics randomisation (issue 30): today's defaults are the
+      // The world distribution and dynamics randomisation: today's defaults are the
       // paper's gate world with perfect robots, which is what every run before them had.
       {"train.eval_suite", nullptr},
       {"arena.box_size_jitter", nullptr},

@@ -1,6 +1,6 @@
-// The distributed service's settings (DESIGN §2, §6): YAML sections `dds` (transport and
-// discovery) and `service` (actors, learner flow control, launcher). Plain data in core/ so
-// that every role reads the same config.
+// The distributed service's settings (docs/ARCHITECTURE.md, docs/SERVICE.md): YAML sections `dds`
+// (transport and discovery) and `service` (actors, learner flow control, launcher). Plain data in
+// core/ so that every role reads the same config.
 #pragma once
 
 #include <string>

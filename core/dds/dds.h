@@ -1,4 +1,4 @@
-// DDS plumbing shared by every role (DESIGN §6): a participant built from the `dds` config
+// DDS plumbing shared by every role (docs/SERVICE.md): a participant built from the `dds` config
 // section (local: shared memory + loopback only; cluster: a Fast DDS discovery server), the
 // training topics' names and QoS, and small typed writer/reader wrappers.
 //
@@ -28,7 +28,7 @@ inline constexpr const char* kWeightsTopic = "ddq/weights";
 inline constexpr const char* kEpisodesTopic = "ddq/episodes";
 inline constexpr const char* kStatusTopic = "ddq/learner_status";
 
-// The four QoS shapes of DESIGN §6.
+// The four QoS shapes (docs/SERVICE.md, "Wire types and QoS").
 enum class Channel {
   kTransitions,  // reliable, KEEP_ALL bounded by `depth`: a slow learner back-pressures actors
   kWeights,      // reliable, transient-local, KEEP_LAST 1: late joiners get the newest at once
@@ -54,10 +54,10 @@ namespace detail {
 inline thread_local uint64_t deserialize_failures = 0;
 }  // namespace detail
 
-// A generated PubSubType whose decoder cannot take the process down (DESIGN §6). The generated
-// one throws on, e.g., a bool byte that is not 0 or 1 or an unknown encapsulation, and Fast DDS
-// lets that escape take(); here every exception, a refused decode and an over-long payload is
-// a refused sample.
+// A generated PubSubType whose decoder cannot take the process down (docs/SERVICE.md). The
+// generated one throws on, e.g., a bool byte that is not 0 or 1 or an unknown encapsulation, and
+// Fast DDS lets that escape take(); here every exception, a refused decode and an over-long payload
+// is a refused sample.
 template <class PubSubType>
 class CheckedType : public PubSubType {
  public:

@@ -1,4 +1,4 @@
-// Whom each process listens to on the training domain (issue 19 §3). Without DDS Security
+// Whom each process listens to on the training domain. Without DDS Security
 // anyone on the domain can write any topic, so every sample carries who sent it: the run id
 // (one per training run, kept across the learner's restarts), the learner's id (one per learner
 // process) or the actor's instance (one per actor process). These classes decide, from those

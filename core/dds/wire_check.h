@@ -1,5 +1,5 @@
-// Validation and conversion of the training topics' samples (DESIGN §6). A sample is data from
-// the network: every field is checked before anything uses it, and a bad sample is dropped and
+// Validation and conversion of the training topics' samples (docs/SERVICE.md). A sample is data
+// from the network: every field is checked before anything uses it, and a bad sample is dropped and
 // counted by the caller with the reason these functions return.
 #pragma once
 

@@ -1,8 +1,8 @@
-// The on-disk envelope for snapshot and checkpoint files (DESIGN §7): a pb::SnapshotFile holding
-// a magic string, the kind of payload, the payload bytes and their SHA-256. Files are written
-// atomically (temporary file, fsync, rename, fsync of the directory) and verified on every read,
-// so a reader refuses a truncated, corrupted or wrongly shaped file with a message that names it
-// and what is wrong, and a trainer can fall back to the previous good checkpoint.
+// The on-disk envelope for snapshot and checkpoint files (docs/SERVICE.md): a pb::SnapshotFile
+// holding a magic string, the kind of payload, the payload bytes and their SHA-256. Files are
+// written atomically (temporary file, fsync, rename, fsync of the directory) and verified on every
+// read, so a reader refuses a truncated, corrupted or wrongly shaped file with a message that names
+// it and what is wrong, and a trainer can fall back to the previous good checkpoint.
 #pragma once
 
 #include <cstdint>

@@ -10,10 +10,11 @@
 namespace ddq {
 
 struct AdamDef {
-  double learning_rate = 0.01;  // step size; the paper's best (DESIGN §5), studied 0.001 .. 0.08
-  double beta1 = 0.9;           // first-moment decay per step
-  double beta2 = 0.999;         // second-moment decay per step
-  double epsilon = 1e-8;        // added to sqrt(v_hat): keeps the step finite where v_hat ~ 0
+  double learning_rate =
+      0.01;               // step size; the paper's best (docs/LEARNING.md), studied 0.001 .. 0.08
+  double beta1 = 0.9;     // first-moment decay per step
+  double beta2 = 0.999;   // second-moment decay per step
+  double epsilon = 1e-8;  // added to sqrt(v_hat): keeps the step finite where v_hat ~ 0
 };
 
 // One layer's moments, shaped like its parameters.

@@ -1,4 +1,4 @@
-// What a policy's output means (DESIGN §4, paper §3.1 and §5.1): the discrete actions are
+// What a policy's output means (docs/ARENA.md, paper §3.1 and §5.1): the discrete actions are
 // acceleration vectors, and the velocity model turns one into the next commanded velocity. The
 // arena, the bridge and the twin move robots by these functions alone.
 #pragma once

@@ -1,4 +1,4 @@
-// The observation library: what a robot's policy sees (DESIGN §4, paper §3.2 and Fig. 8-10), as
+// The observation library: what a robot's policy sees (docs/ARENA.md, paper §3.2 and Fig. 8-10), as
 // pure functions of poses and the static layout. The Box2D arena, the structured world model
 // and the bridge to the real robots all build the 30 floats here. It does not link Box2D.
 #pragma once

@@ -1,5 +1,6 @@
-// The policy library: a weight snapshot -> a greedy action (DESIGN §3). The bridge, `ddq eval` and
-// anything else that only acts load a policy here. It links neither Box2D nor learner code.
+// The policy library: a weight snapshot -> a greedy action (docs/ARCHITECTURE.md). The bridge, `ddq
+// eval` and anything else that only acts load a policy here. It links neither Box2D nor learner
+// code.
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-// What flows between the roles (DESIGN §2), independent of transport: a batch of real
+// What flows between the roles (docs/ARCHITECTURE.md), independent of transport: a batch of real
 // transitions as an actor hands it on, and one finished episode's report. The DDS codecs
 // (core/dds/codec.h) turn them into wire types and back.
 #pragma once

@@ -1,6 +1,6 @@
-// The role interfaces (DESIGN §3), in the style of Acme's Actor / Learner / VariableSource. An
-// actor sees a WeightSource and an ExperienceSink; a learner an ExperienceSource and a
-// WeightPublisher. Each has a DDS implementation (core/dds/roles_dds.h) and an in-process one
+// The role interfaces (docs/ARCHITECTURE.md), in the style of Acme's Actor / Learner /
+// VariableSource. An actor sees a WeightSource and an ExperienceSink; a learner an ExperienceSource
+// and a WeightPublisher. Each has a DDS implementation (core/dds/roles_dds.h) and an in-process one
 // (core/roles/in_process.h), so the same actor runs in a test, in the synchronous trainer and
 // across hosts.
 #pragma once

@@ -1,4 +1,4 @@
-// The files DDS Security's built-in plugins need (issue 19 §1): a CA, one identity per role, and
+// The files DDS Security's built-in plugins need: a CA, one identity per role, and
 // the governance and permissions documents, signed by the CA as S/MIME (what Fast DDS's
 // Access-Permissions plugin reads). `ddq pki init DIR` writes them. Keys are EC P-256 and are
 // written with mode 0600. Everything is made with libcrypto; nothing calls a shell.

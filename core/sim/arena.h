@@ -1,4 +1,4 @@
-// The formation-change arena (DESIGN §4), as in EnvPool: the physics (World, core/sim/world.h)
+// The formation-change arena (docs/ARENA.md), as in EnvPool: the physics (World, core/sim/world.h)
 // plus a thin task layer on top of it: the observation (core/observation), the reward and the
 // success test (core/task), and the episode's bookkeeping. Box2D types stay in world.cc.
 #pragma once

@@ -1,5 +1,6 @@
-// Running whole episodes with a controller and summarising them as the paper does (DESIGN §5):
-// achievement rate, mean agent-agent and agent-box collisions, mean total reward.
+// Running whole episodes with a controller and summarising them as the paper does
+// (docs/LEARNING.md): achievement rate, mean agent-agent and agent-box collisions, mean total
+// reward.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Random formation-change layouts (DESIGN §4): two transport boxes, 0 to kMaxObstacles static
+// Random formation-change layouts (docs/ARENA.md): two transport boxes, 0 to kMaxObstacles static
 // obstacles from one of the world's families (the paper's 0.90 m gate by default; a wall with a
 // door, scattered blocks, none), starts at the grasp points of box 1 and targets at the grasp
 // points of box 2.

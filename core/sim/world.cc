@@ -16,7 +16,7 @@ int IndexOf(uintptr_t tag) { return int(tag & 0xff); }
 
 b2Vec2 ToB2(Vec2 v) { return {v.x, v.y}; }
 
-// Contacts are recorded when they begin, not on every step they persist (DESIGN §4).
+// Contacts are recorded when they begin, not on every step they persist (docs/ARENA.md).
 class ContactRecorder : public b2ContactListener {
  public:
   std::vector<ContactBegin>* out = nullptr;

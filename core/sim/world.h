@@ -1,4 +1,4 @@
-// The physics of the formation-change field (DESIGN §4): a Box2D 2.4 world with the walls, the
+// The physics of the formation-change field (docs/ARENA.md): a Box2D 2.4 world with the walls, the
 // static boxes and obstacles of one layout, and three omnidirectional disc robots that track
 // commanded velocities. It knows nothing of rewards or observations: it reports which contacts
 // began, and the task layer (core/sim/arena.h) turns them into penalties and counts. Box2D types

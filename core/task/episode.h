@@ -1,4 +1,4 @@
-// One episode's outcome, as the arena counts it and the roles report it (DESIGN §4-5).
+// One episode's outcome, as the arena counts it and the roles report it (docs/ARENA.md-5).
 #pragma once
 
 #include <cstdint>

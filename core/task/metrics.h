@@ -1,5 +1,5 @@
-// Evaluation metrics (DESIGN §5): what an evaluation over fixed layouts reports, the rule that
-// says which of two policies is better, and their protobuf form. Shared by the learner, the
+// Evaluation metrics (docs/LEARNING.md): what an evaluation over fixed layouts reports, the rule
+// that says which of two policies is better, and their protobuf form. Shared by the learner, the
 // study and the model server, which ranks stored snapshots by the same rule. No Box2D.
 #pragma once
 

@@ -1,7 +1,7 @@
-// The formation-change task on top of the physics (DESIGN §4, paper §3.1 and §4.2): the learning
-// signal's terms and the success test, as pure functions of positions and observations. The
-// Box2D arena and the structured world model both use them, so imagined rewards match real ones.
-// It does not link Box2D.
+// The formation-change task on top of the physics (docs/ARENA.md, paper §3.1 and §4.2): the
+// learning signal's terms and the success test, as pure functions of positions and observations.
+// The Box2D arena and the structured world model both use them, so imagined rewards match real
+// ones. It does not link Box2D.
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// The service learner's flow control (DESIGN §6), a rate limiter in the manner of Reverb's:
+// The service learner's flow control (docs/SERVICE.md), a rate limiter in the manner of Reverb's:
 // a Learn call (one direct update of batch_size, the model update, K planning updates) is
 // allowed once per `batch_size * updates_per_step / samples_per_insert` inserted transitions,
 // and transitions are taken off the wire only while inserts are at most `insert_slack` ahead

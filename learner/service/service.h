@@ -1,7 +1,7 @@
-// The distributed learner's node (DESIGN §2, §6): ingests actors' transitions from ddq/transitions
-// into the replay, trains with the learning core (DynaQAgent: DQN or Deep Dyna-Q with
-// planning; no second copy of the algorithms), publishes Q weights on ddq/weights, counts the
-// actors' episodes from ddq/episodes, evaluates, checkpoints and reports on
+// The distributed learner's node (docs/ARCHITECTURE.md, docs/SERVICE.md): ingests actors'
+// transitions from ddq/transitions into the replay, trains with the learning core (DynaQAgent: DQN
+// or Deep Dyna-Q with planning; no second copy of the algorithms), publishes Q weights on
+// ddq/weights, counts the actors' episodes from ddq/episodes, evaluates, checkpoints and reports on
 // ddq/learner_status.
 //
 // It owns its participant and endpoints (the DDS role implementations of core/dds/roles_dds.h

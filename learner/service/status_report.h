@@ -1,4 +1,4 @@
-// What a learner says about itself as it trains (issue 20 §1), all from its status sample:
+// What a learner says about itself as it trains, all from its status sample:
 //   - the status as JSON (the run summary, and each line of <out>/metrics.jsonl);
 //   - its Prometheus page (ddq_learner_*), with the few gauges the sample does not carry;
 //   - <out>/metrics.jsonl and <out>/progress.csv, appended to as the run goes.

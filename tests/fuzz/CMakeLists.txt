@@ -1,9 +1,9 @@
 # libFuzzer targets (docs/FUZZING.md), built only with DDQ_FUZZ (clang): every library is then
 # instrumented with -fsanitize=fuzzer-no-link,address,undefined (top-level CMakeLists.txt) and
 # these binaries link libFuzzer's main with -fsanitize=fuzzer. `scripts/build fuzz` builds the
-# `ddq_fuzz` target into build-fuzz/; `scripts/fuzz` runs them.
+# `ddq_fuzz` target into build-asan/; `scripts/fuzz` runs them.
 
-# ddq_add_fuzzer(name SOURCE file LIBS ...): one libFuzzer binary in build-fuzz/fuzz/.
+# ddq_add_fuzzer(name SOURCE file LIBS ...): one libFuzzer binary in build-asan/fuzz/.
 function(ddq_add_fuzzer name)
   cmake_parse_arguments(F "" "SOURCE" "LIBS" ${ARGN})
   add_executable(${name} ${F_SOURCE})
