@@ -199,8 +199,14 @@ TEST(Layout, TheWideWorldDrawsEveryFamilyAndEveryLayoutIsValid) {
   // Weights 1 : 1 : 1 : 0.5 of 2,000 layouts; the rejection rate differs by family, so only
   // "each is common" is asserted.
   for (int f = 0; f < 4; ++f) EXPECT_GT(family_count[f], 150) << Name(ObstacleFamily(f));
+  // Member by member: Layout has padding after `family`, whose bytes nothing sets (a memcmp of
+  // the whole struct failed now and then in the clang ASan tree).
   const Layout a = GenerateLayout(d, 4242), b = GenerateLayout(d, 4242);
-  EXPECT_EQ(std::memcmp(&a, &b, sizeof(Layout)), 0) << "the same seed, the same layout";
+  auto same = [](const auto& x, const auto& y) { return std::memcmp(&x, &y, sizeof(x)) == 0; };
+  EXPECT_TRUE(same(a.boxes, b.boxes) && same(a.box_size, b.box_size) &&
+              same(a.obstacles, b.obstacles) && a.family == b.family && same(a.starts, b.starts) &&
+              same(a.targets, b.targets))
+      << "the same seed, the same layout";
 }
 
 TEST(Layout, OneFamilyAloneIsAllThereIs) {
