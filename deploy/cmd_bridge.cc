@@ -365,6 +365,8 @@ void RegisterFleet(CLI::App& app) {
         {"family", a->family},
         {"teams", a->teams},
         {"ros_domain", RosDomainId()},
+        {"plant_seed", a->plant_seed},
+        {"set", a->opts.sets},  // the overrides, so that a result says how it was made
         {"interpolation",
          cfg.bridge.interpolation == CommandInterpolation::kLowpass ? "lowpass" : "hold"}};
     nlohmann::json all = j;

@@ -766,14 +766,14 @@ TEST(Fleet, RunsTheTwinAndTheBridgeTogether) {
 }
 
 // The closed loop on a suite family's world: three or four scattered blocks travel to the
-// bridge as the twin's layout, and the run says which family and split it drew.
+// bridge as the twin's layout, and the run says which family, split and overrides it drew.
 TEST(Fleet, DrivesASuiteFamilysWorld) {
   const std::string d = testing::FreshDir("bridge", "fleet_suite");
   ::setenv("ROS_DOMAIN_ID", "161", 1);
   testing::Proc fleet(
       {testing::DdqBinary(), "fleet", "--snapshot", TrainedSnapshot(), "--teams", "2", "--episodes",
        "2", "--control", "mec", "--suite", std::string(DDQ_SOURCE_DIR) + "/configs/suite.yaml",
-       "--family", "scattered", "--json"},
+       "--family", "scattered", "--set", "twin.pose_noise=0", "--json"},
       d + "/fleet.out", d + "/fleet.err");
   ::unsetenv("ROS_DOMAIN_ID");
   ASSERT_TRUE(fleet.Wait(120));
@@ -781,6 +781,8 @@ TEST(Fleet, DrivesASuiteFamilysWorld) {
   const auto j = nlohmann::json::parse(fleet.out());
   EXPECT_EQ(j["family"], "scattered");
   EXPECT_EQ(j["split"], "test");
+  // The overrides travel with the result, so that it says how it was made.
+  EXPECT_EQ(j["set"], nlohmann::json::array({"twin.pose_noise=0"}));
   EXPECT_EQ(j["mec"]["episodes"], 2);
   EXPECT_EQ(j["mec"]["unfinished"], 0) << fleet.err();
   testing::Proc files(
