@@ -272,7 +272,15 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
                  d + "/l.err");
     Proc actor(Cmd({DdqBinary(), "actor"}, sets), d + "/a.out", d + "/a.err");
     ASSERT_TRUE(w.WaitFor([&](const auto& s) { return s.episodes() > 40; }, 60)) << learner.err();
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    // Two periodic checkpoints on disk, however slowly a loaded machine writes them.
+    const std::string ckpt = d + "/out/checkpoints";
+    const auto count = [&] {
+      int n = 0;
+      if (fs::exists(ckpt))
+        for (const auto& e : fs::directory_iterator(ckpt)) n += e.path().extension() == ".ddq";
+      return n;  // a checkpoint being written is a .tmp file beside them
+    };
+    ASSERT_TRUE(w.WaitFor([&](const auto&) { return count() >= 2; }, 60)) << learner.err();
     learner.Signal(SIGTERM);
     actor.Signal(SIGTERM);
     ASSERT_TRUE(learner.Wait(60));
