@@ -33,63 +33,71 @@ using Writer = dds::Writer<T, P>;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
-bool SameLayout(const FieldLayout& a, const FieldLayout& b) {
-  if (a.width != b.width || a.height != b.height) return false;
-  for (size_t k = 0; k < a.rects.size(); ++k)
-    if (a.rects[k].center.x != b.rects[k].center.x || a.rects[k].center.y != b.rects[k].center.y ||
-        a.rects[k].half.x != b.rects[k].half.x || a.rects[k].half.y != b.rects[k].half.y ||
-        a.rects[k].angle != b.rects[k].angle)
-      return false;
-  for (size_t j = 0; j < a.targets.size(); ++j)
-    if (a.targets[j].x != b.targets[j].x || a.targets[j].y != b.targets[j].y) return false;
-  return true;
+// The status topic's message: what the fleet reports, with the feed's source and refusals.
+ddq_msgs::msg::BridgeStatus StatusMessage(const FleetControl& fleet, const PolicyFeed& feed,
+                                          Clock::time_point now) {
+  ddq_msgs::msg::BridgeStatus s;
+  StampNow(&s.header());
+  s.policy_source(feed.source());
+  const auto& policy = fleet.policy();
+  s.policy_valid(policy.has_value());
+  if (policy) {
+    s.policy_version(policy->version);
+    s.policy_sha256(policy->sha256);
+  }
+  const BridgeCounters& c = fleet.counters();
+  s.estop(fleet.estop());
+  s.ticks(c.ticks);
+  s.decisions(c.decisions);
+  s.poses_invalid(c.poses_invalid);
+  s.layouts_invalid(c.layouts_invalid);
+  s.policies_rejected(c.policies_rejected + feed.rejected());
+  for (const RobotReport& r : fleet.Reports(now)) {
+    ddq_msgs::msg::RobotStatus rs;
+    rs.name(r.name);
+    rs.state(uint8_t(r.state));
+    rs.enabled(r.enabled);
+    rs.pose_age(r.pose_age);
+    rs.limits(r.limits);
+    rs.command().linear().x(r.sent.vx);
+    rs.command().linear().y(r.sent.vy);
+    rs.command().angular().z(r.sent.w);
+    s.robots().push_back(rs);
+  }
+  return s;
 }
 
 }  // namespace
 
+// The DDS side: one reader per input topic, one writer per robot, and the fleet between them.
 struct BridgeNode::Impl {
   struct Robot {
-    Robot(std::string n, Participant& p, const BridgeDef& def, double radius)
-        : name(std::move(n)),
-          pose_in(std::make_unique<Reader<PoseStamped, PoseStampedPubSubType>>(
+    Robot(const std::string& name, Participant& p)
+        : pose_in(std::make_unique<Reader<PoseStamped, PoseStampedPubSubType>>(
               p, "rt/" + name + "/pose", dds::Channel::kRos2, 10)),
           enable_in(std::make_unique<Reader<Bool, BoolPubSubType>>(p, "rt/" + name + "/enable",
                                                                    dds::Channel::kRos2, 10)),
           cmd_out(std::make_unique<Writer<Twist, TwistPubSubType>>(p, "rt/" + name + "/cmd_vel",
-                                                                   dds::Channel::kRos2, 10)),
-          safety(def, radius) {}
-    std::string name;
+                                                                   dds::Channel::kRos2, 10)) {}
     std::unique_ptr<Reader<PoseStamped, PoseStampedPubSubType>> pose_in;
     std::unique_ptr<Reader<Bool, BoolPubSubType>> enable_in;
     std::unique_ptr<Writer<Twist, TwistPubSubType>> cmd_out;
-    SafetyFilter safety;
-    RobotPose pose;
-    bool have_pose = false, enabled = true, pose_this_tick = false;
-    Clock::time_point pose_time{}, taken{};
-    RobotState state = RobotState::kNoPolicy;
-    uint32_t limits = 0;
-    BodyTwist sent{};
-  };
-  struct Team {
-    std::unique_ptr<Reader<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>> layout_in;
-    bool have_layout = false, stopped = true, warned_field = false;
-    FieldLayout layout;
-    LidarScene scene;
-    TeamPilot pilot;
-    TeamProgress progress;
+    bool pose_this_tick = false;  // for the latency record: this tick's command answers a pose
+    Clock::time_point taken{};
   };
 
   DdqConfig cfg;
   std::unique_ptr<PolicyFeed> feed;
+  FleetControl fleet;
   dds::Participant participant;
   std::unique_ptr<Reader<Bool, BoolPubSubType>> estop_in, reset_in;
   std::unique_ptr<Writer<ddq_msgs::msg::BridgeStatus, ddq_msgs::msg::BridgeStatusPubSubType>>
       status_out;
   std::vector<Robot> robots;
-  std::vector<Team> teams;
-  std::optional<PolicyUpdate> policy;
-  bool estop = false, record_latency = false;
-  BridgeCounters counters;
+  // Per team; null when the team's layouts come from a file.
+  std::vector<std::unique_ptr<Reader<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>>>
+      layout_in;
+  bool record_latency = false;
   std::vector<double> latencies_ms;
   Clock::time_point next_status{};
   mutable std::mutex mu;
@@ -97,9 +105,9 @@ struct BridgeNode::Impl {
   Impl(const DdqConfig& c, const DdsDef& ros, std::unique_ptr<PolicyFeed> f, const BridgeOptions& o)
       : cfg(c),
         feed(std::move(f)),
+        fleet(cfg.arena, cfg.bridge, o.teams, o.layouts, o.disabled),
         participant(ros, "ddq-bridge"),
         record_latency(o.record_latency) {
-    if (o.teams < 1) throw ConfigError("bridge: --teams must be at least 1");
     estop_in = std::make_unique<Reader<Bool, BoolPubSubType>>(participant, "rt/estop",
                                                               dds::Channel::kRos2, 10);
     reset_in = std::make_unique<Reader<Bool, BoolPubSubType>>(participant, "rt/estop_reset",
@@ -107,72 +115,39 @@ struct BridgeNode::Impl {
     status_out = std::make_unique<
         Writer<ddq_msgs::msg::BridgeStatus, ddq_msgs::msg::BridgeStatusPubSubType>>(
         participant, "rt/bridge/status", dds::Channel::kRos2, 10);
-    const double radius = cfg.arena.robot_diameter / 2;
-    for (int t = 0; t < o.teams; ++t) {
-      Team team{nullptr, false, true, false, {}, {}, TeamPilot(cfg.arena, cfg.bridge), {}};
-      if (o.layouts.empty()) {
-        team.layout_in =
-            std::make_unique<Reader<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>>(
-                participant, "rt/team" + std::to_string(t) + "/layout", dds::Channel::kRos2Latched);
-      } else {
-        team.layout = o.layouts[size_t(t) % o.layouts.size()];
-        team.scene = LidarScene(team.layout.rects);
-        team.have_layout = true;
-        team.progress.layout_generation = 1;
-      }
-      teams.push_back(std::move(team));
-      for (int i = 0; i < kNumRobots; ++i) {
-        const std::string name = "robot" + std::to_string(t * kNumRobots + i);
-        robots.emplace_back(name, participant, cfg.bridge, radius);
-      }
-    }
-    for (int k : o.disabled) {
-      if (k < 0 || k >= int(robots.size()))
-        throw ConfigError("bridge: cannot disable robot " + std::to_string(k) + ": there are " +
-                          std::to_string(robots.size()) + " robots");
-      robots[size_t(k)].enabled = false;
-    }
+    robots.reserve(size_t(fleet.robots()));
+    for (int k = 0; k < fleet.robots(); ++k)
+      robots.emplace_back("robot" + std::to_string(k), participant);
+    for (int t = 0; t < fleet.teams(); ++t)
+      layout_in.push_back(
+          o.layouts.empty()
+              ? std::make_unique<Reader<ddq_msgs::msg::Layout, ddq_msgs::msg::LayoutPubSubType>>(
+                    participant, "rt/team" + std::to_string(t) + "/layout",
+                    dds::Channel::kRos2Latched)
+              : nullptr);
   }
+
+  static std::string RobotName(size_t k) { return "robot" + std::to_string(k); }
 
   void TakePolicy() {
     std::optional<PolicyUpdate> u = feed->Poll();
     if (!u) return;
-    const auto& layers = u->q->layers();
-    std::string bad;
-    if (layers.empty() || layers.front().in() != kObsDim)
-      bad = "its Q-network does not take the 30-float observation";
-    else if (layers.back().out() != u->arena.NumActions())
-      bad = "its Q-network's outputs are not its arena's " + std::to_string(u->arena.NumActions()) +
-            " actions";
-    else if (!AllFinite(*u->q))
-      bad = "a non-finite parameter";
-    if (!bad.empty()) {
-      ++counters.policies_rejected;
-      spdlog::warn("bridge: refused policy version {} from {}: {}", u->version, feed->source(),
-                   bad);
-      return;
-    }
-    spdlog::info("bridge: policy version {} from {} is in use", u->version, feed->source());
-    for (Team& t : teams) t.pilot.set_arena(u->arena);
-    policy = std::move(u);
-    ++counters.policies;
+    const uint64_t version = u->version;
+    const std::string bad = fleet.OfferPolicy(std::move(*u));
+    if (!bad.empty())
+      spdlog::warn("bridge: refused policy version {} from {}: {}", version, feed->source(), bad);
+    else
+      spdlog::info("bridge: policy version {} from {} is in use", version, feed->source());
   }
 
   // The inputs for every robot: the e-stop and its reset.
   void TakeGlobalInputs() {
     Bool b;
     while (estop_in->Take(&b))
-      if (b.data() && !estop) {
-        estop = true;
-        ++counters.estops;
+      if (fleet.Estop(b.data()))
         spdlog::warn("bridge: e-stop latched: every robot is held at zero until rt/estop_reset");
-      }
     while (reset_in->Take(&b))
-      if (b.data() && estop) {
-        estop = false;
-        ++counters.estop_resets;
-        spdlog::warn("bridge: e-stop released by rt/estop_reset");
-      }
+      if (fleet.EstopReset(b.data())) spdlog::warn("bridge: e-stop released by rt/estop_reset");
   }
 
   // Team t's inputs: its robots' enables and poses, and its layout. Taken right before the team
@@ -183,198 +158,72 @@ struct BridgeNode::Impl {
       Robot& r = robots[k];
       r.pose_this_tick = false;
       while (r.enable_in->Take(&b))
-        if (r.enabled != b.data()) {
-          r.enabled = b.data();
-          spdlog::info("bridge: {} {}", r.name, r.enabled ? "enabled" : "disabled");
-        }
+        if (fleet.SetEnabled(k, b.data()))
+          spdlog::info("bridge: {} {}", RobotName(k), b.data() ? "enabled" : "disabled");
       PoseStamped p;
       while (r.pose_in->Take(&p)) {
-        if (!PoseFromMessage(p, cfg.arena.field_width, cfg.arena.field_height, &r.pose)) {
-          ++counters.poses_invalid;
+        RobotPose pose;
+        if (!PoseFromMessage(p, cfg.arena.field_width, cfg.arena.field_height, &pose)) {
+          fleet.PoseRefused();
           continue;
         }
-        r.have_pose = r.pose_this_tick = true;
-        r.pose_time = now;
+        fleet.TakePose(k, pose, now);
+        r.pose_this_tick = true;
         r.taken = Clock::now();
-        ++counters.poses;
       }
     }
-    Team& team = teams[t];
-    if (!team.layout_in) return;
+    if (!layout_in[t]) return;
     ddq_msgs::msg::Layout m;
-    while (team.layout_in->Take(&m)) {
+    while (layout_in[t]->Take(&m)) {
       FieldLayout f;
       const std::string why = LayoutFromMessage(m, &f);
       if (!why.empty()) {
-        ++counters.layouts_invalid;
+        fleet.LayoutRefused();
         spdlog::warn("bridge: refused team {}'s layout: {}", t, why);
         continue;
       }
-      ++counters.layouts;
-      if (team.have_layout && SameLayout(team.layout, f)) continue;
-      team.layout = f;
-      team.scene = LidarScene(f.rects);
-      team.have_layout = true;
-      team.warned_field = false;
-      team.pilot.Reset(true);
-      const uint64_t generation = team.progress.layout_generation;
-      team.progress = {};
-      team.progress.layout_generation = generation + 1;
+      fleet.TakeLayout(t, f);
     }
   }
 
-  void Send(Robot& r, const BodyTwist& b) {
+  void Send(size_t k, const BodyTwist& b) {
+    Robot& r = robots[k];
     Twist msg;
     msg.linear().x(b.vx);
     msg.linear().y(b.vy);
     msg.angular().z(b.w);
     r.cmd_out->Write(msg);
-    r.sent = b;
-    ++counters.commands;
     if (record_latency && r.pose_this_tick)
       latencies_ms.push_back(1e3 * Seconds(Clock::now() - r.taken));
-  }
-
-  RobotState TeamState(Team& team, size_t first, Clock::time_point now) {
-    if (estop) return RobotState::kEstop;
-    if (!policy) return RobotState::kNoPolicy;
-    if (!team.have_layout) return RobotState::kNoLayout;
-    if (std::abs(team.layout.width - policy->arena.field_width) > 1e-3 ||
-        std::abs(team.layout.height - policy->arena.field_height) > 1e-3) {
-      if (!team.warned_field) {
-        team.warned_field = true;
-        ++counters.layouts_invalid;
-        spdlog::warn("bridge: team {}'s field is {} x {} m, the policy's {} x {} m: holding it",
-                     first / kNumRobots, team.layout.width, team.layout.height,
-                     policy->arena.field_width, policy->arena.field_height);
-      }
-      return RobotState::kNoLayout;
-    }
-    for (size_t i = first; i < first + kNumRobots; ++i) {
-      if (!robots[i].have_pose) return RobotState::kNoPose;
-      if (Seconds(now - robots[i].pose_time) > cfg.bridge.pose_timeout)
-        return RobotState::kStalePose;
-    }
-    const int max = cfg.bridge.max_decisions;
-    if (max > 0 && team.pilot.decisions() >= max && team.pilot.DecisionDue())
-      return RobotState::kFinished;
-    return RobotState::kDriving;
-  }
-
-  void DriveTeams(Clock::time_point now) {
-    for (size_t t = 0; t < teams.size(); ++t) {
-      TakeTeamInputs(t, now);
-      Team& team = teams[t];
-      const size_t first = t * kNumRobots;
-      const RobotState state = TeamState(team, first, now);
-      if (state != RobotState::kDriving) {
-        if (state == RobotState::kStalePose && !team.stopped) {
-          ++counters.stale_stops;
-          spdlog::warn("bridge: team {} stopped: a pose is older than {:.2f} s", t,
-                       cfg.bridge.pose_timeout);
-        }
-        if (state == RobotState::kFinished) team.progress.finished = true;
-        // The robots are stopped: the next decision starts them from rest.
-        if (state != RobotState::kFinished) team.pilot.Reset(false);
-        team.stopped = true;
-        for (size_t i = first; i < first + kNumRobots; ++i) {
-          robots[i].state = robots[i].enabled ? state : RobotState::kDisabled;
-          robots[i].limits = 0;
-          Send(robots[i], robots[i].safety.Stop());
-        }
-        continue;
-      }
-      team.stopped = false;
-      if (team.pilot.DecisionDue()) {
-        std::array<Vec2, kNumRobots> pos;
-        for (int i = 0; i < kNumRobots; ++i)
-          pos[size_t(i)] = robots[first + size_t(i)].pose.position;
-        team.pilot.Decide(*policy->q, pos, team.layout, team.scene);
-        if (team.pilot.decisions() == 1) team.progress.first_decision = now;
-        team.progress.decisions = team.pilot.decisions();
-        ++counters.decisions;
-      }
-      const std::array<Vec2, kNumRobots> v = team.pilot.Advance();
-      for (int i = 0; i < kNumRobots; ++i) {
-        Robot& r = robots[first + size_t(i)];
-        if (!r.enabled) {
-          r.state = RobotState::kDisabled;
-          team.pilot.Halt(i);
-          Send(r, r.safety.Stop());
-          continue;
-        }
-        BodyTwist out;
-        if (!r.safety.Filter(v[size_t(i)], r.pose, team.layout, &out, &r.limits)) {
-          r.state = RobotState::kFault;
-          ++counters.faults;
-          team.pilot.Halt(i);
-          spdlog::error("bridge: {}: a non-finite command was computed; sending zero", r.name);
-        } else {
-          r.state = RobotState::kDriving;
-          if (r.limits) ++counters.limited;
-        }
-        Send(r, out);
-      }
-    }
-  }
-
-  void PublishStatus(Clock::time_point now) {
-    if (now < next_status) return;
-    next_status = now + std::chrono::duration_cast<Clock::duration>(
-                            std::chrono::duration<double>(1.0 / cfg.bridge.status_hz));
-    ddq_msgs::msg::BridgeStatus s;
-    StampNow(&s.header());
-    s.policy_source(feed->source());
-    s.policy_valid(policy.has_value());
-    if (policy) {
-      s.policy_version(policy->version);
-      s.policy_sha256(policy->sha256);
-    }
-    s.estop(estop);
-    s.ticks(counters.ticks);
-    s.decisions(counters.decisions);
-    s.poses_invalid(counters.poses_invalid);
-    s.layouts_invalid(counters.layouts_invalid);
-    s.policies_rejected(counters.policies_rejected + feed->rejected());
-    for (const Robot& r : robots) {
-      ddq_msgs::msg::RobotStatus rs;
-      rs.name(r.name);
-      rs.state(uint8_t(r.state));
-      rs.enabled(r.enabled);
-      rs.pose_age(r.have_pose ? Seconds(now - r.pose_time) : -1.0);
-      rs.limits(r.limits);
-      rs.command().linear().x(r.sent.vx);
-      rs.command().linear().y(r.sent.vy);
-      rs.command().angular().z(r.sent.w);
-      s.robots().push_back(rs);
-    }
-    status_out->Write(s);
   }
 
   void Tick() {
     const auto now = Clock::now();
     TakePolicy();
     TakeGlobalInputs();
-    DriveTeams(now);
-    ++counters.ticks;
-    PublishStatus(now);
+    for (size_t t = 0; t < size_t(fleet.teams()); ++t) {
+      TakeTeamInputs(t, now);
+      const auto cmds = fleet.DriveTeam(t, now);
+      for (size_t i = 0; i < cmds.size(); ++i) Send(t * kNumRobots + i, cmds[i]);
+    }
+    fleet.EndTick();
+    if (now >= next_status) {
+      next_status = now + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(1.0 / cfg.bridge.status_hz));
+      status_out->Write(StatusMessage(fleet, *feed, now));
+    }
   }
 
   void StopAll(double seconds) {
-    for (Robot& r : robots) {
-      r.state = RobotState::kFault;
-      r.pose_this_tick = false;  // not a pose's answer: no latency sample
-      Send(r, r.safety.Stop());
+    const auto zeros = fleet.StopAll();
+    for (size_t k = 0; k < robots.size(); ++k) {
+      robots[k].pose_this_tick = false;  // not a pose's answer: no latency sample
+      Send(k, zeros[k]);
     }
     // One deadline for the whole fleet, not `seconds` per robot.
     const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                         std::chrono::duration<double>(seconds));
-    for (Robot& r : robots) {
-      const double left = std::max(0.0, Seconds(end - Clock::now()));
-      const int32_t s = int32_t(left);
-      r.cmd_out->get()->wait_for_acknowledgments(
-          eprosima::fastrtps::Duration_t(s, uint32_t((left - s) * 1e9)));
-    }
+    for (Robot& r : robots) r.cmd_out->WaitForAcknowledgments(Seconds(end - Clock::now()));
   }
 };
 
@@ -425,40 +274,39 @@ void BridgeNode::Run(const std::atomic<bool>* stop, double max_seconds) {
 
 void BridgeNode::SetEnabled(int robot, bool on) {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  impl_->robots.at(size_t(robot)).enabled = on;
+  impl_->fleet.SetEnabled(size_t(robot), on);
 }
 
 void BridgeNode::ResetEstop() {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  if (impl_->estop) ++impl_->counters.estop_resets;
-  impl_->estop = false;
+  impl_->fleet.EstopReset(true);
 }
 
 TeamProgress BridgeNode::progress(int team) const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->teams.at(size_t(team)).progress;
+  return impl_->fleet.progress(size_t(team));
 }
 
 BridgeCounters BridgeNode::counters() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  BridgeCounters c = impl_->counters;
+  BridgeCounters c = impl_->fleet.counters();
   c.policies_rejected += impl_->feed->rejected();
   c.malformed = impl_->estop_in->malformed() + impl_->reset_in->malformed();
   for (const auto& r : impl_->robots)
     c.malformed += r.pose_in->malformed() + r.enable_in->malformed();
-  for (const auto& t : impl_->teams)
-    if (t.layout_in) c.malformed += t.layout_in->malformed();
+  for (const auto& in : impl_->layout_in)
+    if (in) c.malformed += in->malformed();
   return c;
 }
 
 bool BridgeNode::estop() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->estop;
+  return impl_->fleet.estop();
 }
 
 uint64_t BridgeNode::policy_version() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->policy ? impl_->policy->version : 0;
+  return impl_->fleet.policy() ? impl_->fleet.policy()->version : 0;
 }
 
 std::vector<double> BridgeNode::TakeLatenciesMs() {
@@ -468,6 +316,6 @@ std::vector<double> BridgeNode::TakeLatenciesMs() {
   return out;
 }
 
-int BridgeNode::robots() const { return int(impl_->robots.size()); }
+int BridgeNode::robots() const { return impl_->fleet.robots(); }
 
 }  // namespace ddq

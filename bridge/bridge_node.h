@@ -10,7 +10,8 @@
 // Each decision step (the arena's decision_dt) it builds the 30-float observations from the
 // newest poses (the virtual lidar included), runs the greedy policy and the arena's velocity
 // model; every tick the safety filter (bridge_core.h) turns the step's velocity into each
-// robot's twist. Types and QoS are ROS 2's (idl/ros2, Channel::kRos2); the domain ROS_DOMAIN_ID's.
+// robot's twist. What each robot is sent, and why, is FleetControl's (fleet_control.h), which
+// knows no DDS. Types and QoS are ROS 2's (idl/ros2, Channel::kRos2); the domain ROS_DOMAIN_ID's.
 #pragma once
 
 #include <atomic>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include "bridge/bridge_core.h"
+#include "bridge/fleet_control.h"
 #include "bridge/policy_feed.h"
 #include "core/config/run_config.h"
 
@@ -31,32 +33,6 @@ struct BridgeOptions {
   std::vector<FieldLayout> layouts;
   std::vector<int> disabled;    // robots disabled at start (rt/robot<k>/enable turns them on)
   bool record_latency = false;  // keep every pose-taken -> Twist-written latency (the benchmark)
-};
-
-struct BridgeCounters {
-  uint64_t ticks = 0;
-  uint64_t decisions = 0;          // team decision steps
-  uint64_t commands = 0;           // Twist messages written
-  uint64_t poses = 0;              // valid poses taken
-  uint64_t poses_invalid = 0;      // non-finite, far outside the field, or a bad quaternion
-  uint64_t layouts = 0;            // layouts taken (a new one resets its team)
-  uint64_t layouts_invalid = 0;    // non-finite, or not the policy's field
-  uint64_t policies = 0;           // policies swapped in
-  uint64_t policies_rejected = 0;  // refused by the feed or by the bridge (shape, non-finite)
-  uint64_t estops = 0;             // times the e-stop latched
-  uint64_t estop_resets = 0;       // times it was released
-  uint64_t stale_stops = 0;        // times a team stopped for a pose older than pose_timeout
-  uint64_t faults = 0;             // non-finite commands replaced by zero
-  uint64_t limited = 0;            // commands the safety filter changed
-  uint64_t malformed = 0;          // samples on any input topic that did not decode, dropped
-};
-
-// One team's episode as ddq fleet follows it.
-struct TeamProgress {
-  int decisions = 0;               // on the current layout
-  uint64_t layout_generation = 0;  // layouts taken for this team so far
-  bool finished = false;           // max_decisions reached and its last step over
-  std::chrono::steady_clock::time_point first_decision{};  // on the current layout
 };
 
 class BridgeNode {

@@ -13,18 +13,12 @@
 #include <string>
 #include <thread>
 
+#include "bridge/fleet_control.h"
 #include "core/config/run_config.h"
 #include "core/nn/nn.h"
 #include "core/policy/policy.h"
 
 namespace ddq {
-
-struct PolicyUpdate {
-  std::shared_ptr<const nn::Mlp> q;
-  ArenaDef arena;  // the arena the policy acts in (actions, scales, dynamics)
-  uint64_t version = 0;
-  std::string sha256;  // of the snapshot bytes (empty for live weights)
-};
 
 class PolicyFeed {
  public:

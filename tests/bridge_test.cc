@@ -158,9 +158,7 @@ struct Rig {
   }
   template <class W>
   static void Acked(W& w) {
-    EXPECT_EQ(w.get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
-              eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-        << "a sample was not acknowledged within 10 s";
+    EXPECT_TRUE(w.WaitForAcknowledgments(10)) << "a sample was not acknowledged within 10 s";
   }
   void Send(dds::Writer<Bool, BoolPubSubType>& w, bool v) {
     Bool b;

@@ -131,6 +131,15 @@ class Writer {
     writer_->get_publication_matched_status(s);
     return s.current_count;
   }
+  // Blocks until every matched reliable reader has acknowledged every sample written, or
+  // `seconds` (at least 0) pass: true when they all did.
+  bool WaitForAcknowledgments(double seconds) {
+    const double left = seconds > 0 ? seconds : 0;
+    const auto whole = int32_t(left);
+    return writer_->wait_for_acknowledgments(
+               eprosima::fastrtps::Duration_t(whole, uint32_t((left - whole) * 1e9))) ==
+           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  }
   eprosima::fastdds::dds::DataWriter* get() const { return writer_; }
 
  private:
