@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "tests/fake_hosts.h"
 #include "tests/temp_tree.h"
 
 namespace ddq {
@@ -96,11 +97,7 @@ TEST(ServerPort, ANameIsBoundOnceAndItsUrlNamesTheAddressBound) {
   o.store_dir = dir.path() + "/a";
   o.port = 0;
   o.host = "localhost";
-  o.resolve = [](const std::string& host, std::string* error) -> std::vector<std::string> {
-    if (host == "localhost") return {"::1", "127.0.0.1"};
-    *error = "Name or service not known";
-    return {};
-  };
+  o.resolve = testing::StockDebianHosts();
   ModelServer server(o);
   EXPECT_EQ(server.url(), "http://127.0.0.1:" + std::to_string(server.port()));
   std::thread run([&] { server.Run(); });

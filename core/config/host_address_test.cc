@@ -2,30 +2,13 @@
 
 #include <gtest/gtest.h>
 
-#include <map>
-
 #include "core/config/run_config.h"
+#include "tests/fake_hosts.h"
 
 namespace ddq {
 namespace {
 
-// A resolver with a fixed table and no DNS: a name it does not list fails as an unknown name
-// does.
-HostResolver Table(std::map<std::string, std::vector<std::string>> table) {
-  return [table](const std::string& host, std::string* error) {
-    const auto it = table.find(host);
-    if (it == table.end()) {
-      *error = "Name or service not known";
-      return std::vector<std::string>{};
-    }
-    return it->second;
-  };
-}
-
-// Debian 12's stock /etc/hosts lists ::1 for localhost, and getaddrinfo answers it first.
-const HostResolver kStockDebian = Table({{"localhost", {"::1", "127.0.0.1"}},
-                                         {"ip6-localhost", {"::1"}},
-                                         {"node01", {"198.51.100.2", "2001:db8::2"}}});
+const HostResolver kStockDebian = testing::StockDebianHosts();
 
 TEST(HostAddress, ANameBindsItsFirstIpv4AddressEvenWhenIpv6ComesFirst) {
   const BindAddress b = ChooseBindAddress("localhost", "metrics", kStockDebian);

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "tests/fake_hosts.h"
 #include "tests/temp_tree.h"
 
 namespace ddq::metrics {
@@ -83,41 +84,39 @@ bool HasIpv6Loopback() {
   return ok;
 }
 
-// As Debian 12's stock /etc/hosts answers, with no DNS.
-std::vector<std::string> StockDebian(const std::string& host, std::string* error) {
-  if (host == "localhost") return {"::1", "127.0.0.1"};
-  if (host == "ip6-localhost") return {"::1"};
-  *error = "Name or service not known";
-  return {};
+// GET `path` from `host`:`port` with a 5 s connection timeout; the body, or a test failure
+// that names the address and httplib's error.
+std::string Page(const std::string& host, int port, const std::string& path = "/metrics") {
+  httplib::Client http(host, port);
+  http.set_connection_timeout(5, 0);
+  const auto r = http.Get(path);
+  if (!r) {
+    ADD_FAILURE() << "GET " << host << ":" << port << path << ": " << httplib::to_string(r.error());
+    return "";
+  }
+  EXPECT_EQ(r->status, 200) << host << ":" << port << path;
+  return r->body;
 }
 
 TEST(MetricsServer, ANameThatResolvesToIpv6FirstIsServedOnTheIpv4AddressItAdvertises) {
-  MetricsServer server("localhost", 0, StockDebian);
+  MetricsServer server("localhost", 0, testing::StockDebianHosts());
   EXPECT_EQ(server.target(), "127.0.0.1:" + std::to_string(server.port()));
   server.Set("b 1\n");
-  httplib::Client http("127.0.0.1", server.port());
-  http.set_connection_timeout(5, 0);
-  const auto r = http.Get("/metrics");
-  ASSERT_TRUE(r) << httplib::to_string(r.error());
-  EXPECT_EQ(r->body, "b 1\n");
+  EXPECT_EQ(Page("127.0.0.1", server.port()), "b 1\n");
 }
 
 TEST(MetricsServer, AnIpv6OnlyNameIsServedOnIpv6) {
   if (!HasIpv6Loopback()) GTEST_SKIP() << "this machine cannot bind the IPv6 loopback ::1";
-  MetricsServer server("ip6-localhost", 0, StockDebian);
+  MetricsServer server("ip6-localhost", 0, testing::StockDebianHosts());
   EXPECT_EQ(server.target(), "[::1]:" + std::to_string(server.port()));
   EXPECT_EQ(server.url(), "http://[::1]:" + std::to_string(server.port()) + "/metrics");
   server.Set("c 2\n");
-  httplib::Client http("::1", server.port());
-  http.set_connection_timeout(5, 0);
-  const auto r = http.Get("/metrics");
-  ASSERT_TRUE(r) << httplib::to_string(r.error());
-  EXPECT_EQ(r->body, "c 2\n");
+  EXPECT_EQ(Page("::1", server.port()), "c 2\n");
 }
 
 TEST(MetricsServer, AnUnknownNameIsAnErrorNamingIt) {
   try {
-    MetricsServer server("no-such-host.invalid", 0, StockDebian);
+    MetricsServer server("no-such-host.invalid", 0, testing::StockDebianHosts());
     FAIL() << "served on an unknown name";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("'no-such-host.invalid' does not resolve"),
@@ -144,13 +143,7 @@ TEST(MetricsServer, LocalhostIsServedWhereItsTargetSays) {
   // (with Debian's stock /etc/hosts, a server that bound the first address got ::1).
   for (const std::string& a : SystemResolve("localhost", &error))
     if (IsIpv4Literal(a)) dials.push_back(a);
-  for (const std::string& dial : dials) {
-    httplib::Client http(dial, server.port());
-    http.set_connection_timeout(5, 0);
-    const auto r = http.Get("/metrics");
-    ASSERT_TRUE(r) << "dialling " << dial << ": " << httplib::to_string(r.error());
-    EXPECT_EQ(r->body, "d 3\n");
-  }
+  for (const std::string& dial : dials) EXPECT_EQ(Page(dial, server.port()), "d 3\n");
 }
 
 TEST(Endpoints, ConcurrentRegistrationsLoseNoEntry) {
