@@ -141,6 +141,10 @@ add_test(NAME Readme.ShExamplesParseAndNameRealOptions
                  $<TARGET_FILE:ddq>)
 set_tests_properties(Readme.ShExamplesParseAndNameRealOptions PROPERTIES ENVIRONMENT "${DDQ_TEST_ENV}")
 
+# docs/results/ keeps what the docs cite (docs/RESULTS.md, "What docs/results/ keeps").
+add_test(NAME Results.EveryFolderIsCitedAndEveryCitationExists
+         COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/results_test.py ${PROJECT_SOURCE_DIR})
+
 # Manifest, install and machine checks: what they check is the same in every build tree, so
 # scripts/test runs them once, in Release (label "once"; the sanitizer trees run -LE once).
 set_property(TEST Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner
@@ -148,6 +152,7 @@ set_property(TEST Deps.PolicyAndObservationLinkNeitherBox2dNorTheLearner
                   deploy_slurm_job deploy_k8s_manifests Leftovers.AKilledTestLeavesNothingAfterTheSweep
                   Hosts.StockDebianLocalhostIsServedAndDialledOnOneFamily
                   Readme.ShExamplesParseAndNameRealOptions
+                  Results.EveryFolderIsCitedAndEveryCitationExists
              APPEND PROPERTY LABELS once)
 
 # The script tests of this folder need the sweep too (ddq_add_test's gtest ones have it already).
