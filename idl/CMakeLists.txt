@@ -31,6 +31,8 @@ target_include_directories(ddq_proto PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BI
                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/ddq>)
 target_link_libraries(ddq_proto PUBLIC protobuf::libprotobuf)
 target_compile_options(ddq_proto PRIVATE -w)
+# protoc gives each .pb.cc the same file-local table names: one file per translation unit.
+set_target_properties(ddq_proto PROPERTIES UNITY_BUILD OFF)
 
 # --- ROS 2 types (fastddsgen -typeros2): the robots' wire types (docs/TWIN.md) ---
 # IDL in ROS 2's layout (package/msg/Type.idl); the type names are ROS 2's own, e.g.

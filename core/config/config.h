@@ -21,6 +21,11 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Throws ConfigError("where: why"): `where` names the file, key or entry that is wrong.
+[[noreturn]] inline void ThrowConfigError(const std::string& where, const std::string& why) {
+  throw ConfigError(where + ": " + why);
+}
+
 // Visits the fields of one definition struct. Ranges are inclusive.
 class FieldVisitor {
  public:

@@ -11,12 +11,13 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "core/report/cairo_util.h"
+
 namespace ddq {
 namespace {
 
-struct Rgb {
-  double r, g, b;
-};
+using report::Rgb;
+using report::SetColour;
 
 // Ten colours that stay distinct side by side (the common "category 10" palette). Series past
 // the tenth reuse them with a dash pattern.
@@ -31,8 +32,6 @@ constexpr std::array<Rgb, 10> kPalette = {{{0.122, 0.467, 0.706},
                                            {0.737, 0.741, 0.133},
                                            {0.090, 0.745, 0.812}}};
 constexpr Rgb kReferenceColour = {0.15, 0.15, 0.15};
-
-void SetColour(cairo_t* cr, Rgb c) { cairo_set_source_rgb(cr, c.r, c.g, c.b); }
 
 void SetSeriesStyle(cairo_t* cr, size_t i, double scale) {
   SetColour(cr, kPalette[i % kPalette.size()]);

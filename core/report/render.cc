@@ -6,12 +6,13 @@
 #include <memory>
 #include <stdexcept>
 
+#include "core/report/cairo_util.h"
+
 namespace ddq {
 namespace {
 
-struct Rgb {
-  double r, g, b;
-};
+using report::Rgb;
+using report::SetColour;
 // The paper's robot colours: yellow, red, blue.
 constexpr Rgb kRobotColour[kNumRobots] = {{0.90, 0.72, 0.0}, {0.85, 0.1, 0.1}, {0.1, 0.25, 0.85}};
 
@@ -20,7 +21,7 @@ void FillObb(cairo_t* cr, const Obb& r, Rgb fill) {
   cairo_translate(cr, r.center.x, r.center.y);
   cairo_rotate(cr, r.angle);
   cairo_rectangle(cr, -r.half.x, -r.half.y, 2 * r.half.x, 2 * r.half.y);
-  cairo_set_source_rgb(cr, fill.r, fill.g, fill.b);
+  SetColour(cr, fill);
   cairo_fill_preserve(cr);
   cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
   cairo_set_line_width(cr, 0.006);
@@ -109,7 +110,7 @@ void RenderRunsPng(const ArenaDef& def, const Layout& layout,
     if (k >= 2) cairo_set_dash(cr, dotted, 2, 0);
     for (int i = 0; i < kNumRobots; ++i) {
       const Rgb c = kRobotColour[i];
-      cairo_set_source_rgb(cr, c.r, c.g, c.b);
+      SetColour(cr, c);
       cairo_set_line_width(cr, k == 0 ? 0.012 : 0.009);
       cairo_new_path(cr);
       for (size_t s = 0; s < trajectory.size(); ++s) {

@@ -16,29 +16,25 @@ namespace {
 
 constexpr double kDegree = std::numbers::pi / 180.0;
 
-[[noreturn]] void Fail(const std::string& where, const std::string& why) {
-  throw ConfigError(where + ": " + why);
-}
-
 double Number(const YAML::Node& n, const std::string& where) {
   try {
     const double v = n.as<double>();
-    if (!std::isfinite(v)) Fail(where, "must be a finite number");
+    if (!std::isfinite(v)) ThrowConfigError(where, "must be a finite number");
     return v;
   } catch (const YAML::Exception&) {
-    Fail(where, "must be a number");
+    ThrowConfigError(where, "must be a number");
   }
 }
 
 Vec2 Pair(const YAML::Node& n, const std::string& where) {
-  if (!n || !n.IsSequence() || n.size() != 2) Fail(where, "must be a pair [x, y]");
+  if (!n || !n.IsSequence() || n.size() != 2) ThrowConfigError(where, "must be a pair [x, y]");
   return {float(Number(n[0], where + "[0]")), float(Number(n[1], where + "[1]"))};
 }
 
 // A map key as text. A key that is itself a list or a map (`? [a, b]: 1`) has none: as<string>
 // would throw YAML's own exception past every caller's ConfigError (found by tests/fuzz).
 std::string Key(const YAML::Node& key, const std::string& where) {
-  if (!key.IsScalar()) Fail(where, "a key must be a plain name, not a list or a map");
+  if (!key.IsScalar()) ThrowConfigError(where, "a key must be a plain name, not a list or a map");
   return key.Scalar();
 }
 
@@ -48,16 +44,17 @@ void OnlyKeys(const YAML::Node& n, const std::vector<std::string>& keys, const s
     if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
       std::string list;
       for (const auto& want : keys) list += (list.empty() ? "" : ", ") + want;
-      Fail(where + (where.back() == ' ' ? "" : ".") + k, "unknown key (want " + list + ")");
+      ThrowConfigError(where + (where.back() == ' ' ? "" : ".") + k,
+                       "unknown key (want " + list + ")");
     }
   }
 }
 
 Obb Body(const YAML::Node& n, const std::string& where) {
-  if (!n.IsMap()) Fail(where, "must be {size: [l, w], center: [x, y], angle_deg: a}");
+  if (!n.IsMap()) ThrowConfigError(where, "must be {size: [l, w], center: [x, y], angle_deg: a}");
   OnlyKeys(n, {"size", "center", "angle_deg"}, where);
   const Vec2 size = Pair(n["size"], where + ".size");
-  if (!(size.x > 0 && size.y > 0)) Fail(where + ".size", "both sides must be > 0");
+  if (!(size.x > 0 && size.y > 0)) ThrowConfigError(where + ".size", "both sides must be > 0");
   Obb b;
   b.half = {size.x / 2, size.y / 2};
   b.center = Pair(n["center"], where + ".center");
@@ -68,7 +65,7 @@ Obb Body(const YAML::Node& n, const std::string& where) {
 template <size_t N>
 std::array<Vec2, N> Points(const YAML::Node& n, const std::string& where) {
   if (!n.IsSequence() || n.size() != N)
-    Fail(where, "must be a list of " + std::to_string(N) + " [x, y] points");
+    ThrowConfigError(where, "must be a list of " + std::to_string(N) + " [x, y] points");
   std::array<Vec2, N> out;
   for (size_t k = 0; k < N; ++k) out[k] = Pair(n[k], where + "[" + std::to_string(k) + "]");
   return out;
@@ -79,17 +76,19 @@ std::array<Vec2, N> Points(const YAML::Node& n, const std::string& where) {
 Layout OneLayout(const ArenaDef& def, const YAML::Node& n, const std::string& at) {
   // The layout itself: "file.yaml" or "file.yaml: lab".
   const std::string where = at.substr(0, at.size() - (at.back() == ' ' ? 2 : 1));
-  if (!n.IsMap()) Fail(where, "a layout must be a map with boxes and obstacles");
+  if (!n.IsMap()) ThrowConfigError(where, "a layout must be a map with boxes and obstacles");
   OnlyKeys(n, {"boxes", "obstacles", "starts", "targets"}, at);
   const YAML::Node boxes = n["boxes"], obstacles = n["obstacles"];
   if (!boxes || !boxes.IsSequence() || boxes.size() != kNumBoxes)
-    Fail(at + "boxes", "must list exactly " + std::to_string(kNumBoxes) +
-                           " boxes: where the robots start, then where they re-form");
+    ThrowConfigError(at + "boxes", "must list exactly " + std::to_string(kNumBoxes) +
+                                       " boxes: where the robots start, then where they re-form");
   // Obstacles are optional (an empty field), up to the room a layout has for them.
-  if (obstacles && !obstacles.IsSequence()) Fail(at + "obstacles", "must be a list of obstacles");
+  if (obstacles && !obstacles.IsSequence())
+    ThrowConfigError(at + "obstacles", "must be a list of obstacles");
   if (obstacles && obstacles.size() > size_t(kMaxObstacles))
-    Fail(at + "obstacles", "lists " + std::to_string(obstacles.size()) + " obstacles; a layout " +
-                               "holds at most " + std::to_string(kMaxObstacles));
+    ThrowConfigError(at + "obstacles", "lists " + std::to_string(obstacles.size()) +
+                                           " obstacles; a layout " + "holds at most " +
+                                           std::to_string(kMaxObstacles));
   Layout l;
   l.family = ObstacleFamily::kFile;
   for (size_t b = 0; b < kNumBoxes; ++b) {
@@ -105,7 +104,7 @@ Layout OneLayout(const ArenaDef& def, const YAML::Node& n, const std::string& at
   if (n["starts"]) l.starts = Points<kNumRobots>(n["starts"], at + "starts");
   if (n["targets"]) l.targets = Points<kNumTargets>(n["targets"], at + "targets");
   if (const std::string why = CheckLayout(def, l); !why.empty())
-    Fail(where, "invalid layout: " + why);
+    ThrowConfigError(where, "invalid layout: " + why);
   return l;
 }
 
@@ -117,10 +116,10 @@ std::vector<NamedLayout> ParseLayouts(const ArenaDef& def, const std::string& ya
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    Fail(origin, std::string("not valid YAML: ") + e.what());
+    ThrowConfigError(origin, std::string("not valid YAML: ") + e.what());
   }
   if (!root.IsMap() || root.size() == 0)
-    Fail(origin, "must hold a layout or a map of named layouts");
+    ThrowConfigError(origin, "must hold a layout or a map of named layouts");
   std::vector<NamedLayout> out;
   if (root["boxes"]) {
     out.push_back({single_name, OneLayout(def, root, origin + ": ")});
@@ -149,7 +148,7 @@ Layout JitterStarts(const ArenaDef& def, const Layout& layout, uint64_t seed) {
 
 std::vector<NamedLayout> LoadLayouts(const ArenaDef& def, const std::string& path) {
   std::ifstream in(path);
-  if (!in) Fail(path, "cannot open the layout file");
+  if (!in) ThrowConfigError(path, "cannot open the layout file");
   std::stringstream ss;
   ss << in.rdbuf();
   return ParseLayouts(def, ss.str(), path, std::filesystem::path(path).stem().string());

@@ -13,10 +13,6 @@
 namespace ddq {
 namespace {
 
-[[noreturn]] void Fail(const std::string& where, const std::string& why) {
-  throw ConfigError(where + ": " + why);
-}
-
 uint64_t Fnv1a(const std::string& s) {
   uint64_t h = 0xCBF29CE484222325ull;
   for (unsigned char c : s) h = (h ^ c) * 0x100000001B3ull;
@@ -75,48 +71,50 @@ Suite ParseSuite(const ArenaDef& base, const std::string& yaml, const std::strin
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    Fail(origin, std::string("not valid YAML: ") + e.what());
+    ThrowConfigError(origin, std::string("not valid YAML: ") + e.what());
   }
-  if (!root.IsMap()) Fail(origin, "a suite must be a map with episodes and families");
+  if (!root.IsMap()) ThrowConfigError(origin, "a suite must be a map with episodes and families");
   Suite suite;
   for (const auto& kv : root) {
-    if (!kv.first.IsScalar()) Fail(origin, "a key must be a plain name");
+    if (!kv.first.IsScalar()) ThrowConfigError(origin, "a key must be a plain name");
     const std::string key = kv.first.Scalar();
     if (key == "episodes") {
       try {
         suite.episodes = kv.second.as<int>();
       } catch (const YAML::Exception&) {
-        Fail(origin + ": episodes", "must be a whole number");
+        ThrowConfigError(origin + ": episodes", "must be a whole number");
       }
       if (suite.episodes < 1 || suite.episodes > 1000000)
-        Fail(origin + ": episodes", "must be in [1, 1000000]");
+        ThrowConfigError(origin + ": episodes", "must be in [1, 1000000]");
     } else if (key != "families") {
-      Fail(origin + ": " + key, "unknown key (want episodes, families)");
+      ThrowConfigError(origin + ": " + key, "unknown key (want episodes, families)");
     }
   }
   const YAML::Node families = root["families"];
   if (!families || !families.IsMap() || families.size() == 0)
-    Fail(origin + ": families", "must be a map from family names to families");
+    ThrowConfigError(origin + ": families", "must be a map from family names to families");
   for (const auto& kv : families) {
-    if (!kv.first.IsScalar()) Fail(origin + ": families", "a family's name must be plain text");
+    if (!kv.first.IsScalar())
+      ThrowConfigError(origin + ": families", "a family's name must be plain text");
     SuiteFamily f;
     f.name = kv.first.Scalar();
     const std::string where = origin + ": families." + f.name;
     const YAML::Node& n = kv.second;
-    if (!n.IsNull() && !n.IsMap()) Fail(where, "must be a map (arena, layouts) or {}");
+    if (!n.IsNull() && !n.IsMap()) ThrowConfigError(where, "must be a map (arena, layouts) or {}");
     f.arena = PapersWorld(base);
     if (n.IsMap())
       for (const auto& item : n) {
         const std::string k = item.first.IsScalar() ? item.first.Scalar() : "";
         if (k != "arena" && k != "layouts")
-          Fail(where + "." + k, "unknown key (want arena, layouts)");
+          ThrowConfigError(where + "." + k, "unknown key (want arena, layouts)");
       }
     if (n.IsMap() && n["arena"]) {
-      if (!n["arena"].IsMap()) Fail(where + ".arena", "must be a map of arena keys");
+      if (!n["arena"].IsMap()) ThrowConfigError(where + ".arena", "must be a map of arena keys");
       ApplyArena(&f.arena, n["arena"], where);
     }
     if (n.IsMap() && n["layouts"]) {
-      if (!n["layouts"].IsScalar()) Fail(where + ".layouts", "must be a layout file's path");
+      if (!n["layouts"].IsScalar())
+        ThrowConfigError(where + ".layouts", "must be a layout file's path");
       const std::filesystem::path p(n["layouts"].Scalar());
       f.layout_file = p.is_absolute() ? p.string() : (std::filesystem::path(dir) / p).string();
       f.layouts = LoadLayouts(f.arena, f.layout_file);
@@ -125,11 +123,11 @@ Suite ParseSuite(const ArenaDef& base, const std::string& yaml, const std::strin
       try {
         (void)GenerateLayout(f.arena, SuiteSeed(f.name, EvalSplit::kValidation, 0));
       } catch (const std::runtime_error& e) {
-        Fail(where, e.what());
+        ThrowConfigError(where, e.what());
       }
     }
     for (const SuiteFamily& other : suite.families)
-      if (other.name == f.name) Fail(where, "a second family of this name");
+      if (other.name == f.name) ThrowConfigError(where, "a second family of this name");
     suite.families.push_back(std::move(f));
   }
   return suite;
@@ -137,7 +135,7 @@ Suite ParseSuite(const ArenaDef& base, const std::string& yaml, const std::strin
 
 Suite LoadSuite(const ArenaDef& base, const std::string& path) {
   std::ifstream in(path);
-  if (!in) Fail(path, "cannot open the suite file");
+  if (!in) ThrowConfigError(path, "cannot open the suite file");
   std::stringstream ss;
   ss << in.rdbuf();
   return ParseSuite(base, ss.str(), path, std::filesystem::path(path).parent_path().string());
