@@ -32,10 +32,6 @@ const char* Name(RobotState s) {
   return "?";
 }
 
-double YawOf(double qx, double qy, double qz, double qw) {
-  return std::atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz));
-}
-
 namespace {
 
 bool Finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }

@@ -9,8 +9,8 @@
 #include <cstdint>
 #include <string>
 
-#include "bridge/twin/omni.h"
 #include "core/config/bridge_def.h"
+#include "core/kinematics/frames.h"
 #include "core/nn/nn.h"
 #include "core/observation/observation.h"
 
@@ -51,9 +51,6 @@ enum SafetyLimit : uint32_t {
   kLimitGeofence = 4,
   kLimitAngular = 8,
 };
-
-// The yaw of a quaternion (any unit quaternion; a camera's is a z rotation).
-double YawOf(double qx, double qy, double qz, double qw);
 
 // The geofence: `v` (world frame, m/s) for a robot centred at `p`, with every component removed
 // that would bring the robot's edge within bridge.field_margin of the field's edge, or within

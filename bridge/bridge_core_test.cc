@@ -157,8 +157,6 @@ TEST(Safety, CommandsAreInTheRobotsFrameAndTheHeadingIsHeld) {
   EXPECT_TRUE(limits & kLimitAngular);
   ASSERT_TRUE(f.Filter({0.1f, 0}, {{2, 1.5f}, -0.1}, EmptyField(), &out, &limits));
   EXPECT_NEAR(out.w, 0.1 * def.heading_gain, 1e-9);
-  EXPECT_NEAR(YawOf(0, 0, std::sin(0.3), std::cos(0.3)), 0.6, 1e-12);
-  EXPECT_NEAR(YawOf(0, 0, std::sin(-1.4), std::cos(-1.4)), -2.8, 1e-12);
 }
 
 TEST(Geofence, CutsMotionOutOfTheFieldAndKeepsTheRest) {

@@ -11,9 +11,9 @@
 #include "LayoutPubSubTypes.h"
 #include "PoseStampedPubSubTypes.h"
 #include "TwistPubSubTypes.h"
-#include "bridge/ros2_header.h"
 #include "bridge/ros2_inputs.h"
 #include "core/dds/dds.h"
+#include "idl/ros2_stamp.h"
 
 namespace ddq {
 namespace {

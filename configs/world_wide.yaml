@@ -22,7 +22,7 @@ arena:
   box_size_jitter: 0.15
   min_box_distance: 0.9
   max_box_distance: 3.4
-  # Robots that do not do exactly what they are told (the twin's model errors, bridge/twin).
+  # Robots that do not do exactly what they are told (the twin's model errors, twin/).
   actuation_gain_spread: 0.15   # the twin: gain 0.85, wheel spread 0.08
   actuation_dead_zone: 0.015    # the twin: 0.015 m/s
   command_latency: 0.08         # the twin: 0.03 s camera latency, plus its lag; one substep

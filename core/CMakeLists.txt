@@ -7,6 +7,7 @@
 add_subdirectory(version)
 add_subdirectory(config)
 add_subdirectory(base)
+add_subdirectory(kinematics)
 add_subdirectory(observation)
 add_subdirectory(task)
 add_subdirectory(nn)

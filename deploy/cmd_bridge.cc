@@ -16,7 +16,6 @@
 #include "TwistPubSubTypes.h"
 #include "bridge/bridge_node.h"
 #include "bridge/field_layout.h"
-#include "bridge/twin/twin_node.h"
 #include "core/base/clock.h"
 #include "core/dds/dds.h"
 #include "core/io/sha256.h"
@@ -27,6 +26,7 @@
 #include "deploy/cli.h"
 #include "deploy/signals.h"
 #include "model_server/client.h"
+#include "twin/twin_node.h"
 
 namespace ddq::cli {
 namespace {

@@ -6,13 +6,13 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "bridge/twin/twin_node.h"
-#include "bridge/twin/twin_study.h"
 #include "core/report/render.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/layout_file.h"
 #include "deploy/cli.h"
 #include "deploy/signals.h"
+#include "twin/twin_node.h"
+#include "twin/twin_study.h"
 
 namespace ddq::cli {
 namespace {

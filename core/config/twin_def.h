@@ -1,4 +1,4 @@
-// TwinDef: the digital twin's robots (bridge/twin/, docs/TWIN.md), YAML section `twin`: the
+// TwinDef: the digital twin's robots (twin/, docs/TWIN.md), YAML section `twin`: the
 // omni-wheel geometry, the wheel plant's model error relative to the nominal model, the two wheel
 // controllers (the factory PID and the MEC of paper §5.2) and the camera that reports poses.
 #pragma once

@@ -89,29 +89,28 @@ struct Arena::Impl {
 
   void Record() { trajectory.push_back(world.Positions()); }
 
+  double ContactPenalty(BodyKind touched) const {
+    switch (touched) {
+      case BodyKind::kRobot:
+        return def.agent_collision_penalty;
+      case BodyKind::kBox:
+        return def.object_collision_penalty;
+      case BodyKind::kObstacle:
+        return def.obstacle_collision_penalty;
+      case BodyKind::kWall:
+        break;
+    }
+    return def.wall_collision_penalty;
+  }
+
   // The contacts begun in this step, in the order the physics reported them: counted once
   // each, and penalised to the robots in them.
   void ScoreContacts() {
     for (const ContactBegin& c : world.contacts()) {
-      switch (c.other) {
-        case BodyKind::kRobot:
-          ++stats.agent_collisions;
-          penalty[c.robot] += float(def.agent_collision_penalty);
-          penalty[c.other_index] += float(def.agent_collision_penalty);
-          break;
-        case BodyKind::kBox:
-          ++stats.object_collisions;
-          penalty[c.robot] += float(def.object_collision_penalty);
-          break;
-        case BodyKind::kObstacle:
-          ++stats.obstacle_collisions;
-          penalty[c.robot] += float(def.obstacle_collision_penalty);
-          break;
-        case BodyKind::kWall:
-          ++stats.wall_collisions;
-          penalty[c.robot] += float(def.wall_collision_penalty);
-          break;
-      }
+      CountContact(c, &stats);
+      const float p = float(ContactPenalty(c.other));
+      penalty[c.robot] += p;
+      if (c.other == BodyKind::kRobot) penalty[c.other_index] += p;  // both robots pay
     }
   }
 

@@ -26,6 +26,26 @@ struct ContactBegin {
   int other_index = 0;
 };
 
+// Counts `c` by what the robot touched, in any `counts` with the four counters (the arena's
+// EpisodeStats, the twin's team truth): the one tally of both.
+template <class Counts>
+void CountContact(const ContactBegin& c, Counts* counts) {
+  switch (c.other) {
+    case BodyKind::kRobot:
+      ++counts->agent_collisions;
+      break;
+    case BodyKind::kBox:
+      ++counts->object_collisions;
+      break;
+    case BodyKind::kObstacle:
+      ++counts->obstacle_collisions;
+      break;
+    case BodyKind::kWall:
+      ++counts->wall_collisions;
+      break;
+  }
+}
+
 class World {
  public:
   explicit World(const ArenaDef& def);

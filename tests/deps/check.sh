@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # The dependency rules of docs/ARCHITECTURE.md, checked on the tree and on a built binary:
-#   1. no file under actors/, bridge/ or model_server/ includes a learner/ header;
+#   1. no file under actors/, bridge/, twin/ or model_server/ includes a learner/ header, and
+#      the bridge and the twin include nothing of each other (they share core/kinematics);
 #   2. the policy probe (observation + policy libraries only) runs on a real snapshot, and its
 #      binary needs no Box2D library and holds no learner or Box2D symbol.
 # usage: check.sh SOURCE_DIR PROBE_BINARY SNAPSHOT
 set -euo pipefail
 src=$1 probe=$2 snapshot=$3
 fail=0
-if hits=$(grep -rnE '#include "learner/' "$src/actors" "$src/bridge" "$src/model_server" 2>/dev/null); then
+if hits=$(grep -rnE '#include "learner/' "$src/actors" "$src/bridge" "$src/twin" "$src/model_server" 2>/dev/null); then
   echo "FAIL: a role outside the learner includes learner code:"; echo "$hits"; fail=1
+fi
+if hits=$(grep -rnE '#include "twin/' "$src/bridge" 2>/dev/null; grep -rnE '#include "bridge/' "$src/twin" 2>/dev/null); then
+  echo "FAIL: the bridge and the twin include each other:"; echo "$hits"; fail=1
 fi
 out=$("$probe" "$snapshot")
 echo "probe: $out"

@@ -7,12 +7,9 @@
 #include <Eigen/Core>
 #include <array>
 
-namespace ddq {
+#include "core/kinematics/frames.h"
 
-struct BodyTwist {
-  double vx = 0, vy = 0;  // metres/second in the body frame
-  double w = 0;           // radians/second, counter-clockwise
-};
+namespace ddq {
 
 using WheelSpeeds = std::array<double, 3>;  // metres/second at each wheel's rim
 
@@ -33,9 +30,5 @@ class OmniKinematics {
  private:
   Eigen::Matrix3d m_, m_inv_;
 };
-
-// A body-frame twist -> the world frame, for a robot at heading `theta` (radians), and back.
-BodyTwist BodyToWorld(const BodyTwist& body, double theta);
-BodyTwist WorldToBody(const BodyTwist& world, double theta);
 
 }  // namespace ddq

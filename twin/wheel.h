@@ -13,9 +13,10 @@
 #include <array>
 #include <cstdint>
 
-#include "bridge/twin/omni.h"
+#include "core/base/geometry.h"
 #include "core/base/rng.h"
 #include "core/config/twin_def.h"
+#include "twin/omni.h"
 
 namespace ddq {
 
@@ -117,6 +118,16 @@ class TwinDrive {
   std::array<WheelPlant, 3> plants_;
   std::array<WheelController, 3> controllers_;
   WheelSpeeds speeds_{};
+};
+
+// One robot of the twin: its drive and the heading that its wheels have turned it to. `ddq
+// twin` and the open-loop comparison (twin_study.h) both move their robots with Step.
+struct TwinRobot {
+  TwinDrive drive;
+  double heading = 0;  // radians; the body frame is the field's at 0
+  // One control period for the body-frame `reference`: the world-frame velocity the wheels give
+  // the robot over it, for the field's physics; the heading turns by what they give.
+  Vec2 Step(const BodyTwist& reference);
 };
 
 }  // namespace ddq

@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "bridge/twin/wheel.h"
 #include "core/config/run_config.h"
 #include "core/sim/layout.h"
+#include "twin/wheel.h"
 
 namespace ddq {
 

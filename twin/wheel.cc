@@ -1,4 +1,4 @@
-#include "bridge/twin/wheel.h"
+#include "twin/wheel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -133,6 +133,13 @@ BodyTwist TwinDrive::Step(const BodyTwist& reference) {
     speeds_[size_t(k)] = plants_[size_t(k)].Step(u);
   }
   return kin_.ToBody(speeds_);
+}
+
+Vec2 TwinRobot::Step(const BodyTwist& reference) {
+  const BodyTwist body = drive.Step(reference);
+  const BodyTwist world = BodyToWorld(body, heading);
+  heading += body.w * drive.dt();
+  return {float(world.vx), float(world.vy)};
 }
 
 }  // namespace ddq

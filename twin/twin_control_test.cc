@@ -7,8 +7,8 @@
 #include <cmath>
 #include <vector>
 
-#include "bridge/twin/omni.h"
-#include "bridge/twin/wheel.h"
+#include "twin/omni.h"
+#include "twin/wheel.h"
 
 namespace ddq {
 namespace {

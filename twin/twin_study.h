@@ -10,10 +10,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "bridge/twin/wheel.h"
 #include "core/config/run_config.h"
 #include "core/nn/nn.h"
 #include "core/sim/layout.h"
+#include "twin/wheel.h"
 
 namespace ddq {
 

@@ -1,4 +1,4 @@
-#include "bridge/twin/twin_study.h"
+#include "twin/twin_study.h"
 
 #include <cmath>
 
@@ -18,9 +18,9 @@ TwinRun RunTwinOpenLoop(const DdqConfig& cfg, const Layout& layout,
   World world(def);
   world.Build(layout);
   for (int i = 0; i < kNumRobots; ++i) world.SetRobotPosition(i, start[size_t(i)]);
-  std::vector<TwinDrive> drives;
+  std::vector<TwinRobot> robots;
   for (int i = 0; i < kNumRobots; ++i)
-    drives.emplace_back(tw, kind, MixSeed(plant_seed, uint64_t(i)));
+    robots.push_back({TwinDrive(tw, kind, MixSeed(plant_seed, uint64_t(i))), 0.0});
   const double dt = 1.0 / tw.control_hz;
   const int ticks = std::max(1, int(std::lround(def.decision_dt * tw.control_hz)));
   TwinRun run;
@@ -31,17 +31,13 @@ TwinRun RunTwinOpenLoop(const DdqConfig& cfg, const Layout& layout,
       for (int i = 0; i < kNumRobots; ++i) {
         // The command goes to the robot as it is: its body frame is the field's only while it
         // has not turned.
-        const BodyTwist ref{step[size_t(i)].x, step[size_t(i)].y, 0.0};
-        const BodyTwist body = drives[size_t(i)].Step(ref);
-        double& theta = run.heading[size_t(i)];
-        const BodyTwist w = BodyToWorld(body, theta);
-        theta += body.w * dt;
-        world_cmd[size_t(i)] = {float(w.vx), float(w.vy)};
+        world_cmd[size_t(i)] = robots[size_t(i)].Step({step[size_t(i)].x, step[size_t(i)].y, 0.0});
       }
       world.Substep(world_cmd, float(dt));
     }
     run.path.push_back(world.Positions());
   }
+  for (int i = 0; i < kNumRobots; ++i) run.heading[size_t(i)] = robots[size_t(i)].heading;
   run.achieved = FormationAchieved(def, run.path.back(), layout.targets);
   return run;
 }

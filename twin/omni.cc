@@ -1,4 +1,4 @@
-#include "bridge/twin/omni.h"
+#include "twin/omni.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -26,12 +26,5 @@ BodyTwist OmniKinematics::ToBody(const WheelSpeeds& w) const {
   const Eigen::Vector3d b = m_inv_ * Eigen::Vector3d(w[0], w[1], w[2]);
   return {b[0], b[1], b[2]};
 }
-
-BodyTwist BodyToWorld(const BodyTwist& b, double theta) {
-  const double c = std::cos(theta), s = std::sin(theta);
-  return {c * b.vx - s * b.vy, s * b.vx + c * b.vy, b.w};
-}
-
-BodyTwist WorldToBody(const BodyTwist& w, double theta) { return BodyToWorld(w, -theta); }
 
 }  // namespace ddq

@@ -1,4 +1,4 @@
-#include "bridge/twin/twin_node.h"
+#include "twin/twin_node.h"
 
 #include <spdlog/spdlog.h>
 
@@ -12,11 +12,11 @@
 #include "LayoutPubSubTypes.h"
 #include "PoseStampedPubSubTypes.h"
 #include "TwistPubSubTypes.h"
-#include "bridge/ros2_header.h"
 #include "core/dds/dds.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/world.h"
 #include "core/task/reward.h"
+#include "idl/ros2_stamp.h"
 
 namespace ddq {
 namespace {
@@ -67,8 +67,7 @@ struct TwinNode::Impl {
     std::string name;
     std::unique_ptr<dds::Reader<Twist, TwistPubSubType>> cmd;
     std::unique_ptr<dds::Writer<PoseStamped, PoseStampedPubSubType>> pose;
-    TwinDrive drive;
-    double heading = 0;
+    TwinRobot robot;
     BodyTwist ref{};
     bool have_command = false, timed_out = true;
     Clock::time_point last_command{};
@@ -113,8 +112,7 @@ struct TwinNode::Impl {
                               participant, "rt/" + name + "/cmd_vel", dds::Channel::kRos2, 10),
                           std::make_unique<dds::Writer<PoseStamped, PoseStampedPubSubType>>(
                               participant, "rt/" + name + "/pose", dds::Channel::kRos2, 10),
-                          TwinDrive(cfg.twin, o.control, MixSeed(o.plant_seed, uint64_t(k))),
-                          0.0,
+                          {TwinDrive(cfg.twin, o.control, MixSeed(o.plant_seed, uint64_t(k))), 0.0},
                           {},
                           false,
                           true,
@@ -151,8 +149,7 @@ struct TwinNode::Impl {
       for (int i = 0; i < kNumRobots; ++i) {
         const size_t k = t * kNumRobots + size_t(i);
         Robot& r = robots[k];
-        r.drive = TwinDrive(cfg.twin, control, MixSeed(plant_seed, uint64_t(k)));
-        r.heading = 0;
+        r.robot = {TwinDrive(cfg.twin, control, MixSeed(plant_seed, uint64_t(k))), 0.0};
         r.ref = {};
         r.have_command = false;
         r.timed_out = true;
@@ -194,27 +191,11 @@ struct TwinNode::Impl {
       std::array<Vec2, kNumRobots> cmd;
       for (int i = 0; i < kNumRobots; ++i) {
         Robot& r = robots[t * kNumRobots + size_t(i)];
-        const BodyTwist body = r.drive.Step(r.ref);
-        const BodyTwist w = BodyToWorld(body, r.heading);
-        r.heading += body.w * dt;
-        cmd[size_t(i)] = {float(w.vx), float(w.vy)};
+        cmd[size_t(i)] = r.robot.Step(r.ref);
       }
       Team& team = teams[t];
       team.world.Substep(cmd, float(dt));
-      for (const ContactBegin& c : team.world.contacts()) switch (c.other) {
-          case BodyKind::kRobot:
-            ++team.truth.agent_collisions;
-            break;
-          case BodyKind::kBox:
-            ++team.truth.object_collisions;
-            break;
-          case BodyKind::kObstacle:
-            ++team.truth.obstacle_collisions;
-            break;
-          case BodyKind::kWall:
-            ++team.truth.wall_collisions;
-            break;
-        }
+      for (const ContactBegin& c : team.world.contacts()) CountContact(c, &team.truth);
       team.world.ClearContacts();
       team.truth.positions = team.world.Positions();
       team.truth.achieved = FormationAchieved(cfg.arena, team.truth.positions, team.layout.targets);
@@ -236,8 +217,9 @@ struct TwinNode::Impl {
       const double sigma = cfg.twin.pose_noise;
       msg.pose().position().x(p.x + (sigma > 0 ? sigma * r.noise.Normal() : 0.0));
       msg.pose().position().y(p.y + (sigma > 0 ? sigma * r.noise.Normal() : 0.0));
-      msg.pose().orientation().z(std::sin(r.heading / 2));
-      msg.pose().orientation().w(std::cos(r.heading / 2));
+      const YawQuaternion q = QuaternionOfYaw(r.robot.heading);
+      msg.pose().orientation().z(q.z);
+      msg.pose().orientation().w(q.w);
       r.pending.emplace_back(now + std::chrono::duration_cast<Clock::duration>(
                                        std::chrono::duration<double>(cfg.twin.pose_latency)),
                              msg);
