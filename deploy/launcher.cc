@@ -25,8 +25,9 @@ void Redirect(const std::string& path, int fd) {
   if (f >= 0) dup2(f, fd), close(f);
 }
 
-pid_t SpawnSelf(const std::vector<std::string>& args, const std::string& stdout_path,
-                const std::string& stderr_path, const std::string& log_file) {
+pid_t Spawn(const std::string& program, const std::vector<std::string>& args,
+            const std::string& stdout_path, const std::string& stderr_path,
+            const std::string& log_file) {
   // The child's environment is built here: between fork and exec only async-signal-safe calls
   // are allowed (the parent may have other threads, e.g. DDS's), and setenv is not one.
   std::vector<std::string> env;
@@ -48,7 +49,7 @@ pid_t SpawnSelf(const std::vector<std::string>& args, const std::string& stdout_
     setpgid(0, 0);
     Redirect(stdout_path, STDOUT_FILENO);
     Redirect(stderr_path, STDERR_FILENO);
-    execve("/proc/self/exe", argv.data(), envp.data());
+    execve(program.c_str(), argv.data(), envp.data());
     _exit(127);
   }
   return pid;
@@ -63,15 +64,15 @@ std::string DescribeExit(int status) {
   return "ended";
 }
 
-Launcher::Launcher(std::string tag, double grace_seconds)
-    : tag_(std::move(tag)), grace_seconds_(grace_seconds) {}
+Launcher::Launcher(std::string tag, double grace_seconds, std::string program)
+    : tag_(std::move(tag)), grace_seconds_(grace_seconds), program_(std::move(program)) {}
 
 Launcher::~Launcher() { Stop(); }
 
 pid_t Launcher::Start(std::string name, const std::vector<std::string>& args,
                       const std::string& stdout_path, const std::string& stderr_path,
                       const std::string& log_file) {
-  const pid_t pid = SpawnSelf(args, stdout_path, stderr_path, log_file);
+  const pid_t pid = Spawn(program_, args, stdout_path, stderr_path, log_file);
   children_.push_back({std::move(name), pid, true, 0});
   return pid;
 }

@@ -26,15 +26,16 @@ class Launcher {
   };
 
   // `tag` starts the launcher's own log lines ("train", "bench service"); `grace_seconds` is how
-  // long Stop waits after SIGTERM before it kills.
-  Launcher(std::string tag, double grace_seconds);
+  // long Stop waits after SIGTERM before it kills; `program` is the binary every child runs
+  // (this one by default; a test names the ddq binary).
+  Launcher(std::string tag, double grace_seconds, std::string program = "/proc/self/exe");
   // Stops the children still running: an exception that unwinds past the launcher does not
   // leave them behind.
   ~Launcher();
   Launcher(const Launcher&) = delete;
   Launcher& operator=(const Launcher&) = delete;
 
-  // Starts this binary with `args` (args[0] is the program name) as the child `name`; returns
+  // Starts the program with `args` (args[0] is the program name) as the child `name`; returns
   // its pid. stdout goes to `stdout_path`; stderr to `stderr_path`, or stays ours when empty.
   // A non-empty `log_file` is the child's DDQ_LOG_FILE: its log goes there, and only its errors
   // to stderr. Throws std::runtime_error when fork fails.
@@ -56,6 +57,7 @@ class Launcher {
  private:
   std::string tag_;
   double grace_seconds_;
+  std::string program_;
   std::vector<Child> children_;
 };
 

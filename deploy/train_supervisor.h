@@ -1,0 +1,56 @@
+// `ddq train`'s supervisor (docs/SERVICE.md): one learner, the run's model server and N actors on
+// this machine, as child processes of the ddq program, watched until the run ends. The learner
+// starts first and names the run (run.json); the actors start on that run and follow only its
+// learner. A model server that dies is started again on its port; a learner or actor that
+// fails, a learner that never starts the run, all actors gone, or no progress for
+// service.stall_seconds ends the run, with the reason. The command (cmd_service.cc) parses,
+// calls SuperviseTrain and prints; everything else is here.
+#pragma once
+
+#include <sys/types.h>
+
+#include <atomic>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "core/config/run_config.h"
+#include "trainingPubSubTypes.h"
+
+namespace ddq::cli {
+
+struct TrainPlan {
+  DdqConfig cfg;             // resolved; cfg.service.actors (>= 1) is the number of actors
+  std::string out;           // the run folder: checkpoints, results, logs, store
+  bool fresh = false;        // start over (the learner deletes the old checkpoints)
+  bool model_server = true;  // a child `ddq serve` for the run's snapshots
+  std::string model_server_listen = "127.0.0.1:0";
+  std::string program = "/proc/self/exe";  // the ddq binary the children run
+};
+
+struct TrainOutcome {
+  nlohmann::json summary;  // the learner's last status, and the run's out, actors, wall time
+  std::string failure;     // why the run was ended; empty when it finished or was stopped
+  bool stopped = false;    // by `stop`
+};
+
+// Runs the plan until the learner finishes, `stop` becomes true, or the run fails; every child
+// is stopped (the learner writes its final checkpoint) before it returns. Throws on what stops
+// it from starting at all (a bad plan, DDS refusing).
+TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop);
+
+// The progress line: episodes against the budget, the moving averages, the rates and an ETA
+// from the episodes done since `episodes_at_start` in `elapsed` seconds.
+std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t episodes_at_start);
+
+// <out>/run.json as the learner with `pid` wrote it once it owned the domain: the run and the
+// learner that the supervisor and its actors follow. nullopt until it is there, or when it is
+// another process's (an earlier run's) or does not parse.
+struct RunFile {
+  std::string run_id;
+  uint64_t learner_id = 0;
+};
+std::optional<RunFile> ReadRunFile(const std::string& path, pid_t pid);
+
+}  // namespace ddq::cli

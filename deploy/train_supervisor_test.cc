@@ -1,0 +1,84 @@
+// `ddq train`'s supervisor as library code: the progress line, the run file's handshake, and a
+// whole short run supervised in-process (the children are the built ddq binary).
+#include "deploy/train_supervisor.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "tests/proc_util.h"
+
+namespace ddq::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(TrainSupervisor, TheProgressLineCountsTheEtaFromTheEpisodesDoneHere) {
+  wire::LearnerStatus s;
+  s.episodes(500);
+  s.episode_budget(1000);
+  s.actors_seen(2);
+  // A resumed run: 100 episodes were done before; 400 in 40 s here, so 500 more take 50 s.
+  const std::string line = ProgressLine(s, 40.0, 100);
+  EXPECT_NE(line.find("episode 500/1000"), std::string::npos) << line;
+  EXPECT_NE(line.find("actors 2"), std::string::npos) << line;
+  EXPECT_NE(line.find("ETA 50s"), std::string::npos) << line;
+  EXPECT_EQ(line.find("eval@"), std::string::npos) << line;  // no evaluation yet
+  // Nothing done yet: no ETA to give.
+  EXPECT_NE(ProgressLine(s, 40.0, 500).find("ETA 0s"), std::string::npos);
+}
+
+TEST(TrainSupervisor, TheRunFileIsTheLearnersOwnOrNothing) {
+  const std::string d = testing::FreshDir("supervisor", "runfile");
+  const std::string path = d + "/run.json";
+  EXPECT_FALSE(ReadRunFile(path, 123).has_value());  // not written yet
+  std::ofstream(path) << R"({"pid": 123, "run_id": "r1", "learner_id": "00000000000000ff"})";
+  const auto r = ReadRunFile(path, 123);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->run_id, "r1");
+  EXPECT_EQ(r->learner_id, 255u);
+  EXPECT_FALSE(ReadRunFile(path, 124).has_value());  // an earlier learner's
+  std::ofstream(path) << R"({"pid": 123, "run_id": )";
+  EXPECT_FALSE(ReadRunFile(path, 123).has_value());  // half a file
+  fs::remove_all(d);
+}
+
+// A whole run: the learner names the run, two actors join it, and the run ends at its budget
+// with the learner's final status in the summary and nothing left running.
+TEST(TrainSupervisor, SupervisesAShortRunToItsBudget) {
+  const std::string d = testing::FreshDir("supervisor", "run");
+  TrainPlan plan;
+  plan.cfg =
+      LoadConfig("", {"dds.domain=196", "run.arenas=4", "learner.learning_starts=500",
+                      "learner.planning_steps=1", "train.eval_episodes=10", "train.eval_interval=0",
+                      "train.episodes=60", "train.progress_seconds=1"});
+  plan.cfg.service.actors = 2;
+  plan.out = d + "/run";
+  plan.model_server = false;
+  plan.program = testing::DdqBinary();
+  std::atomic<bool> stop{false};
+  const TrainOutcome r = SuperviseTrain(plan, &stop);
+  EXPECT_EQ(r.failure, "");
+  EXPECT_FALSE(r.stopped);
+  EXPECT_EQ(r.summary["episodes"], 60);
+  EXPECT_EQ(r.summary["state"], "finished");
+  EXPECT_EQ(r.summary["actors"], 2);
+  EXPECT_EQ(r.summary["out"], plan.out);
+  EXPECT_FALSE(r.summary.contains("model_server"));
+  EXPECT_TRUE(fs::exists(plan.out + "/final.ddq"));
+  EXPECT_TRUE(fs::exists(plan.out + "/run.json"));
+  fs::remove_all(d);
+}
+
+TEST(TrainSupervisor, APlanWithoutActorsIsRefused) {
+  TrainPlan plan;
+  plan.cfg.service.actors = 0;
+  plan.out = testing::FreshDir("supervisor", "none");
+  std::atomic<bool> stop{false};
+  EXPECT_THROW(SuperviseTrain(plan, &stop), ConfigError);
+}
+
+}  // namespace
+}  // namespace ddq::cli
