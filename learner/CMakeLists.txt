@@ -9,6 +9,7 @@ add_library(ddq_learner STATIC
   dyna_q.cc
   agent_state.cc
   checkpoint_dir.cc
+  learner.cc
   trainer.cc)
 target_include_directories(ddq_learner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_learner PUBLIC ddq_acting ddq_roles ddq_sim ddq_io ddq_policy ddq_nn
@@ -22,7 +23,7 @@ target_link_libraries(ddq_study PUBLIC ddq_learner ddq_report spdlog::spdlog PRI
 # actors/actor_test.cc runs here too: this binary links ddq_acting already (through
 # ddq_learner), and one binary fewer is one link and one test discovery less in CI.
 ddq_add_test(learner_tests SOURCES replay_test.cc dqn_update_test.cc world_model_test.cc
-             dyna_q_test.cc planning_thread_test.cc trainer_test.cc trainer_pin_test.cc
+             dyna_q_test.cc planning_thread_test.cc learner_test.cc trainer_test.cc trainer_pin_test.cc
              ${PROJECT_SOURCE_DIR}/actors/actor_test.cc
              LIBS ddq_study)
 

@@ -119,8 +119,7 @@ StudyResult TrainOne(const DdqConfig& base, const StudyRun& run, const StudyOpti
   r.run = run;
   r.config = StudyRunConfig(base, run);
   const std::string dir = opt.out_dir + "/" + run.name;
-  SyncTrainer trainer(r.config, dir + "/checkpoints");
-  trainer.set_best_snapshot_path(dir + "/best.ddq");
+  SyncTrainer trainer(r.config, dir + "/checkpoints", SnapshotFiles{dir + "/best.ddq", ""});
   if (!opt.resume) fs::remove(dir + "/best.ddq");  // a fresh run's best is its own
   if (opt.resume)
     trainer.Resume([&](const std::string& m) { spdlog::info("{}: {}", run.name, m); });

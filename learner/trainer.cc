@@ -1,95 +1,71 @@
 #include "learner/trainer.h"
 
+#include <algorithm>
 #include <chrono>
-#include <filesystem>
-#include <optional>
 
-#include "core/io/nn_snapshot.h"
 #include "core/io/snapshot_io.h"
-#include "core/sim/suite.h"
 
 namespace ddq {
-namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr uint32_t kCheckpointFormat = 1;
 
-}  // namespace
-
-SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir)
-    : cfg_(checkpoint_dir.empty() ? cfg : CheckpointableConfig(cfg)),
+SyncTrainer::SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir, SnapshotFiles files)
+    : learner_(cfg, !checkpoint_dir.empty(), std::move(files)),
       checkpoints_(std::move(checkpoint_dir), cfg.train.checkpoint_keep),
-      agent_(cfg.arena, cfg.learner, cfg.run.seed),
       weights_(
-          agent_.q().q(), [this] { return agent_.q().updates(); },
+          learner_.weights(), [this] { return learner_.version(); },
           [this] {
-            return LearnerProgress{episodes_, false};
+            return LearnerProgress{learner_.episodes(), false};
           }),
       sink_(*this),
       actor_(
           cfg,
           ActorSetup{0, 1, cfg.run.seed, /*batch_steps=*/1, [this](uint64_t) { return Epsilon(); }},
-          weights_, sink_, *agent_.rngs()[0]),
-      eval_suite_(EvalSuiteOf(cfg_.arena, cfg_.train.eval_suite)) {}
-
-double SyncTrainer::Epsilon() const { return LinearEpsilon(cfg_.learner, uint64_t(episodes_)); }
+          weights_, sink_, *learner_.agent().rngs()[0]) {}
 
 ExperienceSink::Result SyncTrainer::LearnerSink::Send(const ExperienceBatch& b) {
-  RememberBatch(b, &t_.agent_);
+  t_.learner_.Ingest(b);
   ++t_.env_steps_;
-  t_.agent_.LearnAfter(uint64_t(t_.episodes_));  // the same episode count epsilon came from
-  for (const EpisodeStats& e : pending_)
-    t_.history_.push_back(
-        {++t_.episodes_, e.total_reward, e.achieved, e.agent_collisions, e.object_collisions});
+  t_.learner_.Learn();  // at the same episode count epsilon came from
+  for (const EpisodeStats& e : pending_) t_.learner_.TakeEpisode(e);
   pending_.clear();
   return Result::kSent;
 }
 
 void SyncTrainer::Step() { actor_.Step(); }
 
-EvalMetrics SyncTrainer::Evaluate(int episodes, EvalSplit split) const {
-  return EvaluateGreedyFor(cfg_.arena, eval_suite_, agent_.q().q(), episodes, split);
-}
-
 pb::Snapshot SyncTrainer::MakeSnapshot() const {
-  return AgentSnapshot(agent_, cfg_, agent_.q().updates(), env_steps_ * uint64_t(vec().size()),
-                       episodes_, evals_.empty() ? nullptr : &evals_.back().metrics);
+  const auto& evals = learner_.evals();
+  return learner_.MakeSnapshot(evals.empty() ? nullptr : &evals.back().metrics);
 }
 
 pb::Checkpoint SyncTrainer::MakeCheckpoint() const {
   pb::Checkpoint c;
-  c.set_format_version(kCheckpointFormat);
-  *c.mutable_snapshot() = MakeSnapshot();
-  SaveAgentState(agent_, cfg_.train.checkpoint_replay, &c);
+  learner_.SaveTo(&c);
   for (int i = 0; i < vec().size(); ++i) c.add_arena_episodes(vec().episodes_started(i));
   c.set_env_steps(env_steps_);
-  c.set_episodes(episodes_);
-  SaveCurves(history_, evals_, &c);
-  c.set_wall_seconds(wall_seconds_);
   return c;
 }
 
 void SyncTrainer::RestoreCheckpoint(const pb::Checkpoint& c) {
-  // The run's definition must match; only the budget, cadence and deployment may change.
-  CheckCheckpointFits(c, kCheckpointFormat, cfg_);
   if (c.arena_episodes_size() != vec().size())
     throw SnapshotError("checkpoint", "arena state does not match this run");
-  RestoreAgentState(c, &agent_);
+  learner_.RestoreFrom(c);
   std::vector<uint64_t> eps(c.arena_episodes().begin(), c.arena_episodes().end());
   actor_.arenas().RestoreEpisodes(eps);
   env_steps_ = c.env_steps();
-  episodes_ = c.episodes();
-  RestoreCurves(c, &history_, &evals_);
-  wall_seconds_ = c.wall_seconds();
-  checkpoint_index_ = episodes_;
+  // A checkpoint written before the learner counted transitions: every step of every arena
+  // brings one per robot.
+  if (learner_.transitions() == 0)
+    learner_.set_transitions(env_steps_ * uint64_t(vec().size()) * kNumRobots);
 }
 
-void SyncTrainer::SaveCheckpoint() { checkpoints_.Save(MakeCheckpoint(), episodes_); }
+void SyncTrainer::SaveCheckpoint() { checkpoints_.Save(MakeCheckpoint(), episodes()); }
 
 void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir) {
   pb::Checkpoint c;
   if (CheckpointDir(checkpoint_dir, 1).LoadNewest([](const std::string&) {}, &c))
-    CheckCheckpointFits(c, kCheckpointFormat, cfg);
+    CheckCheckpointFits(c, Learner::kCheckpointFormat, cfg);
 }
 
 bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
@@ -97,66 +73,51 @@ bool SyncTrainer::Resume(const std::function<void(const std::string&)>& log) {
   const auto path =
       checkpoints_.LoadNewest(log, &c, [this](const pb::Checkpoint& k) { RestoreCheckpoint(k); });
   if (!path) return false;
-  log("resumed from " + *path + " at episode " + std::to_string(episodes_));
+  log("resumed from " + *path + " at episode " + std::to_string(episodes()));
   return true;
 }
 
-void SyncTrainer::AtEpisodeBoundary() {
-  const TrainDef& t = cfg_.train;
-  const bool last = episodes_ >= uint64_t(t.episodes);
-  const uint64_t m = uint64_t(vec().size());
-  // "Every N episodes" fires when a batch of M episodes crosses a multiple of N.
-  auto crossed = [&](int interval) {
-    return interval > 0 &&
-           (episodes_ / uint64_t(interval)) != ((episodes_ - m) / uint64_t(interval));
-  };
-  if (crossed(t.eval_interval) || last) {
-    evals_.push_back({episodes_, Evaluate(t.eval_episodes), wall_seconds_});
-    if (!best_path_.empty() && BestEvalIndex(evals_) == int(evals_.size()) - 1) {
-      const auto parent = std::filesystem::path(best_path_).parent_path();
-      if (!parent.empty()) std::filesystem::create_directories(parent);
-      WriteSnapshot(best_path_, MakeSnapshot());
-    }
-  }
-  if (crossed(t.checkpoint_interval)) SaveCheckpoint();
+void SyncTrainer::AtEpisodeBoundary(uint64_t before) {
+  if (learner_.EvalDue()) learner_.Evaluate();
+  // "Every N episodes" fires when a step's episodes cross a multiple of N.
+  const uint64_t every = uint64_t(std::max(0, learner_.config().train.checkpoint_interval));
+  if (every > 0 && episodes() / every != before / every) SaveCheckpoint();
 }
 
 void SyncTrainer::Run(const std::atomic<bool>* stop,
                       const std::function<void(const Progress&)>& progress) {
-  const TrainDef& t = cfg_.train;
+  const TrainDef& t = learner_.config().train;
+  learner_.RestartClock();
   auto segment_start = Clock::now();
-  const double wall_at_start = wall_seconds_;
   auto last_report = segment_start;
-  const uint64_t steps_at_start = env_steps_, episodes_at_start = episodes_;
-  while (episodes_ < uint64_t(t.episodes) && !stopped_early()) {
+  const uint64_t steps_at_start = env_steps_, episodes_at_start = episodes();
+  const uint64_t budget = uint64_t(t.episodes);
+  while (!learner_.done()) {
     // A stop request is honoured at the next episode boundary (at most one episode away), so
     // the final checkpoint can be resumed bit for bit.
     if (stop && stop->load() && vec().arena(0).step() == 0) break;
-    const uint64_t before = episodes_;
+    const uint64_t before = episodes();
     Step();
-    wall_seconds_ =
-        wall_at_start + std::chrono::duration<double>(Clock::now() - segment_start).count();
-    if (episodes_ == before) continue;
-    AtEpisodeBoundary();
+    if (episodes() == before) continue;
+    AtEpisodeBoundary(before);
     const auto now = Clock::now();
     if (progress &&
         (std::chrono::duration<double>(now - last_report).count() >= t.progress_seconds ||
-         episodes_ >= uint64_t(t.episodes) || stopped_early())) {
+         learner_.done())) {
       last_report = now;
       Progress p;
-      p.episode = episodes_;
-      p.budget = uint64_t(t.episodes);
+      p.episode = episodes();
+      p.budget = budget;
       p.env_steps = env_steps_ * uint64_t(vec().size());
       p.epsilon = Epsilon();
-      RecentAverages(history_, t.moving_average, &p.mean_reward, &p.achievement_rate);
+      RecentAverages(history(), t.moving_average, &p.mean_reward, &p.achievement_rate);
       const double secs = std::chrono::duration<double>(now - segment_start).count();
       p.steps_per_second =
           double(env_steps_ - steps_at_start) * vec().size() / std::max(secs, 1e-9);
       const double per_episode =
-          secs / double(std::max<uint64_t>(1, episodes_ - episodes_at_start));
-      p.eta_seconds =
-          per_episode * double(uint64_t(t.episodes) - std::min(episodes_, uint64_t(t.episodes)));
-      p.learn = agent_.stats();
+          secs / double(std::max<uint64_t>(1, episodes() - episodes_at_start));
+      p.eta_seconds = per_episode * double(budget - std::min(episodes(), budget));
+      p.learn = learner_.agent().stats();
       progress(p);
     }
   }

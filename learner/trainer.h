@@ -23,7 +23,7 @@
 #include "core/sim/vec_arena.h"
 #include "learner/agent_state.h"
 #include "learner/checkpoint_dir.h"
-#include "learner/dyna_q.h"
+#include "learner/learner.h"
 
 namespace ddq {
 
@@ -44,8 +44,9 @@ void CheckResumable(const DdqConfig& cfg, const std::string& checkpoint_dir);
 
 class SyncTrainer {
  public:
-  // `checkpoint_dir` empty = no checkpoints.
-  SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir);
+  // `checkpoint_dir` empty = no checkpoints. Each evaluation's snapshot goes to `files` (the
+  // study keeps best.ddq only).
+  SyncTrainer(const DdqConfig& cfg, std::string checkpoint_dir, SnapshotFiles files = {});
 
   // Loads the newest good checkpoint of checkpoint_dir (falling back past bad ones, which
   // `log` hears about). Returns false when there is none. Throws on a config mismatch.
@@ -55,12 +56,12 @@ class SyncTrainer {
   void Run(const std::atomic<bool>* stop, const std::function<void(const Progress&)>& progress);
 
   // The greedy policy now, on `split` (the trainer's own evaluations use validation).
-  EvalMetrics Evaluate(int episodes, EvalSplit split = EvalSplit::kValidation) const;
-  // Where to write the snapshot of every evaluation that beats all earlier ones (empty: none).
-  void set_best_snapshot_path(std::string path) { best_path_ = std::move(path); }
+  EvalMetrics Evaluate(int episodes, EvalSplit split = EvalSplit::kValidation) const {
+    return learner_.Measure(episodes, split);
+  }
   // True once the run's validation evaluations have stopped improving (train.early_stop_evals);
   // a resumed run that had stopped early trains no further.
-  bool stopped_early() const { return EarlyStopReached(evals_, cfg_.train.early_stop_evals); }
+  bool stopped_early() const { return learner_.stopped_early(); }
   pb::Snapshot MakeSnapshot() const;
   pb::Checkpoint MakeCheckpoint() const;
   void RestoreCheckpoint(const pb::Checkpoint& ckpt);
@@ -69,18 +70,19 @@ class SyncTrainer {
   void Step();
   void SaveCheckpoint();
 
-  const DdqConfig& config() const { return cfg_; }
-  DynaQAgent& agent() { return agent_; }
-  const std::vector<EpisodeRecord>& history() const { return history_; }
-  const std::vector<EvalPoint>& evals() const { return evals_; }
-  uint64_t episodes() const { return episodes_; }
+  const DdqConfig& config() const { return learner_.config(); }
+  DynaQAgent& agent() { return learner_.agent(); }
+  const std::vector<EpisodeRecord>& history() const { return learner_.history(); }
+  const std::vector<EvalPoint>& evals() const { return learner_.evals(); }
+  uint64_t episodes() const { return learner_.episodes(); }
+  // Decision steps of all arenas (one per Learn call).
   uint64_t env_steps() const { return env_steps_; }
-  double wall_seconds() const { return wall_seconds_; }
-  double Epsilon() const;
+  double wall_seconds() const { return learner_.wall_seconds(); }
+  double Epsilon() const { return learner_.epsilon(); }
 
  private:
-  // The in-process sink: each batch (one step of all arenas) goes into the replay, then one
-  // Learn call, then the step's finished episodes join the curve.
+  // The in-process sink: each batch (one step of all arenas) goes to the learner, then one
+  // Learn call, then the step's finished episodes are counted.
   class LearnerSink : public ExperienceSink {
    public:
     explicit LearnerSink(SyncTrainer& t) : t_(t) {}
@@ -92,21 +94,16 @@ class SyncTrainer {
     std::vector<EpisodeStats> pending_;
   };
 
-  void AtEpisodeBoundary();
+  // After a step whose arenas finished episodes (`before`: the count before it).
+  void AtEpisodeBoundary(uint64_t before);
   const VecArena& vec() const { return actor_.arenas(); }
 
-  DdqConfig cfg_;
+  Learner learner_;
   CheckpointDir checkpoints_;
-  DynaQAgent agent_;
-  uint64_t episodes_ = 0, env_steps_ = 0, checkpoint_index_ = 0;
+  uint64_t env_steps_ = 0;
   LiveWeights weights_;
   LearnerSink sink_;
   Actor actor_;
-  double wall_seconds_ = 0;  // accumulated over resumed segments
-  std::vector<EpisodeRecord> history_;
-  std::vector<EvalPoint> evals_;
-  std::string best_path_;
-  std::optional<Suite> eval_suite_;  // train.eval_suite, read once
 };
 
 }  // namespace ddq

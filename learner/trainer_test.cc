@@ -255,8 +255,7 @@ TEST(Trainer, EarlyStoppingEndsAfterEvaluationsStopImprovingAndBestHoldsTheBest)
   // evaluations in a row that do not beat the best.
   const DdqConfig cfg = Config(400, {"train.eval_interval=4", "train.early_stop_evals=2"});
   const std::string dir = FreshDir("early_stop");
-  SyncTrainer t(cfg, dir + "/checkpoints");
-  t.set_best_snapshot_path(dir + "/best.ddq");
+  SyncTrainer t(cfg, dir + "/checkpoints", SnapshotFiles{dir + "/best.ddq", ""});
   t.Run(nullptr, nullptr);
   ASSERT_TRUE(t.stopped_early());
   EXPECT_LT(t.episodes(), 400u);

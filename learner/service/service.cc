@@ -25,7 +25,7 @@
 #include "core/metrics/metrics.h"
 #include "core/report/curves.h"
 #include "learner/checkpoint_dir.h"
-#include "learner/service/evaluator.h"
+#include "learner/learner.h"
 #include "learner/service/flow_control.h"
 #include "learner/service/snapshot_publisher.h"
 #include "learner/service/status_report.h"
@@ -39,7 +39,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-constexpr uint32_t kServiceCheckpointFormat = 1;
 constexpr size_t kVersionsKept = 4096;  // published versions remembered for the lag measure
 
 // "20261217-134836-3f9a1c": when the run began (UTC) and 24 random bits.
@@ -63,14 +62,15 @@ struct ServiceLearner::Impl {
       : cfg(CheckpointableConfig(c)),
         out_dir(std::move(out)),
         lock(out_dir),
-        agent(c.arena, c.learner, c.run.seed),
+        learner(cfg, true, SnapshotFiles{out_dir + "/best.ddq", out_dir + "/snapshots"}),
         participant(c.dds, "ddq-learner"),
         experience(participant, c.arena.NumActions(), c.service.history_depth, c.service.actors),
         weights_out(participant, learner_id),
         status_out(participant, dds::kStatusTopic, dds::Channel::kStatus),
         flow(c),
-        evaluator(c, out_dir),
-        checkpoints(out_dir + "/checkpoints", c.train.checkpoint_keep) {}
+        checkpoints(out_dir + "/checkpoints", c.train.checkpoint_keep) {
+    learner.set_run_id(cfg.service.run_id.empty() ? NewRunId() : cfg.service.run_id);
+  }
 
   // Two learners on one domain take each other's actors: each drops the other's batches as
   // stale, and an actor holding the newer learner's weights ignores the older one's, so a job
@@ -102,9 +102,9 @@ struct ServiceLearner::Impl {
   }
 
   void Publish() {
-    version = std::max(version + 1, WallMillis() << 20);
-    weights_out.Publish(agent.q().q(), version, agent.q().updates());
-    published[version] = agent.q().updates();
+    const uint64_t version = learner.NextVersion(), updates = learner.agent().q().updates();
+    weights_out.Publish(learner.weights(), version, updates);
+    published[version] = updates;
     while (published.size() > kVersionsKept) published.erase(published.begin());
   }
 
@@ -114,17 +114,17 @@ struct ServiceLearner::Impl {
     auto [it, fresh] = next_sequence.try_emplace(b.actor_id, 0);
     if (!fresh && b.sequence > it->second) batches_lost += b.sequence - it->second;
     it->second = b.sequence + 1;
+    const uint64_t updates = learner.agent().q().updates();
     const auto v = published.find(b.policy_version);
-    if (v == published.end() ||
-        agent.q().updates() - v->second > uint64_t(cfg.service.max_policy_lag)) {
+    if (v == published.end() || updates - v->second > uint64_t(cfg.service.max_policy_lag)) {
       ++batches_stale;
       return;
     }
-    const uint64_t lag = agent.q().updates() - v->second;
+    const uint64_t lag = updates - v->second;
     lag_sum += double(lag);
     ++lag_count;
     lag_max = std::max(lag_max, lag);
-    RememberBatch(b, &agent);
+    learner.Ingest(b);
     flow.Inserted(b.count());
   }
 
@@ -134,26 +134,21 @@ struct ServiceLearner::Impl {
     while (experience.TakeEpisode(&e)) {
       any = true;
       actors.insert(e.actor_id);
-      // Past the budget, or past the evaluation that stopped the run early: the run's last
-      // episode is the one it stopped at, as in the synchronous trainer.
-      if (episodes >= uint64_t(cfg.train.episodes) ||
-          EarlyStopReached(evaluator.points(), cfg.train.early_stop_evals))
-        continue;
-      history.push_back({++episodes, e.stats.total_reward, e.stats.achieved,
-                         e.stats.agent_collisions, e.stats.object_collisions});
-      const int every = cfg.train.eval_interval;
-      if (every > 0 && episodes % uint64_t(every) == 0) RunEval();
+      // At the episode an evaluation falls due, not after the rest of what has arrived.
+      if (learner.TakeEpisode(e.stats) && learner.EvalDue()) RunEval();
     }
     return any;
   }
 
   void RunEval() {
-    evaluator.Run(
-        agent.q().q(), episodes, WallSeconds(),
-        [this](const EvalMetrics* m) { return MakeSnapshot(m); },
-        [this](const std::string& path) {
-          if (publisher) publisher->Publish(path);
-        });
+    std::vector<std::string> written;  // snapshots/episode-N.ddq first, then best.ddq
+    const EvalPoint& p = learner.Evaluate(&written);
+    const EvalMetrics& m = p.metrics;
+    spdlog::info(
+        "learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward "
+        "{:.1f}",
+        p.episode, m.achievement_rate, m.agent_collisions, m.object_collisions, m.mean_reward);
+    if (publisher && !written.empty()) publisher->Publish(written.front());
     DrawCurve();
   }
 
@@ -161,7 +156,7 @@ struct ServiceLearner::Impl {
   // does not stop training.
   void DrawCurve() const {
     try {
-      WriteTrainingCurvePng(history, evaluator.points(), cfg.train.moving_average,
+      WriteTrainingCurvePng(learner.history(), learner.evals(), cfg.train.moving_average,
                             out_dir + "/curve.png");
     } catch (const std::exception& e) {
       spdlog::warn("learner: {}", e.what());
@@ -170,6 +165,7 @@ struct ServiceLearner::Impl {
 
   LearnerGauges Gauges() const {
     LearnerGauges g;
+    const DynaQAgent& agent = learner.agent();
     g.replay_size = agent.replay().size();
     g.replay_capacity = uint64_t(cfg.learner.replay_capacity);
     g.checkpoint_age_seconds =
@@ -192,55 +188,36 @@ struct ServiceLearner::Impl {
     }
   }
 
-  double WallSeconds() const { return wall_before + Seconds(segment_start, Clock::now()); }
-
-  pb::Snapshot MakeSnapshot(const EvalMetrics* eval) const {
-    pb::Snapshot s =
-        AgentSnapshot(agent, cfg, version, flow.inserted() / kNumRobots, episodes, eval);
-    s.set_run_id(run_id);
-    return s;
+  const EvalMetrics* LastEval() const {
+    return learner.evals().empty() ? nullptr : &learner.evals().back().metrics;
   }
 
   void SaveCheckpoint() {
     pb::Checkpoint c;
-    c.set_format_version(kServiceCheckpointFormat);
-    const auto& evals = evaluator.points();
-    *c.mutable_snapshot() = MakeSnapshot(evals.empty() ? nullptr : &evals.back().metrics);
-    SaveAgentState(agent, cfg.train.checkpoint_replay, &c);
+    learner.SaveTo(&c);
     c.set_env_steps(flow.inserted() / kNumRobots);
-    c.set_episodes(episodes);
-    SaveCurves(history, evals, &c);
-    c.set_wall_seconds(WallSeconds());
     c.set_learn_calls(flow.learn_calls());
-    c.set_policy_version(version);
-    c.set_transitions_inserted(flow.inserted());
-    checkpoints.Save(c, episodes);
+    checkpoints.Save(c, learner.episodes());
     checkpoint_written = Clock::now();
   }
 
   void Restore(const pb::Checkpoint& c) {
-    CheckCheckpointFits(c, kServiceCheckpointFormat, cfg);
     if (c.arena_episodes_size() != 0)
       throw SnapshotError("checkpoint",
                           "is a synchronous trainer's (ddq train-sync / study), not a learner's");
-    RestoreAgentState(c, &agent);
-    RestoreCurves(c, &history, &evaluator.points());
-    episodes = c.episodes();
-    wall_before = c.wall_seconds();
-    flow.Restore(c.transitions_inserted(), c.learn_calls());
-    version = c.policy_version();
     const std::string& was = c.snapshot().run_id();
     if (!cfg.service.run_id.empty() && !was.empty() && was != cfg.service.run_id)
       throw ConfigError("the checkpoints in " + out_dir + "/checkpoints are of run '" + was +
                         "', but service.run_id is '" + cfg.service.run_id +
                         "': resume without service.run_id, or give the new run its own --out");
-    if (!was.empty()) run_id = was;
+    learner.RestoreFrom(c);  // the run id too
+    flow.Restore(c.transitions_inserted(), c.learn_calls());
   }
 
   // <out>/run.json: the run and learner that actors (and `ddq train`) follow, once this learner
   // owns the domain.
   void WriteRunFile() const {
-    const nlohmann::json j = {{"run_id", run_id},
+    const nlohmann::json j = {{"run_id", learner.run_id()},
                               {"learner_id", fmt::format("{:016x}", learner_id)},
                               {"pid", getpid()},
                               {"domain", cfg.dds.domain}};
@@ -250,12 +227,14 @@ struct ServiceLearner::Impl {
   wire::LearnerStatus MakeStatus(wire::LearnerState state) {
     const auto now = Clock::now();
     const double dt = std::max(1e-9, Seconds(last_status_time, now));
+    const DynaQAgent& agent = learner.agent();
+    const uint64_t episodes = learner.episodes();
     wire::LearnerStatus s;
-    s.run_id(run_id);
+    s.run_id(learner.run_id());
     s.learner_id(learner_id);
     s.status_seq(status_sequence++);
     s.state(state);
-    s.policy_version(version);
+    s.policy_version(learner.version());
     s.episodes(episodes);
     s.episode_budget(uint64_t(cfg.train.episodes));
     s.transitions_inserted(flow.inserted());
@@ -272,7 +251,7 @@ struct ServiceLearner::Impl {
     // Rates since the last status; once the run has ended, over the whole run (the statuses
     // that say it ended come 60 ms apart, with no work between them).
     const bool ended = state == wire::LEARNER_FINISHED || state == wire::LEARNER_STOPPING;
-    const double span = ended ? std::max(1e-9, WallSeconds()) : dt;
+    const double span = ended ? std::max(1e-9, learner.wall_seconds()) : dt;
     s.inserts_per_second(double(flow.inserted() - (ended ? 0 : last_status_inserted)) / span);
     s.updates_per_second(double(agent.q().updates() - (ended ? 0 : last_status_updates)) / span);
     s.samples_per_insert(flow.achieved_samples_per_insert());
@@ -281,16 +260,16 @@ struct ServiceLearner::Impl {
     s.q_loss(agent.stats().q_loss);
     s.model_loss(agent.stats().model_loss.transition_nll);
     double mr = 0, ar = 0;
-    RecentAverages(history, cfg.train.moving_average, &mr, &ar);
+    RecentAverages(learner.history(), cfg.train.moving_average, &mr, &ar);
     s.mean_reward(mr);
     s.achievement_rate(ar);
-    if (!evaluator.points().empty()) {
-      const EvalPoint& e = evaluator.points().back();
+    if (!learner.evals().empty()) {
+      const EvalPoint& e = learner.evals().back();
       s.eval_episode(e.episode);
       for (const EvalMetricField& f : EvalMetricFields())
         s.eval_metrics().push_back(e.metrics.*f.field);
     }
-    s.wall_seconds(WallSeconds());
+    s.wall_seconds(learner.wall_seconds());
     s.actors_seen(uint32_t(actors.size()));
     s.learn_cpu_seconds(agent.learn_cpu_seconds());
     s.learn_calls(agent.learn_calls());
@@ -304,35 +283,31 @@ struct ServiceLearner::Impl {
   DdqConfig cfg;
   std::string out_dir;
   DirLock lock;  // one learner per run folder
-  // Names this run in every snapshot it writes; kept across resumes (it is in the checkpoint).
-  std::string run_id = cfg.service.run_id.empty() ? NewRunId() : cfg.service.run_id;
   // Names this learner process on the wire: actors follow one learner of their run.
   uint64_t learner_id = RandomId64();
   std::unique_ptr<SnapshotPublisher> publisher;           // when a model server was given
   std::unique_ptr<metrics::ListedServer> metrics_server;  // unless service.metrics_host is ""
   std::unique_ptr<ProgressFiles> progress_files;
   std::optional<Clock::time_point> progress_row, checkpoint_written;
-  DynaQAgent agent;
+  // The learning, the run's schedule, its checkpoints' content and its snapshots. Its run id
+  // names this run in every snapshot it writes; kept across resumes (it is in the checkpoint).
+  Learner learner;
   dds::Participant participant;
   DdsExperienceSource experience;
   DdsWeightPublisher weights_out;
   dds::Writer<wire::LearnerStatus, wire::LearnerStatusPubSubType> status_out;
 
   FlowControl flow;
-  Evaluator evaluator;
   CheckpointDir checkpoints;
   std::atomic<bool> stop_requested{false};
-  uint64_t version = 0, episodes = 0;
   uint64_t batches_stale = 0, batches_lost = 0;
   double lag_sum = 0;
   uint64_t lag_count = 0, lag_max = 0;
   std::map<uint64_t, uint64_t> published;  // version -> Q updates behind it
   std::map<uint32_t, uint64_t> next_sequence;
   std::set<uint32_t> actors;
-  std::vector<EpisodeRecord> history;
   bool finished = false;
-  double wall_before = 0;
-  Clock::time_point segment_start = Clock::now(), last_status_time = Clock::now();
+  Clock::time_point last_status_time = Clock::now();
   uint64_t last_status_inserted = 0, last_status_updates = 0, status_sequence = 0;
   wire::LearnerStatus last_status;
 };
@@ -363,8 +338,8 @@ bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) 
   const auto path = impl_->checkpoints.LoadNewest(
       log, &c, [this](const pb::Checkpoint& k) { impl_->Restore(k); });
   if (!path) return false;
-  log("resumed from " + *path + " at episode " + std::to_string(impl_->episodes) + ", " +
-      std::to_string(impl_->agent.q().updates()) + " Q updates");
+  log("resumed from " + *path + " at episode " + std::to_string(impl_->learner.episodes()) + ", " +
+      std::to_string(impl_->learner.agent().q().updates()) + " Q updates");
   return true;
 }
 
@@ -374,17 +349,18 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
                          const std::function<void(const wire::LearnerStatus&)>& status) {
   Impl& s = *impl_;
   const ServiceDef& sv = s.cfg.service;
-  s.segment_start = Clock::now();
-  s.last_status_time = s.segment_start;
+  DynaQAgent& agent = s.learner.agent();
+  s.learner.RestartClock();
+  s.last_status_time = Clock::now();
   s.last_status_inserted = s.flow.inserted();
-  s.last_status_updates = s.agent.q().updates();
+  s.last_status_updates = agent.q().updates();
   s.RefuseIfAnotherLearner();
-  s.experience.Pin(s.run_id);
-  s.weights_out.Pin(s.run_id);
+  s.experience.Pin(s.learner.run_id());
+  s.weights_out.Pin(s.learner.run_id());
   fs::create_directories(s.out_dir);
   std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
   s.WriteRunFile();
-  spdlog::info("learner: run '{}', learner {:016x}", s.run_id, s.learner_id);
+  spdlog::info("learner: run '{}', learner {:016x}", s.learner.run_id(), s.learner_id);
   if (!sv.metrics_host.empty() && !s.metrics_server) {
     s.metrics_server = std::make_unique<metrics::ListedServer>(
         sv.metrics_host, sv.metrics_port, s.out_dir + "/endpoints.json", "learner", "learner");
@@ -403,27 +379,30 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   ExperienceBatch batch;
   const auto stopping = [&] { return (stop && stop->load()) || s.stop_requested.load(); };
   while (!stopping()) {
-    if (s.episodes >= uint64_t(s.cfg.train.episodes)) {
+    if (s.learner.budget_reached()) {
       s.finished = true;
       break;
     }
-    if (EarlyStopReached(s.evaluator.points(), s.cfg.train.early_stop_evals)) {
+    if (s.learner.stopped_early()) {
       spdlog::info(
           "learner: {} evaluations without beating the best on the validation layouts; "
           "stopping early at episode {}",
-          s.cfg.train.early_stop_evals, s.episodes);
+          s.cfg.train.early_stop_evals, s.learner.episodes());
       s.finished = true;
       break;
     }
     bool busy = s.DrainEpisodes();
-    for (int taken = 0; taken < 64 && s.flow.InsertAllowed(s.agent.replay().size()) &&
+    // The run's last episode has been counted (and evaluated): no more learning, so that
+    // final.ddq is the policy the last evaluation measured.
+    if (s.learner.done()) continue;
+    for (int taken = 0; taken < 64 && s.flow.InsertAllowed(agent.replay().size()) &&
                         s.experience.TakeBatch(&batch);
          ++taken) {
       s.Ingest(batch);
       busy = true;
     }
-    if (s.flow.LearnAllowed(s.agent.replay().size())) {
-      s.agent.LearnAfter(uint64_t(s.episodes));
+    if (s.flow.LearnAllowed(agent.replay().size())) {
+      s.learner.Learn();
       s.flow.Learned();
       if (s.flow.learn_calls() % uint64_t(sv.publish_interval) == 0) s.Publish();
       busy = true;
@@ -440,16 +419,15 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
     }
     if (Seconds(last_status, now) >= sv.status_seconds) {
       last_status = now;
-      emit(s.agent.replay().size() < s.cfg.learner.learning_starts ? wire::LEARNER_WARMUP
-                                                                   : wire::LEARNER_TRAINING);
+      emit(agent.replay().size() < s.cfg.learner.learning_starts ? wire::LEARNER_WARMUP
+                                                                 : wire::LEARNER_TRAINING);
     }
     if (sv.checkpoint_seconds > 0 && Seconds(last_checkpoint, now) >= sv.checkpoint_seconds) {
       last_checkpoint = now;
       s.SaveCheckpoint();
     }
   }
-  const auto& evals = s.evaluator.points();
-  if (s.finished && (evals.empty() || evals.back().episode != s.episodes)) s.RunEval();
+  if (s.finished && s.learner.EvalDue()) s.RunEval();
   s.Publish();
   s.SaveCheckpoint();
   // Say how it ended a few times, so every actor hears it before this participant goes.
@@ -461,30 +439,31 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
 
 void ServiceLearner::WriteResults() {
   Impl& s = *impl_;
-  const auto& evals = s.evaluator.points();
-  WriteRunCurves(s.history, evals, s.cfg.train.moving_average, s.out_dir);
+  const auto& evals = s.learner.evals();
+  WriteRunCurves(s.learner.history(), evals, s.cfg.train.moving_average, s.out_dir);
   s.DrawCurve();
-  const EvalMetrics* last = evals.empty() ? nullptr : &evals.back().metrics;
-  WriteSnapshot(s.out_dir + "/final.ddq", s.MakeSnapshot(last));
+  WriteSnapshot(s.out_dir + "/final.ddq", s.learner.MakeSnapshot(s.LastEval()));
   if (s.publisher) {
     // A run stopped between eval points has a policy no snapshots/ file holds.
-    if (evals.empty() || evals.back().episode != s.episodes)
+    if (evals.empty() || evals.back().episode != s.learner.episodes())
       s.publisher->Publish(s.out_dir + "/final.ddq");
     // A stopped run is being shut down (often with its server): it does not wait long, and what
     // is left is pushed at the next start.
     s.publisher->Stop(s.finished ? 10.0 : 2.0);
   }
-  RenderPolicyTrajectory(s.cfg, s.agent.q().q(),
+  RenderPolicyTrajectory(s.cfg, s.learner.weights(),
                          std::string("service ") + Name(s.cfg.learner.algorithm),
                          s.out_dir + "/trajectory.png");
 }
 
 bool ServiceLearner::finished() const { return impl_->finished; }
-const std::vector<EpisodeRecord>& ServiceLearner::history() const { return impl_->history; }
-const std::vector<EvalPoint>& ServiceLearner::evals() const { return impl_->evaluator.points(); }
+const std::vector<EpisodeRecord>& ServiceLearner::history() const {
+  return impl_->learner.history();
+}
+const std::vector<EvalPoint>& ServiceLearner::evals() const { return impl_->learner.evals(); }
 const wire::LearnerStatus& ServiceLearner::last_status() const { return impl_->last_status; }
 EvalMetrics ServiceLearner::Evaluate(int episodes) const {
-  return impl_->evaluator.Measure(impl_->agent.q().q(), episodes);
+  return impl_->learner.Measure(episodes);
 }
 
 }  // namespace ddq
