@@ -37,15 +37,15 @@ void PrintMetrics(const nlohmann::json& j, bool json);
 
 // Registrations, one per file.
 void RegisterArenaCommands(CLI::App& app);           // oracle, render, config
-void RegisterBenchCommands(CLI::App& app);           // bench arena, bench learner
+void RegisterBenchCommands(CLI::App& app);           // bench arena, learner, bridge
 void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
 void RegisterLearnCommands(CLI::App& app);           // study, eval
 void RegisterServiceCommands(CLI::App& app);         // learner, actor, train
 void RegisterExportCommands(CLI::App& app);          // export
 void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull
 void RegisterTwinCommands(CLI::App& app);            // twin-study, twin
-void RegisterBridgeCommands(CLI::App& app);          // bridge, fleet
-void RegisterBridgeBenchCommands(CLI::App* bench);   // bench bridge
+void RegisterBridgeCommands(CLI::App& app);          // bridge
+void RegisterFleetCommands(CLI::App& app);           // fleet
 void RegisterPkiCommands(CLI::App& app);             // pki init
 
 // The bearer token in `path` (one line; trailing newline ignored). Throws ConfigError when the

@@ -1,10 +1,15 @@
-// ddq bench arena | learner: the single-core figures (docs/BENCHMARKS.md); the measurements are
-// in deploy/bench/.
+// ddq bench arena | learner | bridge: the single-core figures and the bridge's latency
+// (docs/BENCHMARKS.md, docs/BRIDGE.md); the measurements are in deploy/bench/.
+#include <cstdlib>
 #include <memory>
+#include <string>
 
 #include "deploy/bench/arena_bench.h"
+#include "deploy/bench/bench_util.h"
+#include "deploy/bench/bridge_bench.h"
 #include "deploy/bench/learner_bench.h"
 #include "deploy/cli.h"
+#include "deploy/signals.h"
 
 namespace ddq::cli {
 namespace {
@@ -32,6 +37,31 @@ void RegisterBenchLearner(CLI::App* parent) {
   cmd->callback([opts, b] { PrintMetrics(bench::RunLearnerBench(Load(*opts), *b), opts->json); });
 }
 
+void RegisterBenchBridge(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
+      "bridge", "the bridge's pose -> Twist latency, and the robots one bridge core holds");
+  struct Args {
+    ConfigOptions opts;
+    int domain = 67;
+    bench::BridgeBenchOptions bench;
+  };
+  auto a = std::make_shared<Args>();
+  AddConfigOptions(cmd, &a->opts);
+  cmd->add_option("--domain", a->domain, "DDS domain of the bench (60-69)");
+  cmd->add_option("--seconds", a->bench.seconds, "seconds per fleet size")
+      ->check(CLI::Range(0.5, 600.0));
+  cmd->add_option("--robots", a->bench.robots, "fleet sizes to measure (multiples of 3)")
+      ->check(CLI::Range(3, 3000));
+  cmd->callback([a] {
+    DdqConfig cfg = Load(a->opts);
+    bench::UseLocalDomain(&cfg, a->domain);
+    ::setenv("ROS_DOMAIN_ID", std::to_string(a->domain).c_str(), 1);
+    const auto* stop = InstallStopSignals();
+    PrintMetrics(bench::RunBridgeBench(cfg, a->bench, stop), a->opts.json);
+    if (stop->load()) throw StoppedBySignal();
+  });
+}
+
 }  // namespace
 
 void RegisterBenchCommands(CLI::App& app) {
@@ -41,7 +71,7 @@ void RegisterBenchCommands(CLI::App& app) {
   RegisterBenchArena(bench);
   RegisterBenchLearner(bench);
   RegisterServiceBenchCommands(bench);  // deploy/cmd_bench_service.cc
-  RegisterBridgeBenchCommands(bench);   // deploy/cmd_bridge.cc
+  RegisterBenchBridge(bench);
 }
 
 }  // namespace ddq::cli

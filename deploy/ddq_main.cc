@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterExportCommands(app);
   ddq::cli::RegisterTwinCommands(app);
   ddq::cli::RegisterBridgeCommands(app);
+  ddq::cli::RegisterFleetCommands(app);
   ddq::cli::RegisterPkiCommands(app);
   // Exit codes (README): 0 done; 1 failed; 2 a bad command line or config; 128 + the signal
   // (130 SIGINT, 143 SIGTERM) when stopped cleanly by one, after the final checkpoint.

@@ -1,6 +1,6 @@
-// The bridge through real DDS (docs/BRIDGE.md), on ROS 2 domains of this test's own (152-163,
-// loopback only). The robots' side is a participant here: it publishes poses, the e-stop and the
-// enables, and reads cmd_vel and the status. Each safety rule has a test; so do ROS 2's wire
+// The bridge through real DDS (docs/BRIDGE.md), on ROS 2 domains of this test's own (152-163 and
+// 180, loopback only). The robots' side is a participant here: it publishes poses, the e-stop and
+// the enables, and reads cmd_vel and the status. Each safety rule has a test; so do ROS 2's wire
 // format (a raw reader that knows only the type name, the topic and the QoS) and the zeros a
 // stopped `ddq bridge` process sends.
 #include <gtest/gtest.h>
@@ -767,7 +767,7 @@ TEST(Fleet, RunsTheTwinAndTheBridgeTogether) {
 // bridge as the twin's layout, and the run says which family, split and overrides it drew.
 TEST(Fleet, DrivesASuiteFamilysWorld) {
   const std::string d = testing::FreshDir("bridge", "fleet_suite");
-  ::setenv("ROS_DOMAIN_ID", "161", 1);
+  ::setenv("ROS_DOMAIN_ID", "180", 1);
   testing::Proc fleet(
       {testing::DdqBinary(), "fleet", "--snapshot", TrainedSnapshot(), "--teams", "2", "--episodes",
        "2", "--control", "mec", "--suite", std::string(DDQ_SOURCE_DIR) + "/configs/suite.yaml",

@@ -1,0 +1,189 @@
+#include "fleet/fleet_run.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <exception>
+#include <functional>
+#include <stdexcept>
+#include <thread>
+
+#include "bridge/bridge_node.h"
+#include "bridge/policy_feed.h"
+#include "core/base/assignment.h"
+#include "core/io/sha256.h"
+#include "core/sim/arena.h"
+#include "core/sim/greedy_controller.h"
+#include "core/sim/layout.h"
+#include "twin/twin_node.h"
+
+namespace ddq {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// What the twin's ground truth says of a team's episode, in the arena's terms.
+FleetEpisode FromTruth(uint64_t seed, const TwinTeamTruth& truth, const TeamProgress& p) {
+  FleetEpisode e;
+  e.finished = true;
+  e.stats.seed = seed;
+  e.stats.achieved = truth.achieved;
+  e.stats.agent_collisions = truth.agent_collisions;
+  e.stats.object_collisions = truth.object_collisions;
+  e.stats.obstacle_collisions = truth.obstacle_collisions;
+  e.stats.wall_collisions = truth.wall_collisions;
+  const Assignment as = EuclideanAssignment(truth.positions, truth.layout.targets);
+  e.stats.final_distance = float(as.total);
+  e.stats.worst_final_distance = float(*std::max_element(as.distance.begin(), as.distance.end()));
+  if (truth.ever_achieved)
+    e.time_to_formation = std::max(
+        0.0, std::chrono::duration<double>(truth.first_achieved - p.first_decision).count());
+  return e;
+}
+
+}  // namespace
+
+FleetSummary SummariseFleet(const std::vector<FleetEpisode>& eps) {
+  FleetSummary s;
+  std::vector<EpisodeStats> stats;
+  double ttf = 0;
+  int formed = 0;
+  for (const FleetEpisode& e : eps) {
+    stats.push_back(e.stats);
+    if (e.time_to_formation >= 0) ttf += e.time_to_formation, ++formed;
+    s.unfinished += !e.finished;
+  }
+  s.metrics = Summarise(stats);
+  s.time_to_formation_s = formed ? ttf / formed : -1.0;
+  s.formed_at_some_point = double(formed) / double(std::max<size_t>(1, eps.size()));
+  return s;
+}
+
+bool FleetMeasures(bool closed_loop, const std::string& name) {
+  return !(closed_loop && name == "mean_reward");
+}
+
+std::vector<FleetEpisode> ArenaFleetEpisodes(const DdqConfig& cfg, const nn::Mlp& q,
+                                             const std::vector<uint64_t>& seeds) {
+  std::vector<FleetEpisode> out;
+  Arena arena(cfg.arena);
+  GreedyController greedy(q);
+  for (uint64_t seed : seeds) {
+    int first = -1;
+    FleetEpisode e;
+    e.stats = PlayEpisode(arena, greedy, seed, [&first](int, const Arena& a) {
+      if (first < 0 && a.Achieved()) first = a.step();
+    });
+    e.finished = true;
+    e.time_to_formation = first >= 0 ? first * cfg.arena.decision_dt : -1;
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::vector<FleetEpisode> RunFleetEpisodes(DdqConfig cfg, const LoadedPolicy& policy,
+                                           const std::string& snapshot, const FleetRun& run,
+                                           const std::vector<uint64_t>& seeds,
+                                           const std::atomic<bool>* stop) {
+  const int teams = run.teams;
+  cfg.bridge.max_decisions = cfg.arena.episode_steps;
+  DdsDef ros = cfg.dds;
+  ros.domain = RosDomainId();
+  auto layouts_of = [&](size_t first) {
+    std::vector<Layout> ls;
+    for (int t = 0; t < teams; ++t)
+      ls.push_back(GenerateLayout(cfg.arena, seeds[std::min(seeds.size() - 1, first + size_t(t))]));
+    return ls;
+  };
+  TwinNodeOptions to;
+  to.teams = teams;
+  to.control = run.control;
+  to.plant_seed = run.plant_seed;
+  to.layouts = layouts_of(0);
+  TwinNode twin(cfg, ros, to);
+  BridgeOptions bo;
+  bo.teams = teams;
+  for (int k = 0; k < teams * kNumRobots; ++k) bo.disabled.push_back(k);
+  const std::string sha = ToHex(Sha256(PolicySnapshotBytes(policy.config, policy.q, 0)));
+  BridgeNode bridge(cfg, ros, std::make_unique<FixedPolicyFeed>(ToUpdate(policy, sha), snapshot),
+                    bo);
+  std::atomic<bool> done{false};
+  std::exception_ptr failure;
+  auto run_node = [&](auto& node) {
+    return std::thread([&] {
+      try {
+        node.Run(&done);
+      } catch (...) {
+        failure = std::current_exception();
+        done = true;
+      }
+    });
+  };
+  std::thread twin_thread = run_node(twin), bridge_thread = run_node(bridge);
+  auto stopping = [&] { return done.load() || (stop && stop->load()); };
+  auto wait_until = [&](double seconds, const std::function<bool()>& ok) {
+    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+    while (Clock::now() < end && !stopping()) {
+      if (ok()) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return ok();
+  };
+  std::vector<FleetEpisode> out;
+  std::vector<uint64_t> generation(size_t(teams), 0);
+  const double episode_s = cfg.arena.episode_steps * cfg.arena.decision_dt;
+  try {
+    for (size_t first = 0; first < seeds.size() && !stopping(); first += size_t(teams)) {
+      if (first > 0) twin.ResetTeams(layouts_of(first));
+      // The bridge has every team's new layout, and poses of the robots where they now stand.
+      const bool ready = wait_until(20, [&] {
+        for (int t = 0; t < teams; ++t)
+          if (bridge.progress(t).layout_generation <= generation[size_t(t)]) return false;
+        return true;
+      });
+      if (!ready && !stopping())
+        throw std::runtime_error("fleet: the bridge did not get the twin's layouts in 20 s");
+      for (int t = 0; t < teams; ++t) generation[size_t(t)] = bridge.progress(t).layout_generation;
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      for (int k = 0; k < teams * kNumRobots; ++k) bridge.SetEnabled(k, true);
+      std::vector<FleetEpisode> round(static_cast<size_t>(teams));
+      for (int t = 0; t < teams; ++t)
+        round[size_t(t)].stats.seed = seeds[std::min(seeds.size() - 1, first + size_t(t))];
+      std::vector<bool> read(size_t(teams), false);
+      wait_until(episode_s + 15, [&] {
+        bool all = true;
+        for (int t = 0; t < teams; ++t) {
+          if (read[size_t(t)]) continue;
+          const TeamProgress p = bridge.progress(t);
+          if (!p.finished) {
+            all = false;
+            continue;
+          }
+          round[size_t(t)] = FromTruth(round[size_t(t)].stats.seed, twin.Truth(t), p);
+          read[size_t(t)] = true;
+        }
+        return all;
+      });
+      for (int k = 0; k < teams * kNumRobots; ++k) bridge.SetEnabled(k, false);
+      for (int t = 0; t < teams && first + size_t(t) < seeds.size(); ++t) {
+        if (!round[size_t(t)].finished)
+          spdlog::warn("fleet: team {} did not finish its episode (seed {})", t, seeds[first + t]);
+        out.push_back(round[size_t(t)]);
+      }
+      spdlog::info("fleet ({}): {}/{} episodes", Name(run.control), out.size(), seeds.size());
+    }
+  } catch (...) {
+    done = true;
+    twin_thread.join();
+    bridge_thread.join();
+    throw;
+  }
+  done = true;
+  twin_thread.join();
+  bridge_thread.join();
+  if (failure) std::rethrow_exception(failure);
+  return out;
+}
+
+}  // namespace ddq

@@ -1,0 +1,60 @@
+// The closed loop measured (docs/BRIDGE.md, `ddq fleet`): the twin's robots and the bridge on
+// the robots' ROS 2 domain, driving one policy over evaluation layouts, a team per layout, against
+// the arena's own greedy episodes on the same layouts. Each episode's result is the arena's
+// EpisodeStats (so the summary is EvalMetrics through EvalMetricFields, as every evaluation is),
+// plus what only a closed loop has: whether the team finished in time and when it first stood in
+// formation. This library sits above the bridge and the twin, which never include each other.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/config/run_config.h"
+#include "core/nn/nn.h"
+#include "core/policy/policy.h"
+#include "core/sim/evaluate.h"
+#include "twin/wheel.h"
+
+namespace ddq {
+
+struct FleetEpisode {
+  EpisodeStats stats;     // seed, achieved, contacts, final distance (no reward: see measured)
+  bool finished = false;  // the bridge reached the episode's last decision in time
+  double time_to_formation = -1;  // seconds from the first decision; -1: never in formation
+};
+
+struct FleetSummary {
+  EvalMetrics metrics;              // over every episode, by EvalMetricFields
+  double time_to_formation_s = -1;  // mean over the episodes that formed; -1: none did
+  double formed_at_some_point = 0;  // fraction of episodes in formation at some tick
+  int unfinished = 0;
+};
+
+FleetSummary SummariseFleet(const std::vector<FleetEpisode>& episodes);
+
+// Whether a source measures metric `name` (an EvalMetricFields name): the twin keeps no reward,
+// so a closed-loop summary has no mean_reward; the arena's has every metric.
+bool FleetMeasures(bool closed_loop, const std::string& name);
+
+// The arena's greedy episodes on `seeds`' layouts, with the first step in formation.
+std::vector<FleetEpisode> ArenaFleetEpisodes(const DdqConfig& cfg, const nn::Mlp& q,
+                                             const std::vector<uint64_t>& seeds);
+
+struct FleetRun {
+  WheelControl control = WheelControl::kMec;
+  int teams = 10;           // layouts driven at once, each by its own team
+  uint64_t plant_seed = 1;  // draws robot k's wheel errors: MixSeed(plant_seed, k)
+};
+
+// One controller's closed loop on the robots' domain (ROS_DOMAIN_ID with cfg's transport
+// profile): the twin and the bridge in this process, `run.teams` layouts at a time, an episode
+// (arena.episode_steps decisions) each; `snapshot` names the policy in the bridge's status. Ends
+// early on `stop`; throws when the bridge never hears the twin's layouts.
+std::vector<FleetEpisode> RunFleetEpisodes(DdqConfig cfg, const LoadedPolicy& policy,
+                                           const std::string& snapshot, const FleetRun& run,
+                                           const std::vector<uint64_t>& seeds,
+                                           const std::atomic<bool>* stop);
+
+}  // namespace ddq
