@@ -1,4 +1,4 @@
-#include "deploy/signals.h"
+#include "cli/signals.h"
 
 #include <unistd.h>
 

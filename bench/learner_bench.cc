@@ -1,4 +1,4 @@
-#include "deploy/bench/learner_bench.h"
+#include "bench/learner_bench.h"
 
 #include <chrono>
 

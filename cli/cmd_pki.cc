@@ -5,8 +5,8 @@
 #include <memory>
 #include <string>
 
+#include "cli/cli.h"
 #include "core/security/pki.h"
-#include "deploy/cli.h"
 
 namespace ddq::cli {
 namespace {

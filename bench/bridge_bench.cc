@@ -1,4 +1,4 @@
-#include "deploy/bench/bridge_bench.h"
+#include "bench/bridge_bench.h"
 
 #include <spdlog/spdlog.h>
 
@@ -12,6 +12,7 @@
 
 #include "PoseStampedPubSubTypes.h"
 #include "TwistPubSubTypes.h"
+#include "bench/bench_util.h"
 #include "bridge/bridge_node.h"
 #include "bridge/field_layout.h"
 #include "bridge/policy_feed.h"
@@ -21,7 +22,6 @@
 #include "core/policy/q_policy.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/layout.h"
-#include "deploy/bench/bench_util.h"
 
 namespace ddq::bench {
 namespace {

@@ -1,4 +1,4 @@
-#include "deploy/train_supervisor.h"
+#include "supervisor/train_supervisor.h"
 
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
@@ -12,8 +12,8 @@
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/metrics/metrics.h"
-#include "deploy/launcher.h"
 #include "learner/service/status_report.h"
+#include "supervisor/launcher.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq::cli {

@@ -9,9 +9,9 @@
 #include "bridge/bridge_node.h"
 #include "bridge/field_layout.h"
 #include "bridge/policy_feed.h"
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/sim/layout_file.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 #include "model_server/client.h"
 #include "twin/twin_node.h"
 

@@ -16,7 +16,7 @@ struct ServiceBenchOptions {
   int domain = 63;        // of the 1-actor run; the 2-actor run uses the next (60-68)
 };
 
-// Starts `ddq train` as /proc/self/exe (deploy/launcher.h), so it runs only inside the ddq
+// Starts `ddq train` as /proc/self/exe (supervisor/launcher.h), so it runs only inside the ddq
 // program. Returns nullopt when `stop` was raised; throws std::runtime_error when a run fails.
 std::optional<nlohmann::json> RunServiceBench(DdqConfig cfg, const ServiceBenchOptions& opts,
                                               const std::atomic<bool>* stop);

@@ -1,4 +1,4 @@
-#include "deploy/cli.h"
+#include "cli/cli.h"
 
 #include <fmt/format.h>
 

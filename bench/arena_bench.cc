@@ -1,4 +1,4 @@
-#include "deploy/bench/arena_bench.h"
+#include "bench/arena_bench.h"
 
 #include <box2d/box2d.h>
 #include <spdlog/spdlog.h>

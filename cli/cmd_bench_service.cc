@@ -4,16 +4,16 @@
 //   broadcast  weight-broadcast latency: publish -> actors validated and swapped in
 //   service    environment steps/s of `ddq train` with 1 and 2 actors, against SyncTrainer
 // Every participant uses the local profile (shared memory + 127.0.0.1) on a domain of its own
-// (60-69), so a bench never talks to a test or a real run. The measurements are in deploy/bench/.
+// (60-69), so a bench never talks to a test or a real run. The measurements are in bench/.
 #include <memory>
 #include <optional>
 
-#include "deploy/bench/broadcast_bench.h"
-#include "deploy/bench/ingest_bench.h"
-#include "deploy/bench/serve_bench.h"
-#include "deploy/bench/service_bench.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
+#include "bench/broadcast_bench.h"
+#include "bench/ingest_bench.h"
+#include "bench/serve_bench.h"
+#include "bench/service_bench.h"
+#include "cli/cli.h"
+#include "cli/signals.h"
 
 namespace ddq::cli {
 namespace {

@@ -1,4 +1,4 @@
-#include "deploy/bench/broadcast_bench.h"
+#include "bench/broadcast_bench.h"
 
 #include <algorithm>
 #include <map>
@@ -9,12 +9,12 @@
 #include <utility>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "core/base/rng.h"
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
 #include "core/nn/nn.h"
 #include "core/policy/q_policy.h"
-#include "deploy/bench/bench_util.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq::bench {

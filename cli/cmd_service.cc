@@ -10,16 +10,16 @@
 #include <thread>
 
 #include "actors/dds_actor.h"
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/io/snapshot_io.h"
 #include "core/metrics/metrics.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
-#include "deploy/train_supervisor.h"
 #include "learner/service/service.h"
 #include "learner/service/status_report.h"
+#include "supervisor/train_supervisor.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq::cli {

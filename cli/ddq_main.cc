@@ -8,10 +8,10 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/config/config.h"
 #include "core/version/version.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr; stdout is reserved for metrics (and --json). With DDQ_LOG_FILE (which

@@ -5,8 +5,8 @@
 #include <memory>
 #include <string>
 
+#include "cli/cli.h"
 #include "core/policy/policy.h"
-#include "deploy/cli.h"
 #include "model_server/onnx/onnx_export.h"
 
 namespace ddq::cli {

@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <thread>
 
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/io/files.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 #include "model_server/client.h"
 #include "model_server/server.h"
 

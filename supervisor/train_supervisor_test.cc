@@ -1,6 +1,6 @@
 // `ddq train`'s supervisor as library code: the progress line, the run file's handshake, and a
 // whole short run supervised in-process (the children are the built ddq binary).
-#include "deploy/train_supervisor.h"
+#include "supervisor/train_supervisor.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

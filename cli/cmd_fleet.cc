@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/sim/layout_file.h"
 #include "core/sim/suite.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 #include "fleet/fleet_run.h"
 #include "twin/twin_node.h"
 

@@ -6,11 +6,11 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/report/render.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/layout_file.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 #include "twin/twin_node.h"
 #include "twin/twin_study.h"
 

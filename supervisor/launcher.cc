@@ -1,4 +1,4 @@
-#include "deploy/launcher.h"
+#include "supervisor/launcher.h"
 
 #include <fcntl.h>
 #include <spdlog/spdlog.h>

@@ -4,13 +4,13 @@
 #include <chrono>
 #include <iostream>
 
+#include "cli/cli.h"
+#include "cli/signals.h"
 #include "core/io/snapshot_io.h"
 #include "core/nn/gemm.h"
 #include "core/policy/policy.h"
 #include "core/sim/oracle.h"
 #include "core/sim/suite.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
 #include "learner//study.h"
 #include "learner/trainer.h"
 

@@ -1,4 +1,4 @@
-#include "deploy/bench/serve_bench.h"
+#include "bench/serve_bench.h"
 
 #include <spdlog/spdlog.h>
 
@@ -7,13 +7,13 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "core/base/rng.h"
 #include "core/config/run_config.h"
 #include "core/io/files.h"
 #include "core/io/sha256.h"
 #include "core/policy/policy.h"
 #include "core/policy/q_policy.h"
-#include "deploy/bench/bench_util.h"
 #include "model_server/server.h"
 
 // After Eigen (see model_server/server.cc).

@@ -1,15 +1,15 @@
 // ddq bench arena | learner | bridge: the single-core figures and the bridge's latency
-// (docs/BENCHMARKS.md, docs/BRIDGE.md); the measurements are in deploy/bench/.
+// (docs/BENCHMARKS.md, docs/BRIDGE.md); the measurements are in bench/.
 #include <cstdlib>
 #include <memory>
 #include <string>
 
-#include "deploy/bench/arena_bench.h"
-#include "deploy/bench/bench_util.h"
-#include "deploy/bench/bridge_bench.h"
-#include "deploy/bench/learner_bench.h"
-#include "deploy/cli.h"
-#include "deploy/signals.h"
+#include "bench/arena_bench.h"
+#include "bench/bench_util.h"
+#include "bench/bridge_bench.h"
+#include "bench/learner_bench.h"
+#include "cli/cli.h"
+#include "cli/signals.h"
 
 namespace ddq::cli {
 namespace {
@@ -70,7 +70,7 @@ void RegisterBenchCommands(CLI::App& app) {
   bench->require_subcommand(1);
   RegisterBenchArena(bench);
   RegisterBenchLearner(bench);
-  RegisterServiceBenchCommands(bench);  // deploy/cmd_bench_service.cc
+  RegisterServiceBenchCommands(bench);  // cli/cmd_bench_service.cc
   RegisterBenchBridge(bench);
 }
 

@@ -1,4 +1,4 @@
-#include "deploy/bench/service_bench.h"
+#include "bench/service_bench.h"
 
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
@@ -14,13 +14,13 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "core/base/parallel.h"
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
-#include "deploy/bench/bench_util.h"
-#include "deploy/launcher.h"
 #include "learner/service/flow_control.h"
 #include "learner/trainer.h"
+#include "supervisor/launcher.h"
 #include "trainingPubSubTypes.h"
 
 namespace ddq::bench {

@@ -7,12 +7,12 @@
 #include <memory>
 #include <optional>
 
+#include "cli/cli.h"
 #include "core/policy/policy.h"
 #include "core/report/render.h"
 #include "core/sim/layout_file.h"
 #include "core/sim/oracle.h"
 #include "core/sim/suite.h"
-#include "deploy/cli.h"
 #include "learner//trainer.h"
 
 namespace ddq::cli {

@@ -1,4 +1,4 @@
-#include "deploy/bench/ingest_bench.h"
+#include "bench/ingest_bench.h"
 
 #include <spdlog/spdlog.h>
 
@@ -9,12 +9,12 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "core/base/parallel.h"
 #include "core/base/rng.h"
 #include "core/dds/dds.h"
 #include "core/dds/wire_check.h"
 #include "core/sim/layout.h"
-#include "deploy/bench/bench_util.h"
 #include "learner/replay.h"
 #include "learner/service/service.h"
 #include "trainingPubSubTypes.h"

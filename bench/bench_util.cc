@@ -1,4 +1,4 @@
-#include "deploy/bench/bench_util.h"
+#include "bench/bench_util.h"
 
 #include <sys/resource.h>
 #include <unistd.h>
