@@ -39,7 +39,8 @@ void PrintMetrics(const nlohmann::json& j, bool json);
 void RegisterArenaCommands(CLI::App& app);           // oracle, render, config
 void RegisterBenchCommands(CLI::App& app);           // bench arena, learner, bridge
 void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
-void RegisterLearnCommands(CLI::App& app);           // study, eval
+void RegisterLearnCommands(CLI::App& app);           // study, train-sync
+void RegisterEvalCommands(CLI::App& app);            // eval
 void RegisterServiceCommands(CLI::App& app);         // learner, actor, train
 void RegisterExportCommands(CLI::App& app);          // export
 void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull

@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   app.set_help_all_flag("--help-all", "help for every subcommand");
   ddq::cli::RegisterArenaCommands(app);
   ddq::cli::RegisterLearnCommands(app);
+  ddq::cli::RegisterEvalCommands(app);
   ddq::cli::RegisterBenchCommands(app);
   ddq::cli::RegisterServiceCommands(app);
   ddq::cli::RegisterModelServerCommands(app);

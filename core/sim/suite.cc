@@ -9,6 +9,7 @@
 
 #include "core/base/rng.h"
 #include "core/config/config.h"
+#include "core/sim/oracle.h"
 
 namespace ddq {
 namespace {
@@ -182,6 +183,32 @@ EvalMetrics EvaluateOnSuite(const Suite& suite, Controller& controller, int epis
     all.insert(all.end(), eps.begin(), eps.end());
   }
   return Summarise(all);
+}
+
+SuiteReport CompareOnSuite(const Suite& suite, Controller& policy, const OracleDef* oracle,
+                           int episodes, EvalSplit split) {
+  SuiteReport r;
+  r.episodes_per_family = episodes > 0 ? episodes : suite.episodes;
+  std::vector<EpisodeStats> all, all_oracle;
+  for (const SuiteFamily& f : suite.families) {
+    SuiteFamilyReport fr;
+    fr.name = f.name;
+    const auto eps = SuiteEpisodes(f, policy, r.episodes_per_family, split);
+    fr.policy = Summarise(eps);
+    all.insert(all.end(), eps.begin(), eps.end());
+    if (oracle) {
+      Oracle o(f.arena, *oracle);
+      const auto oeps = SuiteEpisodes(f, o, r.episodes_per_family, split);
+      fr.oracle = Summarise(oeps);
+      all_oracle.insert(all_oracle.end(), oeps.begin(), oeps.end());
+    }
+    if (r.worst_family.empty() || fr.policy.achievement_rate < r.worst_achievement_rate)
+      r.worst_family = f.name, r.worst_achievement_rate = fr.policy.achievement_rate;
+    r.families.push_back(std::move(fr));
+  }
+  r.policy = Summarise(all);
+  if (oracle) r.oracle = Summarise(all_oracle);
+  return r;
 }
 
 }  // namespace ddq

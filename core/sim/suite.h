@@ -18,10 +18,12 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/config/arena_def.h"
+#include "core/config/oracle_def.h"
 #include "core/sim/evaluate.h"
 #include "core/sim/layout_file.h"
 
@@ -76,5 +78,27 @@ std::vector<EpisodeStats> SuiteEpisodes(const SuiteFamily& family, Controller& c
 // Every family's episodes on a split, `episodes` shared evenly (at least one each), pooled.
 EvalMetrics EvaluateOnSuite(const Suite& suite, Controller& controller, int episodes,
                             EvalSplit split);
+
+// A policy against the oracle, family by family (`ddq eval --suite`).
+struct SuiteFamilyReport {
+  std::string name;
+  EvalMetrics policy;
+  std::optional<EvalMetrics> oracle;  // when asked for
+};
+struct SuiteReport {
+  int episodes_per_family = 0;
+  std::vector<SuiteFamilyReport> families;  // in the suite's order
+  // Every family's episodes pooled: each family has the same number, so the pool weighs them
+  // alike.
+  EvalMetrics policy;
+  std::optional<EvalMetrics> oracle;
+  std::string worst_family;  // the policy's lowest achievement rate (the first, on a tie)
+  double worst_achievement_rate = 0;
+};
+
+// `episodes` episodes of every family on a split (0: the suite's own count) with `policy`, and,
+// when `oracle` is given, the oracle planned with it on the same episodes.
+SuiteReport CompareOnSuite(const Suite& suite, Controller& policy, const OracleDef* oracle,
+                           int episodes, EvalSplit split);
 
 }  // namespace ddq

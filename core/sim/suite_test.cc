@@ -172,5 +172,51 @@ TEST(Suite, TheOracleFindsTheDoor) {
   EXPECT_GE(achieved, 17) << "of 20";
 }
 
+// A controller that always picks action 0 for every robot.
+class Fixed : public Controller {
+ public:
+  void Act(const Arena&, const float*, int* actions) override {
+    for (int r = 0; r < kNumRobots; ++r) actions[r] = 0;
+  }
+};
+
+TEST(Suite, ComparingOnASuitePoolsEveryFamilyAlikeAndNamesTheWorst) {
+  const Suite s = ParseSuite(DefaultArenaDef(), R"(
+episodes: 3
+families:
+  gate: {}
+  wall_door:
+    arena: {family_gate: 0, family_wall: 1, door_width_min: 0.7, door_width_max: 1.0}
+)",
+                             "suite.yaml", ".");
+  Fixed still;
+  const OracleDef od;
+  const SuiteReport r = CompareOnSuite(s, still, &od, 0, EvalSplit::kValidation);
+  EXPECT_EQ(r.episodes_per_family, 3);  // the suite's own count
+  ASSERT_EQ(r.families.size(), 2u);
+  EXPECT_EQ(r.families[1].name, "wall_door");
+  std::vector<EpisodeStats> pooled;
+  for (const SuiteFamily& f : s.families) {
+    const auto eps = SuiteEpisodes(f, still, 3, EvalSplit::kValidation);
+    pooled.insert(pooled.end(), eps.begin(), eps.end());
+  }
+  const EvalMetrics want = Summarise(pooled);
+  EXPECT_EQ(r.policy.episodes, 6);
+  EXPECT_DOUBLE_EQ(r.policy.mean_reward, want.mean_reward);
+  for (const SuiteFamilyReport& f : r.families) {
+    EXPECT_EQ(f.policy.episodes, 3) << f.name;
+    ASSERT_TRUE(f.oracle.has_value()) << f.name;
+    EXPECT_GE(f.oracle->achievement_rate, f.policy.achievement_rate) << f.name;
+    EXPECT_GE(f.policy.achievement_rate, r.worst_achievement_rate) << f.name;
+  }
+  ASSERT_TRUE(r.oracle.has_value());
+  EXPECT_GT(r.oracle->achievement_rate, 0.5);
+  // Without the oracle, and with a count of its own.
+  const SuiteReport alone = CompareOnSuite(s, still, nullptr, 2, EvalSplit::kValidation);
+  EXPECT_EQ(alone.policy.episodes, 4);
+  EXPECT_FALSE(alone.oracle.has_value());
+  EXPECT_FALSE(alone.families[0].oracle.has_value());
+}
+
 }  // namespace
 }  // namespace ddq
