@@ -41,7 +41,9 @@ void RegisterBenchCommands(CLI::App& app);           // bench arena, learner, br
 void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
 void RegisterLearnCommands(CLI::App& app);           // study, train-sync
 void RegisterEvalCommands(CLI::App& app);            // eval
-void RegisterServiceCommands(CLI::App& app);         // learner, actor, train
+void RegisterLearnerCommands(CLI::App& app);         // learner
+void RegisterActorCommands(CLI::App& app);           // actor
+void RegisterTrainCommands(CLI::App& app);           // train
 void RegisterExportCommands(CLI::App& app);          // export
 void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull
 void RegisterTwinCommands(CLI::App& app);            // twin-study, twin

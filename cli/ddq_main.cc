@@ -52,7 +52,9 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterLearnCommands(app);
   ddq::cli::RegisterEvalCommands(app);
   ddq::cli::RegisterBenchCommands(app);
-  ddq::cli::RegisterServiceCommands(app);
+  ddq::cli::RegisterLearnerCommands(app);
+  ddq::cli::RegisterActorCommands(app);
+  ddq::cli::RegisterTrainCommands(app);
   ddq::cli::RegisterModelServerCommands(app);
   ddq::cli::RegisterExportCommands(app);
   ddq::cli::RegisterTwinCommands(app);

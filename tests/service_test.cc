@@ -10,11 +10,13 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <mutex>
 #include <thread>
 
+#include "actors/actor_node.h"
 #include "actors/dds_actor.h"
 #include "core/base/rng.h"
 #include "core/dds/dds.h"
@@ -34,7 +36,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Domains 120-129 belong to this file (125: early stopping, 126: the shared-memory segment)
+// Domains 120-129 belong to this file (125: early stopping, 126: the shared-memory segment,
+// 128: starts over earlier checkpoints)
 // (fault_test.cc has 130-135 and 140): parallel ctest runs never hear each other.
 DdqConfig SmallConfig(int domain, int episodes) {
   return LoadConfig(
@@ -205,6 +208,65 @@ TEST(Service, SecondLearnerOnTheDomainRefusesToStart) {
   EXPECT_NO_THROW(third.Run(&stop_now));
   fs::remove_all(dir_a);
   fs::remove_all(dir_b);
+}
+
+// What a start does with an earlier run's checkpoints in the folder: a new run refuses, naming
+// the newest file and both ways on; --fresh deletes them; --resume takes the newest good one, and
+// is an error when none is usable (it must not silently start over where they are).
+TEST(Service, AStartRefusesDeletesOrResumesAnEarlierRunsCheckpoints) {
+  const DdqConfig cfg = SmallConfig(128, 10);
+  const std::string dir = TempDir("service_begin");
+  const std::string ckpts = dir + "/checkpoints";
+  std::vector<std::string> log;
+  const auto hear = [&](const std::string& m) { log.push_back(m); };
+  {
+    ServiceLearner empty(cfg, dir);
+    EXPECT_FALSE(empty.Begin(LearnerStart::kNew, hear)) << "nothing there: a new run starts";
+    EXPECT_FALSE(empty.Begin(LearnerStart::kResume, hear));
+    ASSERT_FALSE(log.empty());
+    EXPECT_NE(log.back().find("starting fresh"), std::string::npos) << log.back();
+  }
+  fs::create_directories(ckpts);
+  std::ofstream(ckpts + "/ckpt-000000040.ddq") << "not a checkpoint";
+  {
+    ServiceLearner l(cfg, dir);
+    try {
+      l.Begin(LearnerStart::kNew, hear);
+      ADD_FAILURE() << "a new run beside an earlier run's checkpoints started";
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("ckpt-000000040.ddq"), std::string::npos) << what;
+      EXPECT_NE(what.find("--resume"), std::string::npos) << what;
+      EXPECT_NE(what.find("--fresh"), std::string::npos) << what;
+    }
+    EXPECT_TRUE(fs::exists(ckpts + "/ckpt-000000040.ddq")) << "a refusal deletes nothing";
+    EXPECT_THROW(l.Begin(LearnerStart::kResume, hear), SnapshotError) << "none usable";
+    EXPECT_FALSE(l.Begin(LearnerStart::kFresh, hear));
+    EXPECT_FALSE(fs::exists(ckpts));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Service, ActorMetricsPortsStepByIdAndStopAtTheLastPort) {
+  ServiceDef sv;
+  sv.actor_metrics_port = 9500;
+  sv.actor_metrics_port_stride = 10;
+  EXPECT_EQ(ActorMetricsPort(sv, 0), 9500);
+  EXPECT_EQ(ActorMetricsPort(sv, 3), 9530);
+  try {
+    ActorMetricsPort(sv, 6000);
+    ADD_FAILURE() << "port 69500 accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("service.actor_metrics_port_stride"), std::string::npos);
+  }
+  sv.actor_metrics_port = 0;  // any free port, whatever the id
+  EXPECT_EQ(ActorMetricsPort(sv, 6000), 0);
+  ActorCounters k;
+  k.steps = 1234, k.policy_version = 7;
+  const std::string page = ActorMetricsPage(k, 50.0);
+  EXPECT_NE(page.find("ddq_actor_steps_total 1234"), std::string::npos) << page;
+  EXPECT_NE(page.find("ddq_actor_policy_version 7"), std::string::npos) << page;
+  EXPECT_NE(page.find("ddq_actor_steps_per_second 50"), std::string::npos) << page;
 }
 
 // Each batch carries an episode's static rectangles once, and every transition points at the

@@ -343,6 +343,24 @@ bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) 
   return true;
 }
 
+bool ServiceLearner::Begin(LearnerStart how, const std::function<void(const std::string&)>& log) {
+  const std::string dir = impl_->checkpoints.dir();
+  if (how == LearnerStart::kResume) {
+    if (Resume(log)) return true;
+    log("no checkpoint in " + dir + "; starting fresh");
+    return false;
+  }
+  const std::vector<std::string> old = ListCheckpoints(dir);
+  if (old.empty()) return false;
+  if (how == LearnerStart::kNew)
+    throw ConfigError("--out " + impl_->out_dir +
+                      " holds an earlier run's checkpoints (newest: " + old.front() +
+                      "): continue it with --resume, or start over with --fresh (deletes them)");
+  fs::remove_all(dir);
+  log("--fresh: deleted the earlier run's checkpoints in " + dir);
+  return false;
+}
+
 void ServiceLearner::Stop() { impl_->stop_requested = true; }
 
 void ServiceLearner::Run(const std::atomic<bool>* stop,

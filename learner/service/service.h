@@ -23,6 +23,13 @@
 
 namespace ddq {
 
+// How a learner's start treats the checkpoints already in its run folder.
+enum class LearnerStart {
+  kNew,     // refuse (ConfigError) when there are any: they are an earlier run's
+  kResume,  // continue from the newest good one (none: start fresh)
+  kFresh,   // delete them, then start fresh
+};
+
 class ServiceLearner {
  public:
   // `out_dir`: checkpoints in out_dir/checkpoints, results at the end. Throws
@@ -38,6 +45,11 @@ class ServiceLearner {
   // Loads the newest good checkpoint (falling back past bad ones, which `log` hears about).
   // False when there is none. Throws on a config mismatch.
   bool Resume(const std::function<void(const std::string&)>& log);
+  // The start `how` asks for, before Run. A new run beside an old run's checkpoints would lose
+  // its own to pruning (the old ones have the higher episode numbers), and a later resume would
+  // pick the old run: kNew refuses, naming the newest and both ways on. Returns whether a
+  // checkpoint was resumed.
+  bool Begin(LearnerStart how, const std::function<void(const std::string&)>& log);
   // Trains until the episode budget, `stop`, or (service.idle_exit_seconds) silence. Writes a
   // checkpoint periodically and at the end. `status` hears every status sample published.
   void Run(const std::atomic<bool>* stop,

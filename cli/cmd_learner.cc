@@ -1,0 +1,61 @@
+// ddq learner: the distributed learner's node (learner/service/service.h, docs/SERVICE.md).
+#include <spdlog/spdlog.h>
+
+#include "cli/cli.h"
+#include "cli/signals.h"
+#include "learner/service/service.h"
+#include "learner/service/status_report.h"
+
+namespace ddq::cli {
+namespace {
+
+void RegisterLearner(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "learner", "the learner: ingest transitions over DDS, train, publish weights");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto out = std::make_shared<std::string>();
+  auto resume = std::make_shared<bool>(false);
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--out", *out, "directory for checkpoints and results")->required();
+  auto fresh = std::make_shared<bool>(false);
+  auto* resume_flag =
+      cmd->add_flag("--resume", *resume, "continue from the newest good checkpoint in --out");
+  cmd->add_flag("--fresh", *fresh,
+                "start a new run in an --out that holds checkpoints (deletes them)")
+      ->excludes(resume_flag);
+  auto server = std::make_shared<std::string>();
+  auto server_token = std::make_shared<std::string>();
+  cmd->add_option("--model-server", *server,
+                  "push every snapshot to this model server (http://HOST:PORT)");
+  cmd->add_option("--model-server-token-file", *server_token, "the server's push token");
+  auto server_ca = std::make_shared<std::string>();
+  cmd->add_option("--model-server-ca-cert", *server_ca, "for https: the CA to trust (PEM)");
+  cmd->callback([opts, out, resume, fresh, server, server_token, server_ca] {
+    const DdqConfig cfg = Load(*opts);
+    const auto* stop = InstallStopSignals();
+    ServiceLearner learner(cfg, *out);  // holds --out's lock from here on
+    learner.Begin(*resume  ? LearnerStart::kResume
+                  : *fresh ? LearnerStart::kFresh
+                           : LearnerStart::kNew,
+                  [](const std::string& m) { spdlog::info("learner: {}", m); });
+    if (!server->empty())
+      learner.PublishTo(*server, server_token->empty() ? "" : ReadTokenFile(*server_token),
+                        *server_ca);
+    spdlog::info("learner: DDS domain {} ({}), {} episodes, algorithm {}", cfg.dds.domain,
+                 Name(cfg.dds.profile), cfg.train.episodes, Name(cfg.learner.algorithm));
+    learner.Run(stop);
+    learner.WriteResults();
+    nlohmann::json j = LearnerStatusJson(learner.last_status());
+    j["finished"] = learner.finished();
+    j["out"] = *out;
+    PrintMetrics(j, opts->json);
+    // Stopped before the budget: a scheduler must not read that as done.
+    if (stop->load() && !learner.finished()) throw StoppedBySignal();
+  });
+}
+
+}  // namespace
+
+void RegisterLearnerCommands(CLI::App& app) { RegisterLearner(app); }
+
+}  // namespace ddq::cli

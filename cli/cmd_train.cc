@@ -1,0 +1,67 @@
+// ddq train: the main job, one learner and N actors on this machine as child processes of this
+// same binary, supervised by SuperviseTrain (supervisor/train_supervisor.h, docs/SERVICE.md).
+#include <spdlog/spdlog.h>
+
+#include <thread>
+
+#include "cli/cli.h"
+#include "cli/signals.h"
+#include "supervisor/train_supervisor.h"
+
+namespace ddq::cli {
+namespace {
+
+void RegisterTrain(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "train", "the main job: one learner and N actors on this machine, over DDS (local profile)");
+  auto opts = std::make_shared<ConfigOptions>();
+  auto out = std::make_shared<std::string>("runs/train");
+  auto actors = std::make_shared<int>(0);
+  auto episodes = std::make_shared<int>(0);
+  auto fresh = std::make_shared<bool>(false);
+  AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--out", *out, "directory for checkpoints and results (default runs/train)");
+  cmd->add_option("--actors", *actors,
+                  "actor processes (default: service.actors, 0 = one per core)")
+      ->check(CLI::Range(0, 1024));
+  cmd->add_option("--episodes", *episodes, "episode budget (overrides train.episodes)")
+      ->check(CLI::Range(1, 2000000000));
+  cmd->add_flag("--fresh", *fresh, "start over: ignore (and delete) checkpoints in --out");
+  auto no_server = std::make_shared<bool>(false);
+  auto server_listen = std::make_shared<std::string>("127.0.0.1:0");
+  cmd->add_flag("--no-model-server", *no_server,
+                "do not start a model server for the run's snapshots");
+  cmd->add_option("--model-server-listen", *server_listen,
+                  "where the run's model server listens (default 127.0.0.1:0, any free port)");
+  cmd->callback([opts, out, actors, episodes, fresh, no_server, server_listen] {
+    if (*episodes > 0) opts->sets.push_back("train.episodes=" + std::to_string(*episodes));
+    TrainPlan plan;
+    plan.cfg = Load(*opts);
+    int n = *actors > 0 ? *actors : plan.cfg.service.actors;
+    if (n <= 0) n = int(std::max(1u, std::thread::hardware_concurrency()));
+    plan.cfg.service.actors = n;
+    plan.out = *out;
+    plan.fresh = *fresh;
+    plan.model_server = !*no_server;
+    plan.model_server_listen = *server_listen;
+    const auto* stop = InstallStopSignals();
+    const TrainOutcome r = SuperviseTrain(plan, stop);
+    PrintMetrics(r.summary, opts->json);
+    if (!r.failure.empty())
+      throw std::runtime_error("train: " + r.failure + "; the run was stopped (checkpoints in " +
+                               *out + "/checkpoints)");
+    if (r.stopped) {
+      spdlog::info("train: stopped; resume with the same command (checkpoints in {}/checkpoints)",
+                   *out);
+      throw StoppedBySignal();
+    }
+    spdlog::info("train: done in {:.0f} s; results in {}", r.summary["wall_seconds"].get<double>(),
+                 *out);
+  });
+}
+
+}  // namespace
+
+void RegisterTrainCommands(CLI::App& app) { RegisterTrain(app); }
+
+}  // namespace ddq::cli
