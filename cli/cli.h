@@ -46,7 +46,8 @@ void RegisterActorCommands(CLI::App& app);           // actor
 void RegisterTrainCommands(CLI::App& app);           // train
 void RegisterExportCommands(CLI::App& app);          // export
 void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull
-void RegisterTwinCommands(CLI::App& app);            // twin-study, twin
+void RegisterTwinCommands(CLI::App& app);            // twin
+void RegisterTwinStudyCommands(CLI::App& app);       // twin-study
 void RegisterBridgeCommands(CLI::App& app);          // bridge
 void RegisterFleetCommands(CLI::App& app);           // fleet
 void RegisterPkiCommands(CLI::App& app);             // pki init

@@ -58,6 +58,7 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterModelServerCommands(app);
   ddq::cli::RegisterExportCommands(app);
   ddq::cli::RegisterTwinCommands(app);
+  ddq::cli::RegisterTwinStudyCommands(app);
   ddq::cli::RegisterBridgeCommands(app);
   ddq::cli::RegisterFleetCommands(app);
   ddq::cli::RegisterPkiCommands(app);

@@ -15,6 +15,7 @@ ddq_add_test(twin_control_tests SOURCES twin_control_test.cc LIBS ddq_twin_contr
 add_library(ddq_twin STATIC twin_study.cc)
 target_include_directories(ddq_twin PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_twin PUBLIC ddq_twin_control ddq_sim ddq_nn PRIVATE ddq_task ddq_flags)
+ddq_add_test(twin_study_tests SOURCES twin_study_test.cc LIBS ddq_twin ddq_policy)
 
 # ddq_twin_node: `ddq twin`, the twin robots on the real robots' ROS 2 topics.
 add_library(ddq_twin_node STATIC twin_node.cc)

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -252,6 +253,16 @@ void TwinNode::ResetTeams(const std::vector<Layout>& layouts) {
   if (layouts.empty()) throw std::invalid_argument("twin: ResetTeams needs a layout");
   std::lock_guard<std::mutex> lock(impl_->mu);
   impl_->ResetTeams(layouts, impl_->options.plant_seed, impl_->options.control);
+}
+
+double TwinNode::MaxTravel() const {
+  double travel = 0;
+  for (int t = 0; t < robots() / kNumRobots; ++t) {
+    const TwinTeamTruth truth = Truth(t);
+    for (int r = 0; r < kNumRobots; ++r)
+      travel = std::max(travel, double(Distance(truth.positions[r], truth.layout.starts[r])));
+  }
+  return travel;
 }
 
 TwinTeamTruth TwinNode::Truth(int team) const {

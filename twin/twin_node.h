@@ -69,6 +69,9 @@ class TwinNode {
   // robots at rest on the starts, its layout published again; the truth starts over.
   void ResetTeams(const std::vector<Layout>& layouts);
   TwinTeamTruth Truth(int team) const;
+  // How far (metres) the robot that moved most is from where its layout started it, over every
+  // team: 0 when no robot was driven.
+  double MaxTravel() const;
 
  private:
   struct Impl;

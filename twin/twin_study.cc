@@ -1,8 +1,10 @@
 #include "twin/twin_study.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/sim/arena.h"
+#include "core/sim/evaluate.h"
 #include "core/sim/greedy_controller.h"
 #include "core/sim/world.h"
 #include "core/task/reward.h"
@@ -91,6 +93,52 @@ TwinComparison CompareOnTwin(const DdqConfig& cfg, const nn::Mlp& q, const Layou
     }
   }
   return c;
+}
+
+std::vector<TwinStudyEpisode> TwinStudyEpisodes(const ArenaDef& def,
+                                                const std::vector<NamedLayout>* file_layouts,
+                                                int episodes) {
+  std::vector<TwinStudyEpisode> out;
+  if (file_layouts) {
+    const int n = episodes > 0 ? episodes : 1;
+    for (const NamedLayout& l : *file_layouts)
+      for (int k = 0; k < n; ++k) {
+        // Episode 0 starts exactly where the file says; later ones jitter the starts.
+        const Layout layout = k == 0 ? l.layout : JitterStarts(def, l.layout, EvalSeed(k));
+        out.push_back({n == 1 ? l.name : l.name + "-" + std::to_string(k), layout, EvalSeed(k)});
+      }
+    return out;
+  }
+  const int n = episodes > 0 ? episodes : 100;
+  for (int k = 0; k < n; ++k)
+    out.push_back({"eval-" + std::to_string(k), GenerateLayout(def, EvalSeed(k)), EvalSeed(k)});
+  return out;
+}
+
+TwinStudySummary SummariseTwinStudy(const std::vector<TwinComparison>& runs) {
+  auto mean = [](const std::array<double, kNumRobots>& v) {
+    return (v[0] + v[1] + v[2]) / double(kNumRobots);
+  };
+  auto top = [](const std::array<double, kNumRobots>& v) {
+    return *std::max_element(v.begin(), v.end());
+  };
+  TwinStudySummary s;
+  s.episodes = int(runs.size());
+  int sim = 0, mec = 0, pid = 0, mec_of_sim = 0, pid_of_sim = 0;
+  for (const TwinComparison& c : runs) {
+    s.rms_mec += mean(c.rms_mec), s.rms_pid += mean(c.rms_pid);
+    s.max_mec = std::max(s.max_mec, top(c.max_mec)),
+    s.max_pid = std::max(s.max_pid, top(c.max_pid));
+    sim += c.sim.achieved, mec += c.mec.achieved, pid += c.pid.achieved;
+    mec_of_sim += c.sim.achieved && c.mec.achieved;
+    pid_of_sim += c.sim.achieved && c.pid.achieved;
+  }
+  const double n = std::max(1.0, double(runs.size()));
+  s.rms_mec /= n, s.rms_pid /= n;
+  s.achievement_sim = sim / n, s.achievement_mec = mec / n, s.achievement_pid = pid / n;
+  s.mec_reached_of_sim = sim > 0 ? double(mec_of_sim) / sim : 0.0;
+  s.pid_reached_of_sim = sim > 0 ? double(pid_of_sim) / sim : 0.0;
+  return s;
 }
 
 }  // namespace ddq

@@ -8,11 +8,13 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/config/run_config.h"
 #include "core/nn/nn.h"
 #include "core/sim/layout.h"
+#include "core/sim/layout_file.h"
 #include "twin/wheel.h"
 
 namespace ddq {
@@ -46,5 +48,28 @@ TwinRun RunTwinOpenLoop(const DdqConfig& cfg, const Layout& layout,
                         const std::array<Vec2, kNumRobots>& start,
                         const std::vector<std::array<Vec2, kNumRobots>>& commands,
                         WheelControl kind, uint64_t plant_seed);
+
+// What `ddq twin-study` plays: with `file_layouts`, `episodes` episodes of each (default 1),
+// the first at the file's starts and later ones with jittered starts, named "<layout>-<k>" when
+// there are several; without, `episodes` evaluation layouts (default 100), "eval-<k>".
+struct TwinStudyEpisode {
+  std::string name;
+  Layout layout;
+  uint64_t seed = 0;
+};
+std::vector<TwinStudyEpisode> TwinStudyEpisodes(const ArenaDef& def,
+                                                const std::vector<NamedLayout>* file_layouts,
+                                                int episodes);
+
+// The study's figures over its episodes: per-robot errors averaged over robots and episodes
+// (RMS) or their largest (max), and how often each side reached its formation.
+struct TwinStudySummary {
+  int episodes = 0;
+  double rms_mec = 0, rms_pid = 0, max_mec = 0, max_pid = 0;  // metres
+  double achievement_sim = 0, achievement_mec = 0, achievement_pid = 0;
+  // Of the episodes the simulation reached, the fraction the twin reached too.
+  double mec_reached_of_sim = 0, pid_reached_of_sim = 0;
+};
+TwinStudySummary SummariseTwinStudy(const std::vector<TwinComparison>& runs);
 
 }  // namespace ddq
