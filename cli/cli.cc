@@ -1,9 +1,12 @@
 #include "cli/cli.h"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
 
 #include <iostream>
 
+#include "core/io/files.h"
 #include "core/sim/layout_file.h"
 #include "model_server/client.h"
 #include "model_server/store.h"
@@ -88,6 +91,18 @@ void PrintMetrics(const nlohmann::json& j, bool json) {
   }
   PrintFlat(j, "");
   std::cout.flush();
+}
+
+std::string ReadTokenFile(const std::string& path) {
+  std::string t = ReadFileBounded(path, 4096);
+  while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
+  if (t.empty()) throw ConfigError("token file '" + path + "' is empty");
+  if (t.find_first_of(" \t\r\n") != std::string::npos)
+    throw ConfigError("token file '" + path + "' must hold one token on one line");
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && (st.st_mode & 0077))
+    spdlog::warn("token file '{}' can be read by other users (chmod 600 it)", path);
+  return t;
 }
 
 }  // namespace ddq::cli

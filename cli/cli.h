@@ -45,7 +45,8 @@ void RegisterLearnerCommands(CLI::App& app);         // learner
 void RegisterActorCommands(CLI::App& app);           // actor
 void RegisterTrainCommands(CLI::App& app);           // train
 void RegisterExportCommands(CLI::App& app);          // export
-void RegisterModelServerCommands(CLI::App& app);     // serve, push, pull
+void RegisterServeCommands(CLI::App& app);           // serve
+void RegisterPushPullCommands(CLI::App& app);        // push, pull
 void RegisterTwinCommands(CLI::App& app);            // twin
 void RegisterTwinStudyCommands(CLI::App& app);       // twin-study
 void RegisterBridgeCommands(CLI::App& app);          // bridge

@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
   ddq::cli::RegisterLearnerCommands(app);
   ddq::cli::RegisterActorCommands(app);
   ddq::cli::RegisterTrainCommands(app);
-  ddq::cli::RegisterModelServerCommands(app);
+  ddq::cli::RegisterServeCommands(app);
+  ddq::cli::RegisterPushPullCommands(app);
   ddq::cli::RegisterExportCommands(app);
   ddq::cli::RegisterTwinCommands(app);
   ddq::cli::RegisterTwinStudyCommands(app);
