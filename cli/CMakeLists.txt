@@ -1,6 +1,6 @@
 # The ddq program (build/bin/ddq): one subcommand per role. It is the only place that includes
 # every library; nothing includes it.
-add_executable(ddq ddq_main.cc cli.cc signals.cc cmd_arena.cc cmd_bench.cc cmd_bench_service.cc
+add_executable(ddq ddq_main.cc cli.cc signals.cc cmd_arena.cc cmd_render.cc cmd_bench.cc cmd_bench_service.cc
                    cmd_learn.cc cmd_eval.cc cmd_learner.cc cmd_actor.cc cmd_train.cc cmd_export.cc cmd_serve.cc cmd_push_pull.cc cmd_twin.cc cmd_twin_study.cc
                    cmd_bridge.cc cmd_fleet.cc cmd_pki.cc)
 target_link_libraries(ddq PRIVATE ddq_bench ddq_launcher ddq_train_supervisor ddq_learner_service ddq_study ddq_actor

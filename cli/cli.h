@@ -36,7 +36,8 @@ nlohmann::json EvaluateOnLayouts(const ArenaDef& def, Controller& controller,
 void PrintMetrics(const nlohmann::json& j, bool json);
 
 // Registrations, one per file.
-void RegisterArenaCommands(CLI::App& app);           // oracle, render, config
+void RegisterArenaCommands(CLI::App& app);           // oracle, config
+void RegisterRenderCommands(CLI::App& app);          // render
 void RegisterBenchCommands(CLI::App& app);           // bench arena, learner, bridge
 void RegisterServiceBenchCommands(CLI::App* bench);  // bench ingest, broadcast, service
 void RegisterLearnCommands(CLI::App& app);           // study, train-sync

@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "help for every subcommand");
   ddq::cli::RegisterArenaCommands(app);
+  ddq::cli::RegisterRenderCommands(app);
   ddq::cli::RegisterLearnCommands(app);
   ddq::cli::RegisterEvalCommands(app);
   ddq::cli::RegisterBenchCommands(app);

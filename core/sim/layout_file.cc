@@ -146,6 +146,18 @@ Layout JitterStarts(const ArenaDef& def, const Layout& layout, uint64_t seed) {
   return layout;
 }
 
+const NamedLayout& FindLayout(const std::vector<NamedLayout>& layouts, const std::string& name,
+                              const std::string& origin) {
+  if (layouts.empty()) ThrowConfigError(origin, "holds no layout");
+  if (name.empty()) return layouts.front();
+  std::string names;
+  for (const NamedLayout& l : layouts) {
+    if (l.name == name) return l;
+    names += (names.empty() ? "" : ", ") + l.name;
+  }
+  throw ConfigError("--layout-name '" + name + "': " + origin + " has " + names);
+}
+
 std::vector<NamedLayout> LoadLayouts(const ArenaDef& def, const std::string& path) {
   std::ifstream in(path);
   if (!in) ThrowConfigError(path, "cannot open the layout file");

@@ -39,6 +39,11 @@ std::vector<NamedLayout> ParseLayouts(const ArenaDef& def, const std::string& ya
 // `layout` with each start moved by up to arena.start_noise (uniform on the disc, as
 // GenerateLayout does), drawn from `seed`; redrawn (at most 100 times) while the result fails
 // CheckLayout, and the given starts when no draw passes. A pure function of its arguments.
+// The layout named `name` of a file's (`origin`, for the message), or its first when `name` is
+// empty. Throws ConfigError listing the names the file has.
+const NamedLayout& FindLayout(const std::vector<NamedLayout>& layouts, const std::string& name,
+                              const std::string& origin);
+
 Layout JitterStarts(const ArenaDef& def, const Layout& layout, uint64_t seed);
 
 }  // namespace ddq

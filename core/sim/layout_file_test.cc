@@ -141,5 +141,22 @@ TEST(LayoutFile, RefusesMalformedFieldsByName) {
   EXPECT_NE(ErrorOf("lab:\n  boxes: []\n").find("f.yaml: lab.boxes"), std::string::npos);
 }
 
+TEST(LayoutFile, FindLayoutTakesTheFirstOrTheNamedOneAndListsTheNamesOtherwise) {
+  const auto layouts =
+      LoadLayouts(ArenaDef{}, std::string(DDQ_SOURCE_DIR) + "/configs/layouts/paper.yaml");
+  ASSERT_GE(layouts.size(), 2u);
+  EXPECT_EQ(&FindLayout(layouts, "", "paper.yaml"), &layouts[0]);
+  EXPECT_EQ(&FindLayout(layouts, layouts[1].name, "paper.yaml"), &layouts[1]);
+  try {
+    FindLayout(layouts, "nowhere", "paper.yaml");
+    ADD_FAILURE() << "an unknown name was found";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("'nowhere'"), std::string::npos) << what;
+    EXPECT_NE(what.find(layouts[0].name + ", " + layouts[1].name), std::string::npos) << what;
+  }
+  EXPECT_THROW(FindLayout({}, "", "empty.yaml"), ConfigError);
+}
+
 }  // namespace
 }  // namespace ddq
