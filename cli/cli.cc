@@ -7,6 +7,8 @@
 #include <iostream>
 
 #include "core/io/files.h"
+#include "core/policy/policy.h"
+#include "core/sim/evaluate.h"
 #include "core/sim/layout_file.h"
 #include "model_server/client.h"
 #include "model_server/store.h"

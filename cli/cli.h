@@ -1,4 +1,7 @@
 // Shared command-line plumbing for the ddq subcommands: --config/--set handling, --json output.
+// It names the policy and controller types without their headers (Eigen and protobuf come with
+// them); a command that loads a policy or plays episodes includes core/policy/policy.h or
+// core/sim/evaluate.h itself.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -7,8 +10,12 @@
 #include <vector>
 
 #include "core/config/run_config.h"
-#include "core/policy/policy.h"
-#include "core/sim/evaluate.h"
+#include "core/task/metrics.h"
+
+namespace ddq {
+struct LoadedPolicy;  // core/policy/policy.h
+class Controller;     // core/sim/evaluate.h
+}  // namespace ddq
 
 namespace ddq::cli {
 

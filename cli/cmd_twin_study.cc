@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "cli/cli.h"
+#include "core/policy/policy.h"
 #include "core/report/render.h"
 #include "core/sim/layout_file.h"
 #include "twin/twin_study.h"

@@ -16,7 +16,7 @@
 #include <string>
 
 #include "core/config/run_config.h"
-#include "trainingPubSubTypes.h"
+#include "idl/training_fwd.h"
 
 namespace ddq::cli {
 

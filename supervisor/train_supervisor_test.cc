@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "tests/proc_util.h"
+#include "training.h"
 
 namespace ddq::cli {
 namespace {

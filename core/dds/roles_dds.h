@@ -10,6 +10,7 @@
 #include "core/config/run_config.h"
 #include "core/dds/dds.h"
 #include "core/dds/pinning.h"
+#include "core/nn/nn.h"
 #include "core/roles/roles.h"
 #include "trainingPubSubTypes.h"
 

@@ -6,6 +6,8 @@
 
 #include "core/config/arena_def.h"
 #include "core/io/sha256.h"
+#include "core/nn/nn.h"
+#include "training.h"
 
 namespace ddq {
 namespace {

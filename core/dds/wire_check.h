@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "core/base/geometry.h"
-#include "core/nn/nn.h"
-#include "training.h"
+#include "core/nn/nn_fwd.h"
+#include "idl/training_fwd.h"
 
 namespace ddq {
 

@@ -9,6 +9,8 @@
 
 #include "core/base/rng.h"
 #include "core/config/arena_def.h"
+#include "core/nn/nn.h"
+#include "training.h"
 
 namespace ddq {
 namespace {

@@ -36,6 +36,7 @@
 #endif
 
 #include "core/base/rng.h"
+#include "core/nn/nn_fwd.h"
 
 namespace ddq::nn {
 

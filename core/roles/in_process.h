@@ -5,6 +5,7 @@
 #include <deque>
 #include <functional>
 
+#include "core/nn/nn.h"
 #include "core/roles/roles.h"
 
 namespace ddq {

@@ -7,7 +7,7 @@
 
 #include <cstdint>
 
-#include "core/nn/nn.h"
+#include "core/nn/nn_fwd.h"
 #include "core/roles/experience.h"
 
 namespace ddq {

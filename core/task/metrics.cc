@@ -3,6 +3,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "snapshot.pb.h"
+
 namespace ddq {
 
 const std::vector<EvalMetricField>& EvalMetricFields() {

@@ -6,9 +6,12 @@
 #include <vector>
 
 #include "core/task/episode.h"
-#include "snapshot.pb.h"
 
 namespace ddq {
+
+namespace pb {
+class EvalMetrics;  // snapshot.proto
+}
 
 // Means over evaluation episodes; EvalMetricFields() says what each one means.
 struct EvalMetrics {

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "core/config/run_config.h"
+#include "idl/training_fwd.h"
 #include "learner/agent_state.h"
-#include "training.h"
 
 namespace ddq {
 

@@ -9,6 +9,7 @@
 #include "core/dds/wire_check.h"
 #include "core/metrics/metrics.h"
 #include "core/task/metrics.h"
+#include "training.h"
 
 namespace ddq {
 

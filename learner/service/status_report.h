@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "training.h"
+#include "idl/training_fwd.h"
 
 namespace ddq {
 
