@@ -8,6 +8,14 @@ target_link_libraries(ddq PRIVATE ddq_bench ddq_launcher ddq_train_supervisor dd
                                   ddq_bridge ddq_fleet ddq_ros2_idl ddq_security ddq_metrics ddq_version
                                   CLI11::CLI11 nlohmann_json::nlohmann_json
                                   box2d::box2d ddq_flags)
+# Every command file includes CLI11 (Debian 12's 2.1.2, header-only), whose templates cost about
+# 6 s a file: in two batches the program builds in 22 s instead of 114 s (docs/BENCHMARKS.md).
+# A precompiled header saved a tenth. -DDDQ_UNITY_CLI=OFF (scripts/build with DDQ_UNITY=0)
+# builds it one file per unit, which checks each command file's own includes.
+option(DDQ_UNITY_CLI "build the ddq program's command files in two unity batches" ON)
+if(DDQ_UNITY_CLI)
+  set_target_properties(ddq PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 12)
+endif()
 if(DDQ_SANITIZE)
   target_sources(ddq PRIVATE ${PROJECT_SOURCE_DIR}/tests/sanitizer_options.cc)
 endif()
