@@ -8,6 +8,6 @@ add_library(ddq_bench STATIC bench_util.cc arena_bench.cc learner_bench.cc inges
 target_include_directories(ddq_bench PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_bench PUBLIC ddq_config nlohmann_json::nlohmann_json
                       PRIVATE ddq_learner_service ddq_learner ddq_dds ddq_sim ddq_nn ddq_launcher
-                              ddq_model_server ddq_policy ddq_io ddq_bridge ddq_ros2_idl
+                              ddq_model_server ddq_policy ddq_io ddq_bridge ddq_ros2_idl ddq_security
                               PkgConfig::HTTPLIB
                               box2d::box2d spdlog::spdlog ddq_flags)

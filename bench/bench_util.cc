@@ -8,8 +8,29 @@
 #include <thread>
 
 #include "core/config/config.h"
+#include "core/security/pki.h"
 
 namespace ddq::bench {
+
+void UseSecurity(DdqConfig* cfg, const std::string& security, const std::string& dir) {
+  if (security == "none") return;
+  if (security != "sign" && security != "encrypt")
+    throw ConfigError("--security '" + security + "': none, sign or encrypt");
+  pki::PkiOptions o;
+  o.training_domain = o.robots_domain = cfg->dds.domain;
+  pki::InitPki(dir, o);
+  cfg->dds.security_dir = dir;
+  cfg->dds.protection = security == "sign" ? DdsProtection::kSign : DdsProtection::kEncrypt;
+}
+
+DdsDef AsRole(DdsDef d, const char* role) {
+  if (!d.security_dir.empty()) d.security_role = role;
+  return d;
+}
+
+std::string SecurityName(const DdsDef& d) {
+  return d.security_dir.empty() ? "none" : Name(d.protection);
+}
 
 namespace fs = std::filesystem;
 

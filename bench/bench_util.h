@@ -20,6 +20,17 @@ inline double Seconds(Clock::time_point a, Clock::time_point b) {
 // Throws ConfigError outside [60, 69], so a bench never talks to a test or a real run.
 void UseLocalDomain(DdqConfig* cfg, int domain);
 
+// A bench's DDS Security (`--security none|sign|encrypt`, docs/SECURITY.md "Costs"): "none"
+// leaves cfg as it is (no security, allowed: the bench's domain is on loopback); "sign" or
+// "encrypt" makes a PKI for cfg's domain in `dir` and sets dds.security_dir and
+// dds.protection. Each participant then joins as its role (AsRole). Throws ConfigError on
+// another word.
+void UseSecurity(DdqConfig* cfg, const std::string& security, const std::string& dir);
+// `d` as `role` ("learner", "actor") when it has a security_dir; `d` itself when not.
+DdsDef AsRole(DdsDef d, const char* role);
+// "none", "sign" or "encrypt": what `d` runs with.
+std::string SecurityName(const DdsDef& d);
+
 // A scratch directory removed when it goes out of scope.
 struct ScratchDir {
   explicit ScratchDir(const std::string& tag);

@@ -33,6 +33,8 @@ struct ReceiverResult {
 std::optional<nlohmann::json> RunBroadcastBench(DdqConfig cfg, const BroadcastBenchOptions& opts,
                                                 const std::atomic<bool>* signal_stop) {
   UseLocalDomain(&cfg, opts.domain);
+  ScratchDir scratch("broadcast");
+  UseSecurity(&cfg, opts.security, scratch.path + "/pki");
   const std::vector<int> sizes = QLayerSizes(cfg.learner, cfg.arena.NumActions());
   constexpr int kWarmup = 5;
   const int total = kWarmup + opts.samples;
@@ -45,7 +47,7 @@ std::optional<nlohmann::json> RunBroadcastBench(DdqConfig cfg, const BroadcastBe
   auto receiver = [&](int id) {
     ReceiverResult& r = results[size_t(id)];
     try {
-      dds::Participant p(cfg.dds, "ddq-bench-receiver-" + std::to_string(id));
+      dds::Participant p(AsRole(cfg.dds, "actor"), "ddq-bench-receiver-" + std::to_string(id));
       dds::Reader<wire::Weights, wire::WeightsPubSubType> reader(p, dds::kWeightsTopic,
                                                                  dds::Channel::kWeights, 8);
       Rng init{uint64_t(id)};
@@ -91,7 +93,7 @@ std::optional<nlohmann::json> RunBroadcastBench(DdqConfig cfg, const BroadcastBe
   std::vector<double> prep_us, write_ms, probe_over_ms;
   std::vector<std::pair<int64_t, int64_t>> stalls;  // (start, end) ns of the probe's late sleeps
   {
-    dds::Participant p(cfg.dds, "ddq-bench-weights");
+    dds::Participant p(AsRole(cfg.dds, "learner"), "ddq-bench-weights");
     dds::Writer<wire::Weights, wire::WeightsPubSubType> writer(p, dds::kWeightsTopic,
                                                                dds::Channel::kWeights);
     std::vector<std::thread> threads;
@@ -195,6 +197,7 @@ std::optional<nlohmann::json> RunBroadcastBench(DdqConfig cfg, const BroadcastBe
       {"interval_ms", opts.interval_ms},
       {"layer_sizes", sizes},
       {"domain", cfg.dds.domain},
+      {"security", SecurityName(cfg.dds)},
   };
 }
 

@@ -5,16 +5,18 @@
 #include <atomic>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 
 #include "core/config/run_config.h"
 
 namespace ddq::bench {
 
 struct BroadcastBenchOptions {
-  int samples = 200;          // weight samples measured (after 5 warm-up ones)
-  int actors = 2;             // receivers (threads, one participant each)
-  double interval_ms = 20.0;  // between publications
-  int domain = 62;            // DDS domain (60-69), on the local profile
+  int samples = 200;              // weight samples measured (after 5 warm-up ones)
+  int actors = 2;                 // receivers (threads, one participant each)
+  double interval_ms = 20.0;      // between publications
+  std::string security = "none";  // none, sign or encrypt (UseSecurity)
+  int domain = 62;                // DDS domain (60-69), on the local profile
 };
 
 // One writer and `actors` receivers in this process, each on its own participant. Returns

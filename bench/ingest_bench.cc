@@ -60,7 +60,7 @@ void RunPublisher(const DdqConfig& cfg, int id, int n, uint64_t max_batches,
                   const std::atomic<bool>* go, const std::atomic<bool>* stop,
                   std::atomic<int>* ready, PublisherResult* out) {
   try {
-    dds::Participant p(cfg.dds, "ddq-bench-publisher-" + std::to_string(id));
+    dds::Participant p(AsRole(cfg.dds, "actor"), "ddq-bench-publisher-" + std::to_string(id));
     dds::Writer<wire::TransitionBatch, wire::TransitionBatchPubSubType> writer(
         p, dds::kTransitionsTopic, dds::Channel::kTransitions, cfg.service.history_depth);
     dds::Reader<wire::Weights, wire::WeightsPubSubType> weights(p, dds::kWeightsTopic,
@@ -128,7 +128,10 @@ std::optional<nlohmann::json> RunIngestBench(DdqConfig cfg, const IngestBenchOpt
   cfg.service.status_seconds = 0.05;
   const double warmup = 0.5;
   ScratchDir scratch("ingest");
-  ServiceLearner learner(cfg, scratch.path + "/learner");
+  UseSecurity(&cfg, opts.security, scratch.path + "/pki");
+  DdqConfig learner_cfg = cfg;
+  learner_cfg.dds = AsRole(cfg.dds, "learner");
+  ServiceLearner learner(learner_cfg, scratch.path + "/learner");
 
   std::mutex mu;
   std::vector<StatusPoint> points;
@@ -248,6 +251,7 @@ std::optional<nlohmann::json> RunIngestBench(DdqConfig cfg, const IngestBenchOpt
                         sample.rects().size() + sample.action().size()) +
            sample.terminal().size() + 2 * sample.layout().size()},
       {"domain", cfg.dds.domain},
+      {"security", SecurityName(cfg.dds)},
   };
 }
 

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 
 #include "core/config/run_config.h"
 
@@ -15,9 +16,10 @@ struct IngestBenchOptions {
   int publishers = 2;    // threads, one participant each
   // Full speed: big batches and a deep window. Actor-sized batches (96) are limited by the
   // reliable protocol's round trips over an 8-deep window, not by the learner (docs/SCALING.md).
-  int batch = 1024;  // transitions per TransitionBatch
-  int depth = 32;    // flow-control window in batches (service.history_depth)
-  int domain = 61;   // DDS domain (60-69), on the local profile
+  int batch = 1024;               // transitions per TransitionBatch
+  int depth = 32;                 // flow-control window in batches (service.history_depth)
+  std::string security = "none";  // none, sign or encrypt (UseSecurity)
+  int domain = 61;                // DDS domain (60-69), on the local profile
 };
 
 // The real ServiceLearner, with learning disabled, on a thread of this process. Returns nullopt

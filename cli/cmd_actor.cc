@@ -2,6 +2,7 @@
 #include "actors/actor_node.h"
 #include "cli/cli.h"
 #include "cli/signals.h"
+#include "core/dds/security_choice.h"
 
 namespace ddq::cli {
 namespace {
@@ -24,6 +25,7 @@ void RegisterActor(CLI::App& app) {
                   "list this actor's metrics address in this endpoints.json (the run folder's)");
   cmd->callback([opts, id, num, steps, endpoints] {
     const DdqConfig cfg = Load(*opts);
+    dds::CheckSecurityChoice(cfg.dds, "ddq actor");
     const auto* stop = InstallStopSignals();
     const ActorCounters k = RunActorNode(cfg, {*id, *num, *steps, *endpoints}, stop);
     PrintMetrics({{"actor", *id},

@@ -24,6 +24,14 @@ void PrintUnlessStopped(const std::optional<nlohmann::json>& j, bool json) {
   PrintMetrics(*j, json);
 }
 
+// --security: the bench's participants with DDS Security, a scratch PKI of their own.
+void AddSecurityOption(CLI::App* cmd, std::string* security) {
+  cmd->add_option("--security", *security,
+                  "DDS Security of the bench's participants: none, sign or encrypt (a scratch "
+                  "PKI; docs/SECURITY.md, \"Costs\")")
+      ->check(CLI::IsMember({"none", "sign", "encrypt"}));
+}
+
 void RegisterBenchIngest(CLI::App* parent) {
   auto* cmd = parent->add_subcommand(
       "ingest",
@@ -42,6 +50,7 @@ void RegisterBenchIngest(CLI::App* parent) {
       ->check(CLI::Range(1, 1024));
   cmd->add_option("--domain", b->domain, "DDS domain of the bench (60-69)")
       ->check(CLI::Range(60, 69));
+  AddSecurityOption(cmd, &b->security);
   cmd->callback([opts, b] {
     const DdqConfig cfg = Load(*opts);
     PrintUnlessStopped(bench::RunIngestBench(cfg, *b, InstallStopSignals()), opts->json);
@@ -62,6 +71,7 @@ void RegisterBenchBroadcast(CLI::App* parent) {
       ->check(CLI::Range(1.0, 1000.0));
   cmd->add_option("--domain", b->domain, "DDS domain of the bench (60-69)")
       ->check(CLI::Range(60, 69));
+  AddSecurityOption(cmd, &b->security);
   cmd->callback([opts, b] {
     const DdqConfig cfg = Load(*opts);
     PrintUnlessStopped(bench::RunBroadcastBench(cfg, *b, InstallStopSignals()), opts->json);

@@ -11,6 +11,7 @@
 #include "bridge/policy_feed.h"
 #include "cli/cli.h"
 #include "cli/signals.h"
+#include "core/dds/security_choice.h"
 #include "core/sim/layout_file.h"
 #include "model_server/client.h"
 #include "twin/twin_node.h"
@@ -30,6 +31,7 @@ std::unique_ptr<PolicyFeed> MakeFeed(DdqConfig* cfg, const std::string& snapshot
                                      const std::string& token_file, bool live) {
   if (live) {
     if (!snapshot.empty()) throw ConfigError("bridge: give --snapshot or --live, not both");
+    dds::CheckSecurityChoice(cfg->dds, "ddq bridge --live");
     spdlog::info(
         "bridge: live weights from ddq/weights on the training domain {} (the Q-network "
         "and arena of this config)",

@@ -3,6 +3,7 @@
 
 #include "cli/cli.h"
 #include "cli/signals.h"
+#include "core/dds/security_choice.h"
 #include "learner/service/service.h"
 #include "learner/service/status_report.h"
 
@@ -32,6 +33,7 @@ void RegisterLearner(CLI::App& app) {
   cmd->add_option("--model-server-ca-cert", *server_ca, "for https: the CA to trust (PEM)");
   cmd->callback([opts, out, resume, fresh, server, server_token, server_ca] {
     const DdqConfig cfg = Load(*opts);
+    dds::CheckSecurityChoice(cfg.dds, "ddq learner");
     const auto* stop = InstallStopSignals();
     ServiceLearner learner(cfg, *out);  // holds --out's lock from here on
     learner.Begin(*resume  ? LearnerStart::kResume

@@ -9,6 +9,7 @@ target_link_libraries(ddq_launcher PRIVATE spdlog::spdlog ddq_flags)
 add_library(ddq_train_supervisor STATIC train_supervisor.cc)
 target_include_directories(ddq_train_supervisor PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_train_supervisor PUBLIC ddq_config ddq_idl nlohmann_json::nlohmann_json
-                      PRIVATE ddq_launcher ddq_dds ddq_learner_service ddq_metrics ddq_io
+                      PRIVATE ddq_launcher ddq_dds ddq_security ddq_learner_service ddq_metrics ddq_io
                               spdlog::spdlog ddq_flags)
-ddq_add_test(train_supervisor_tests SOURCES train_supervisor_test.cc LIBS ddq_train_supervisor)
+ddq_add_test(train_supervisor_tests SOURCES train_supervisor_test.cc LIBS ddq_train_supervisor
+             ddq_security)

@@ -12,6 +12,7 @@
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/metrics/metrics.h"
+#include "core/security/pki.h"
 #include "learner/service/status_report.h"
 #include "supervisor/launcher.h"
 #include "trainingPubSubTypes.h"
@@ -125,11 +126,38 @@ std::optional<RunFile> ReadRunFile(const std::string& path, pid_t pid) {
   }
 }
 
+void EnsureRunPki(const std::string& dir, int training_domain) {
+  const std::string missing = pki::MissingPkiFile(dir);
+  if (missing.empty()) {
+    spdlog::info("train: DDS Security with the run's own PKI in {} (made earlier, reused)", dir);
+    return;
+  }
+  if (fs::exists(dir + "/ca.cert.pem") || fs::exists(dir + "/ca.key.pem"))
+    throw std::runtime_error("train: the run's PKI in " + dir + " is incomplete (" + missing +
+                             " is missing); restore it, or delete " + dir +
+                             " to make a new one (processes holding the old one are then shut "
+                             "out)");
+  pki::PkiOptions o;
+  o.training_domain = training_domain;
+  o.robots_domain = training_domain;  // the run has no robots: one domain rule
+  pki::InitPki(dir, o);
+  fs::permissions(dir, fs::perms::owner_all, fs::perm_options::replace);
+  spdlog::info("train: DDS Security with the run's own PKI, made in {} (CA, one identity per role)",
+               dir);
+}
+
 TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop) {
   DdqConfig cfg = plan.cfg;
   const int n = cfg.service.actors;
   if (n < 1) throw ConfigError("train: service.actors must be at least 1 here");
   fs::create_directories(plan.out);
+  // Secure by default: with no dds.security_dir of the user's, the run makes its own PKI, and
+  // every child joins with its role's identity; dds.allow_insecure runs without (warned).
+  if (cfg.dds.security_dir.empty() && !cfg.dds.allow_insecure) {
+    cfg.dds.security_dir = fs::absolute(plan.out + "/pki").string();
+    EnsureRunPki(cfg.dds.security_dir, cfg.dds.domain);
+  }
+  dds::CheckSecurityChoice(cfg.dds, "ddq train");
   // The children read exactly this resolved config.
   const std::string launch = plan.out + "/launch.yaml";
   std::ofstream(launch) << ConfigToYaml(cfg);
@@ -157,6 +185,13 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
                                              "--model-server-token-file", server.token_file});
     metrics::RegisterEndpoint(endpoints, "model-server", "model_server", server.host_port);
   }
+  // The status reader joins before the learner starts: with DDS Security the handshake takes
+  // a moment, and a short run's last status (volatile) would be over before it was matched.
+  DdsDef own = cfg.dds;
+  if (secure) own.security_role = "launcher";
+  dds::Participant participant(own, "ddq-train");
+  dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
+      participant, dds::kStatusTopic, dds::Channel::kStatus);
   const std::string run_file = plan.out + "/run.json";
   fs::remove(run_file);
   const pid_t learner_pid = launcher.Start("learner", learner_args, plan.out + "/logs/learner.json",
@@ -216,14 +251,11 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
       launcher.Start("actor " + std::to_string(i), args, stem + ".json", "", stem + ".log");
     }
     spdlog::info(
-        "train: run '{}': learner (pid {}) and {} actors on DDS domain {} ({}); results in {}",
-        run->run_id, learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile), plan.out);
+        "train: run '{}': learner (pid {}) and {} actors on DDS domain {} ({}, DDS Security {}); "
+        "results in {}",
+        run->run_id, learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile),
+        secure ? Name(cfg.dds.protection) : "off", plan.out);
   }
-  DdsDef own = cfg.dds;
-  if (secure) own.security_role = "launcher";
-  dds::Participant participant(own, "ddq-train");
-  dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
-      participant, dds::kStatusTopic, dds::Channel::kStatus);
   wire::LearnerStatus last;
   bool have_status = false;
   const auto t0 = Clock::now();
@@ -303,6 +335,7 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   j["actors"] = n;
   j["wall_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
   j["stopped"] = stop->load();
+  j["dds_security"] = secure ? Name(cfg.dds.protection) : "off";
   if (!server.url.empty()) j["model_server"] = server.url;
   TrainOutcome outcome;
   outcome.failure = failure;

@@ -40,6 +40,12 @@ struct TrainOutcome {
 // it from starting at all (a bad plan, DDS refusing).
 TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop);
 
+// The run's own DDS Security files (docs/SECURITY.md, "Secure by default"): `dir` holds a
+// complete PKI already (a resumed run) and is reused, or holds none and one is made for
+// `training_domain` (the CA's key stays in it, mode 0600). A PKI with files missing is refused,
+// naming the first: a new CA would shut out the processes that hold the old one.
+void EnsureRunPki(const std::string& dir, int training_domain);
+
 // The progress line: episodes against the budget, the moving averages, the rates and an ETA
 // from the episodes done since `episodes_at_start` in `elapsed` seconds.
 std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t episodes_at_start);

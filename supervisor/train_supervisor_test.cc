@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/security/pki.h"
 #include "tests/proc_util.h"
 #include "training.h"
 
@@ -70,6 +71,43 @@ TEST(TrainSupervisor, SupervisesAShortRunToItsBudget) {
   EXPECT_FALSE(r.summary.contains("model_server"));
   EXPECT_TRUE(fs::exists(plan.out + "/final.ddq"));
   EXPECT_TRUE(fs::exists(plan.out + "/run.json"));
+  // Secure by default: the run made its own PKI, and every child joined with it.
+  EXPECT_EQ(r.summary["dds_security"], Name(DdqConfig{}.dds.protection));
+  EXPECT_EQ(pki::MissingPkiFile(plan.out + "/pki"), "");
+  EXPECT_EQ(fs::status(plan.out + "/pki").permissions() & fs::perms::all, fs::perms::owner_all);
+  EXPECT_EQ(fs::status(plan.out + "/pki/ca.key.pem").permissions() & fs::perms::all,
+            fs::perms::owner_read | fs::perms::owner_write);
+  const std::string launch = testing::ReadFile(plan.out + "/launch.yaml");
+  EXPECT_NE(launch.find("security_dir: \"" + fs::absolute(plan.out + "/pki").string() + "\""),
+            std::string::npos)
+      << launch;
+  // A resumed run reuses the PKI: the same CA, and the run goes on to its new budget.
+  const std::string ca = testing::ReadFile(plan.out + "/pki/ca.cert.pem");
+  plan.cfg.train.episodes = 90;
+  const TrainOutcome resumed = SuperviseTrain(plan, &stop);
+  EXPECT_EQ(resumed.failure, "");
+  EXPECT_EQ(resumed.summary["episodes"], 90);
+  EXPECT_EQ(testing::ReadFile(plan.out + "/pki/ca.cert.pem"), ca);
+  fs::remove_all(d);
+}
+
+// A run's PKI with a file missing is not replaced by a new CA (which would shut out whatever
+// holds the old one): the start is refused, naming the file.
+TEST(TrainSupervisor, AnIncompleteRunPkiIsRefusedNotReplaced) {
+  const std::string d = testing::FreshDir("supervisor", "pki");
+  EnsureRunPki(d + "/pki", 196);
+  const std::string ca = testing::ReadFile(d + "/pki/ca.cert.pem");
+  EnsureRunPki(d + "/pki", 196);  // complete: reused
+  EXPECT_EQ(testing::ReadFile(d + "/pki/ca.cert.pem"), ca);
+  fs::remove(d + "/pki/actor.key.pem");
+  try {
+    EnsureRunPki(d + "/pki", 196);
+    ADD_FAILURE() << "an incomplete PKI was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("actor.key.pem is missing"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(testing::ReadFile(d + "/pki/ca.cert.pem"), ca);
   fs::remove_all(d);
 }
 

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -92,7 +93,8 @@ TEST(Cli, ALearnerRefusesAUsedFolderAndAnUncheckpointableReplay) {
   std::system(("rm -rf " + d + " && mkdir -p " + d + "/checkpoints && echo x > " + d +
                "/checkpoints/ckpt-000000040.ddq")
                   .c_str());
-  const std::string common = " --set dds.domain=127 --set service.learner_probe_seconds=0";
+  const std::string common =
+      " --set dds.domain=127 --set service.learner_probe_seconds=0 --set dds.allow_insecure=true";
   Result r = Ddq("learner --out " + d + common);
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_NE(r.err.find("holds an earlier run's checkpoints"), std::string::npos) << r.err;
@@ -106,6 +108,40 @@ TEST(Cli, ALearnerRefusesAUsedFolderAndAnUncheckpointableReplay) {
   EXPECT_NE(r.err.find("learner.replay_capacity 7000000 makes a checkpoint of"), std::string::npos)
       << r.err;
   EXPECT_NE(r.err.find("over protobuf's 2 GiB limit"), std::string::npos) << r.err;
+  std::system(("rm -rf " + d).c_str());
+}
+
+// Secure by default (docs/SECURITY.md): a learner, an actor and a live bridge with no
+// dds.security_dir refuse to join the domain, saying how to make the files and how to opt out;
+// the opt-out is warned about on every start.
+TEST(Cli, DdsProcessesRefuseToRunWithoutSecurityUnlessAskedTo) {
+  const std::string d =
+      ddq::testing::ScratchDir() + "/ddq_cli_insecure_" + std::to_string(getpid());
+  const std::string domain = " --set dds.domain=127";
+  for (const std::string& cmd : {"learner --out " + d + "/a", std::string("actor --steps 1"),
+                                 std::string("bridge --live")}) {
+    for (const std::string& profile :
+         {std::string(""), std::string(" --set dds.profile=cluster")}) {
+      const Result r = Ddq(cmd + domain + profile);
+      EXPECT_EQ(r.exit_code, 2) << cmd << profile << ": " << r.err;
+      EXPECT_NE(r.err.find("DDS Security is off (no dds.security_dir)"), std::string::npos)
+          << r.err;
+      EXPECT_NE(r.err.find("ddq pki init DIR --training-domain 127"), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find("dds.allow_insecure=true"), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find(profile.empty() ? "any process on this host" : "any host that reaches"),
+                std::string::npos)
+          << r.err;
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(d + "/a")) << "the refusal came after the learner began";
+  // Asked for: it starts, with the warning (and stops at once on a used folder, as before).
+  std::system(
+      ("mkdir -p " + d + "/b/checkpoints && echo x > " + d + "/b/checkpoints/ckpt-000000040.ddq")
+          .c_str());
+  const Result r = Ddq("learner --out " + d + "/b" + domain +
+                       " --set dds.allow_insecure=true --set service.learner_probe_seconds=0");
+  EXPECT_NE(r.err.find("DDS Security is off (dds.allow_insecure)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("holds an earlier run's checkpoints"), std::string::npos) << r.err;
   std::system(("rm -rf " + d).c_str());
 }
 

@@ -41,8 +41,11 @@ constexpr double kSlow = 1.0;
 std::string TempDir(const std::string& name) { return testing::FreshDir("fault", name); }
 
 std::vector<std::string> Common(int domain) {
+  // These tests are about faults, not attackers (tests/secure_default_test.cc is): the
+  // processes run without DDS Security, and the tests' own readers can watch them.
   return {"--set",
           "dds.domain=" + std::to_string(domain),
+          "dds.allow_insecure=true",
           "run.arenas=4",
           "learner.learning_starts=500",
           "learner.planning_steps=1",
@@ -426,7 +429,8 @@ nlohmann::json WaitForRunFile(const std::string& out, Proc& train) {
   return {};
 }
 
-// Pinned sources: during a default `ddq train`, with no DDS Security, a peer on
+// Pinned sources, the defence under DDS Security: during a `ddq train` with security turned off
+// (dds.allow_insecure; tests/secure_default_test.cc is the default, secured run), a peer on
 // the domain writes what used to stop or freeze a run: finished statuses, weights at version
 // 2^64 - 1, weights from a "newer" learner, and episodes that would fill the budget. The run
 // reaches its budget on its own actor's episodes, and both sides count what they ignored.

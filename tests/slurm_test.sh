@@ -3,7 +3,8 @@
 # slurmd from Debian's slurm-wlm, started here, inside a network namespace of this test's own
 # (loopback, plus a veth with a 198.51.100.0/24 address so that getaddrinfo's AI_ADDRCONFIG
 # finds an address), so nothing reaches the host's network. The job trains 200 episodes with
-# the learner and two actors as srun tasks, and the test checks the results.
+# the learner and two actors as srun tasks, with the run's own DDS Security files, and the test
+# checks the results.
 # Usage: slurm_test.sh SOURCE_DIR DDQ_BINARY. Exit 77 (skipped) where the daemons cannot run.
 set -euo pipefail
 src=$1
@@ -88,7 +89,7 @@ done
 [ "$state" = idle ] || skip "the Slurm node did not come up (state '$state'): $(tail -n 5 "$dir/log/slurmd.log")"
 
 run=$dir/run
-export DDQ_BIN=$bin DDQ_RUN_DIR=$run DDQ_LEARNER_ADDR=127.0.0.1 DDQ_ACTOR_ADDR=127.0.0.1
+export DDQ_BIN=$bin DDQ_RUN_DIR=$run DDQ_LEARNER_ADDR=127.0.0.1 DDQ_ACTOR_ADDR=127.0.0.1 DDQ_PEERS=127.0.0.1
 export DDQ_DOMAIN=142 DDQ_EPISODES=200
 export DDQ_SETS="run.arenas=4 learner.learning_starts=500 learner.planning_steps=1 train.eval_interval=100 train.eval_episodes=5"
 # Three tasks on one node: the learner's, and two actors. The node is configured with at least 4
@@ -126,4 +127,13 @@ print(f"slurm job: {learner['episodes']} episodes, {learner['actors_seen']} acto
       f"{learner['q_updates']} Q updates")
 PY
 grep -q "ddq-train: learner exited with 0" "$dir/job.out" || fail "the batch script did not end cleanly"
+# Secured as it comes: the run's PKI on the run folder, keys 0600, and every process with it.
+grep -q "DDS Security on ($run/pki)" "$dir/job.out" || fail "the job did not run with DDS Security"
+[ "$(stat -c %a "$run/pki/ca.key.pem")" = 600 ] || fail "the CA's key is not mode 0600"
+[ "$(stat -c %a "$run/pki")" = 700 ] || fail "the PKI folder is not mode 0700"
+grep -q "with DDS Security (.*) as learner" "$run/logs/learner.log" || fail "the learner ran without DDS Security"
+for i in 0 1; do
+  grep -q "with DDS Security (.*) as actor" "$run/logs/actor-$i.log" || fail "actor $i ran without DDS Security"
+done
+
 echo "PASS: deploy/slurm/ddq-train.sbatch on single-node Slurm"

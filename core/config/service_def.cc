@@ -5,6 +5,7 @@
 namespace ddq {
 
 const char* Name(DdsProfile p) { return p == DdsProfile::kCluster ? "cluster" : "local"; }
+const char* Name(DdsProtection p) { return p == DdsProtection::kSign ? "sign" : "encrypt"; }
 const char* Name(EpsilonSchedule e) { return e == EpsilonSchedule::kApex ? "apex" : "linear"; }
 
 namespace {

@@ -13,7 +13,10 @@ namespace ddq {
 
 enum class DdsProfile { kLocal, kCluster };
 enum class EpsilonSchedule { kLinear, kApex };
+// What DDS Security does to the bytes on the wire (core/security/pki.h, Protection).
+enum class DdsProtection { kSign, kEncrypt };
 const char* Name(DdsProfile p);
+const char* Name(DdsProtection p);
 const char* Name(EpsilonSchedule e);
 
 struct DdsDef {
@@ -27,6 +30,8 @@ struct DdsDef {
   int shm_segment_kb = 4096;
   std::string security_dir;
   std::string security_role;
+  DdsProtection protection = DdsProtection::kEncrypt;
+  bool allow_insecure = false;
   double transitions_nack_ms = 5.0;
 };
 
@@ -80,6 +85,16 @@ inline void VisitDdsDef(DdsDef& d, FieldVisitor& v) {
   v.Field("security_role", d.security_role, {},
           "DDS Security: this process's identity in security_dir (learner, actor, launcher, "
           "bridge, twin)");
+  // docs/SECURITY.md, "Costs": what each costs in ingest and broadcast, measured.
+  v.Enum("protection", d.protection,
+         {{"sign", DdsProtection::kSign}, {"encrypt", DdsProtection::kEncrypt}},
+         "DDS Security: sign (every message authenticated, readable by a listener) or encrypt "
+         "(authenticated and encrypted); every participant of a domain must agree");
+  // Secure by default: ddq learner, actor, bridge and twin refuse to start without
+  // security_dir unless this says so; `ddq train` makes a PKI of its own for the run.
+  v.Field("allow_insecure", d.allow_insecure,
+          "run without DDS Security: any process that can reach the domain can read the run and "
+          "write samples that pass every check (a warning on every start)");
 }
 void ValidateDdsDef(const DdsDef& def);
 // "a.b.c.d, node02" -> {"a.b.c.d", node02's address}: IPv4 addresses or host names, resolved

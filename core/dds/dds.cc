@@ -21,6 +21,8 @@
 #include <mutex>
 #include <random>
 
+#include "core/security/pki.h"
+
 namespace ddq::dds {
 
 namespace fdds = eprosima::fastdds::dds;
@@ -55,12 +57,15 @@ void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
     throw std::runtime_error("dds.security_dir is set but dds.security_role is not");
   const std::string dir = std::filesystem::absolute(def.security_dir).string();
   const std::string role = def.security_role;
-  for (const std::string& f : {std::string("ca.cert.pem"), role + ".cert.pem", role + ".key.pem",
-                               std::string("governance.p7s"), std::string("permissions.p7s")})
+  const pki::Protection protection =
+      def.protection == DdsProtection::kSign ? pki::Protection::kSign : pki::Protection::kEncrypt;
+  for (const std::string& f : pki::ParticipantFiles(role, protection))
     if (!std::filesystem::is_regular_file(dir + "/" + f))
       throw std::runtime_error("DDS Security: " + dir + "/" + f + " is missing (dds.security_dir " +
                                def.security_dir + ", dds.security_role " + role +
                                "; `ddq pki init` makes the files)");
+  spdlog::info("dds: domain {} with DDS Security ({}) as {}, from {}", def.domain,
+               Name(def.protection), role, dir);
   const std::string file = "file://" + dir + "/";
   auto& p = q->properties().properties();
   p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
@@ -69,7 +74,8 @@ void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
   p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + role + ".key.pem");
   p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
   p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file + "ca.cert.pem");
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + "governance.p7s");
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance",
+                 file + pki::GovernanceFile(protection));
   p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + "permissions.p7s");
   p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
 }
@@ -248,6 +254,26 @@ uint32_t MaxPayloadBytes(Channel c) {
     default:
       return 4u << 20;
   }
+}
+
+void CheckSecurityChoice(const DdsDef& def, const std::string& who) {
+  if (!def.security_dir.empty()) return;
+  const std::string reach = def.profile == DdsProfile::kLocal
+                                ? "any process on this host"
+                                : "any host that reaches dds.interfaces (" + def.interfaces + ")";
+  if (!def.allow_insecure)
+    throw ConfigError(
+        who + ": DDS Security is off (no dds.security_dir), and " + reach + " could read domain " +
+        std::to_string(def.domain) +
+        " and write samples that pass every check. Make the files with `ddq pki init DIR "
+        "--training-domain " +
+        std::to_string(def.domain) +
+        "` and set dds.security_dir=DIR and dds.security_role=<role>, or set "
+        "dds.allow_insecure=true to run without (docs/SECURITY.md)");
+  spdlog::warn(
+      "{}: DDS Security is off (dds.allow_insecure): {} can read domain {} and impersonate this "
+      "run's learner and actors (docs/SECURITY.md)",
+      who, reach, def.domain);
 }
 
 fdds::DataWriterQos WriterQos(Channel c, int depth, double nack_ms) {

@@ -20,6 +20,7 @@
 #include <string>
 
 #include "core/config/service_def.h"
+#include "core/dds/security_choice.h"
 
 namespace ddq::dds {
 

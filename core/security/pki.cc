@@ -185,7 +185,32 @@ std::vector<Role> Roles(const PkiOptions& o) {
   };
 }
 
-std::string GovernanceXml(const PkiOptions& o) {
+const char* Name(Protection p) { return p == Protection::kSign ? "sign" : "encrypt"; }
+
+std::string GovernanceFile(Protection p) {
+  return p == Protection::kSign ? "governance-sign.p7s" : "governance.p7s";
+}
+
+std::vector<std::string> ParticipantFiles(const std::string& role, Protection p) {
+  return {"ca.cert.pem", role + ".cert.pem", role + ".key.pem", GovernanceFile(p),
+          "permissions.p7s"};
+}
+
+std::string MissingPkiFile(const std::string& dir) {
+  for (const Role& role : Roles(PkiOptions{})) {
+    if (role.rules.empty()) continue;  // the model server has no DDS identity to check here
+    for (Protection p : {Protection::kSign, Protection::kEncrypt})
+      for (const std::string& f : ParticipantFiles(role.name, p))
+        if (!fs::is_regular_file(dir + "/" + f)) return dir + "/" + f;
+  }
+  return "";
+}
+
+std::string GovernanceXml(const PkiOptions& o, Protection p) {
+  // Sign: each RTPS message carries a GMAC, which authenticates every submessage in it, so the
+  // samples need no second one. Encrypt: the messages and, end to end, the samples.
+  const std::string message = p == Protection::kSign ? "SIGN" : "ENCRYPT";
+  const std::string sample = p == Protection::kSign ? "NONE" : "ENCRYPT";
   std::string s = std::string(kXmlHead) +
                   "     xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/"
                   "20170901/omg_shared_ca_governance.xsd\">\n"
@@ -197,9 +222,15 @@ std::string GovernanceXml(const PkiOptions& o) {
          "</id></domains>\n"
          "      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>\n"
          "      <enable_join_access_control>true</enable_join_access_control>\n"
-         "      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>\n"
-         "      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>\n"
-         "      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>\n"
+         "      <discovery_protection_kind>" +
+         message +
+         "</discovery_protection_kind>\n"
+         "      <liveliness_protection_kind>" +
+         message +
+         "</liveliness_protection_kind>\n"
+         "      <rtps_protection_kind>" +
+         message +
+         "</rtps_protection_kind>\n"
          "      <topic_access_rules>\n"
          "        <topic_rule>\n"
          "          <topic_expression>*</topic_expression>\n"
@@ -207,8 +238,12 @@ std::string GovernanceXml(const PkiOptions& o) {
          "          <enable_liveliness_protection>true</enable_liveliness_protection>\n"
          "          <enable_read_access_control>true</enable_read_access_control>\n"
          "          <enable_write_access_control>true</enable_write_access_control>\n"
-         "          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>\n"
-         "          <data_protection_kind>ENCRYPT</data_protection_kind>\n"
+         "          <metadata_protection_kind>" +
+         sample +
+         "</metadata_protection_kind>\n"
+         "          <data_protection_kind>" +
+         sample +
+         "</data_protection_kind>\n"
          "        </topic_rule>\n"
          "      </topic_access_rules>\n"
          "    </domain_rule>\n";
@@ -262,11 +297,14 @@ void InitPki(const std::string& dir, const PkiOptions& o) {
     WriteFileAtomic(dir + "/" + role.name + ".cert.pem", {CertPem(cert.get())});
   }
   const std::time_t now = std::time(nullptr);
-  const std::string governance = GovernanceXml(o);
   const std::string permissions =
       PermissionsXml(o, IsoUtc(now), IsoUtc(now + std::time_t(o.days) * 86400));
-  WriteFileAtomic(dir + "/governance.xml", {governance});
-  WriteFileAtomic(dir + "/governance.p7s", {SmimeSign(governance, ca.get(), ca_key.get())});
+  for (Protection p : {Protection::kEncrypt, Protection::kSign}) {
+    const std::string governance = GovernanceXml(o, p);
+    const std::string stem = dir + "/" + GovernanceFile(p).substr(0, GovernanceFile(p).size() - 4);
+    WriteFileAtomic(stem + ".xml", {governance});
+    WriteFileAtomic(stem + ".p7s", {SmimeSign(governance, ca.get(), ca_key.get())});
+  }
   WriteFileAtomic(dir + "/permissions.xml", {permissions});
   WriteFileAtomic(dir + "/permissions.p7s", {SmimeSign(permissions, ca.get(), ca_key.get())});
 }

@@ -37,18 +37,36 @@ struct PkiOptions {
 // e-stop, simulated), model-server (TLS only: no DDS topic at all).
 std::vector<Role> Roles(const PkiOptions& o);
 
-// The governance document: join access control, discovery, liveliness and RTPS protection, and
-// every topic of both domains encrypted, with read and write access control.
-std::string GovernanceXml(const PkiOptions& o);
+// How the governance protects what crosses the wire (dds.protection). Both refuse
+// unauthenticated participants and control joining, reading and writing every topic.
+//  - kEncrypt: every RTPS message, discovery and liveliness encrypted and authenticated
+//    (AES-GCM), and every sample's payload and metadata encrypted again end to end;
+//  - kSign: every RTPS message, discovery and liveliness authenticated (AES-GMAC), sent in
+//    the clear: a listener reads, but cannot write or alter a sample.
+enum class Protection { kSign, kEncrypt };
+const char* Name(Protection p);
+// The governance file a participant reads for `p`: governance.p7s (kEncrypt) or
+// governance-sign.p7s (kSign).
+std::string GovernanceFile(Protection p);
+
+// The governance document for `p` on both domains.
+std::string GovernanceXml(const PkiOptions& o, Protection p = Protection::kEncrypt);
 // One grant per role, default DENY, valid from `not_before` to `not_after`
 // ("2026-12-17T21:00:00").
 std::string PermissionsXml(const PkiOptions& o, const std::string& not_before,
                            const std::string& not_after);
 
 // Writes into `dir` (created if missing): ca.{key,cert}.pem, <role>.{key,cert}.pem,
-// governance.xml and governance.p7s, permissions.xml and permissions.p7s. Throws
+// governance.{xml,p7s} (kEncrypt), governance-sign.{xml,p7s} (kSign), permissions.{xml,p7s}. Throws
 // std::runtime_error, naming the file, on any failure, and refuses a `dir` that holds a CA
 // already (a new CA would orphan every identity deployed from the old one).
 void InitPki(const std::string& dir, const PkiOptions& o);
+
+// The files a participant of `role` reads, relative to the directory (ca.cert.pem, the role's
+// certificate and key, the governance for `p`, permissions.p7s).
+std::vector<std::string> ParticipantFiles(const std::string& role, Protection p);
+// "" when `dir` holds every file of every DDS role for both protections (a complete
+// `ddq pki init`), else the first missing one, named.
+std::string MissingPkiFile(const std::string& dir);
 
 }  // namespace ddq::pki

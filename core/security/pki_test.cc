@@ -64,7 +64,7 @@ TEST_F(PkiTest, EveryIdentityChainsToTheCaAndKeysArePrivate) {
 
 TEST_F(PkiTest, TheDocumentsAreSignedByTheCa) {
   InitPki(dir_, {});
-  for (const char* doc : {"governance", "permissions"}) {
+  for (const char* doc : {"governance", "governance-sign", "permissions"}) {
     std::string out;
     const int rc = Openssl("smime -verify -text -CAfile " + dir_ + "/ca.cert.pem -in " + dir_ +
                                "/" + doc + ".p7s -out " + dir_ + "/" + doc + ".verified",
@@ -76,6 +76,20 @@ TEST_F(PkiTest, TheDocumentsAreSignedByTheCa) {
     std::erase(verified, '\r');
     EXPECT_EQ(verified, Read(dir_ + "/" + doc + ".xml")) << doc;
   }
+  EXPECT_EQ(MissingPkiFile(dir_), "");
+  // Sign protects every message with a MAC and sends it in the clear; encrypt encrypts it.
+  const std::string sign = Read(dir_ + "/governance-sign.xml");
+  const std::string encrypt = Read(dir_ + "/governance.xml");
+  EXPECT_NE(sign.find("<rtps_protection_kind>SIGN</rtps_protection_kind>"), std::string::npos);
+  EXPECT_EQ(sign.find("ENCRYPT"), std::string::npos);
+  EXPECT_NE(encrypt.find("<rtps_protection_kind>ENCRYPT</rtps_protection_kind>"),
+            std::string::npos);
+  EXPECT_NE(encrypt.find("<data_protection_kind>ENCRYPT</data_protection_kind>"),
+            std::string::npos);
+  for (const std::string& doc : {sign, encrypt})
+    EXPECT_NE(doc.find("<allow_unauthenticated_participants>false"), std::string::npos);
+  std::filesystem::remove(dir_ + "/governance-sign.p7s");
+  EXPECT_EQ(MissingPkiFile(dir_), dir_ + "/governance-sign.p7s");
   // A tampered document does not verify.
   std::string p7s = Read(dir_ + "/permissions.p7s");
   const size_t at = p7s.find("ddq/transitions");

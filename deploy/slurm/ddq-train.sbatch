@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # A ddq training job on Slurm (docs/DEPLOY.md). The batch step runs on the job's first node.
-# There it starts the Fast DDS discovery server and the learner; the actors are srun tasks on
-# the other nodes (on the first one too when the job has a single node), one per task, and
-# each takes its actor id from SLURM_PROCID. The learner ends the job when it reaches its
+# There it makes the run's DDS Security files (once, on the shared run folder; a requeued or
+# resubmitted job reuses them) and starts the learner; the actors are srun tasks on the other
+# nodes (on the first one too when the job has a single node), one per task, and each takes its
+# actor id from SLURM_PROCID. Every process joins with its role's identity, and discovery goes
+# by unicast to the job's nodes (Fast DDS 2.9 cannot run its discovery server with DDS
+# Security). DDQ_ALLOW_INSECURE=1 runs without security, through a discovery server. The learner ends the job when it reaches its
 # budget; the actors exit when they hear that. scancel (SIGTERM) makes the learner write its
 # final checkpoint, and a resubmitted or requeued job resumes from it.
 #
@@ -12,12 +15,17 @@
 #   DDQ_BIN        the ddq program                 (default: build/bin/ddq under the submit dir)
 #   DDQ_RUN_DIR    the run folder, on a file system every node sees (default: runs/slurm-JOBID)
 #   DDQ_CONFIG     a config file for every process (default: none, the built-in defaults)
-#   DDQ_DOMAIN     the DDS domain of this job       (default: 50 + JOBID % 100)
+#   DDQ_DOMAIN     the DDS domain of this job       (default: the run folder's, else
+#                  50 + JOBID % 100; the run's PKI is made for it)
 #   DDQ_EPISODES   the episode budget               (default: the config's train.episodes)
 #   DDQ_DS_PORT    the discovery server's port      (default: 11811)
 #   DDQ_LEARNER_ADDR the address DDS uses on the first node (default: its host name)
 #   DDQ_ACTOR_ADDR   the address DDS uses on an actor's node (default: that node's host name)
+#   DDQ_PEERS      where the learner announces itself, comma-separated (default: the job's nodes)
 #   DDQ_SETS       more "section.key=value" settings for every process, space-separated
+#   DDQ_ALLOW_INSECURE=1  no DDS Security: any host on the cluster network can read the run and
+#                  write samples that pass every check (docs/SECURITY.md); uses the discovery
+#                  server on DDQ_DS_PORT
 #SBATCH --job-name=ddq-train
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=2
@@ -30,15 +38,36 @@ set -euo pipefail
 submit_dir=${SLURM_SUBMIT_DIR:-$PWD}
 bin=${DDQ_BIN:-$submit_dir/build/bin/ddq}
 run=${DDQ_RUN_DIR:-$submit_dir/runs/slurm-${SLURM_JOB_ID}}
-domain=${DDQ_DOMAIN:-$((50 + SLURM_JOB_ID % 100))}
+mkdir -p "$run/logs"
+# A resubmitted job into the same run folder keeps the domain its PKI was made for.
+domain=${DDQ_DOMAIN:-$(cat "$run/dds_domain" 2>/dev/null || echo $((50 + SLURM_JOB_ID % 100)))}
+echo "$domain" > "$run/dds_domain"
+secure=$([ "${DDQ_ALLOW_INSECURE:-0}" = 1 ] && echo 0 || echo 1)
 port=${DDQ_DS_PORT:-11811}
 mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
 first=${nodes[0]}
 learner_addr=${DDQ_LEARNER_ADDR:-$first}
 [ -x "$bin" ] || { echo "ddq-train: no ddq program at $bin (set DDQ_BIN)" >&2; exit 2; }
-mkdir -p "$run/logs"
 
-common=(--set dds.profile=cluster "dds.domain=$domain" "dds.discovery_server=$learner_addr:$port")
+common=(--set dds.profile=cluster "dds.domain=$domain")
+if [ "$secure" = 1 ]; then
+  # The run's PKI, before the first srun: a CA and one identity per role, private keys 0600,
+  # in a folder only the job's user can read.
+  if [ ! -f "$run/pki/ca.cert.pem" ]; then
+    "$bin" pki init "$run/pki" --training-domain "$domain" > "$run/logs/pki.log"
+    chmod 700 "$run/pki"
+  fi
+  common+=("dds.security_dir=$run/pki")
+  # Unicast discovery: the learner announces itself to every node of the job, an actor to the
+  # learner's node.
+  peers=${DDQ_PEERS:-$(IFS=,; echo "${nodes[*]}")}
+  learner_sets=("dds.security_role=learner" "dds.initial_peers=$peers")
+  actor_sets=("dds.security_role=actor" "dds.initial_peers=$learner_addr")
+else
+  common+=("dds.allow_insecure=true" "dds.discovery_server=$learner_addr:$port")
+  learner_sets=()
+  actor_sets=()
+fi
 [ -n "${DDQ_CONFIG:-}" ] && common=(--config "$DDQ_CONFIG" "${common[@]}")
 # shellcheck disable=SC2206  # DDQ_SETS is a list of words by design
 extra=(${DDQ_SETS:-})
@@ -54,7 +83,8 @@ else
   actors=$(( SLURM_NTASKS > 1 ? SLURM_NTASKS - 1 : 1 ))
 fi
 
-echo "ddq-train: job $SLURM_JOB_ID, run $run, DDS domain $domain, learner on $first, $actors actors"
+echo "ddq-train: job $SLURM_JOB_ID, run $run, DDS domain $domain, learner on $first, $actors actors," \
+  "DDS Security $([ "$secure" = 1 ] && echo "on ($run/pki)" || echo "OFF (DDQ_ALLOW_INSECURE)")"
 "$bin" --version
 
 pids=()
@@ -64,12 +94,14 @@ stop() {
 }
 trap stop TERM INT
 
-fast-discovery-server -i 0 -l "$learner_addr" -p "$port" > "$run/logs/discovery.log" 2>&1 &
-discovery=$!
-pids+=("$discovery")
+if [ "$secure" = 0 ]; then
+  fast-discovery-server -i 0 -l "$learner_addr" -p "$port" > "$run/logs/discovery.log" 2>&1 &
+  pids+=("$!")
+fi
 
 DDQ_LOG_FILE="$run/logs/learner.log" "$bin" learner --out "$run" --resume --json \
-  "${common[@]}" "dds.interfaces=$learner_addr" "${extra[@]}" > "$run/logs/learner.json" &
+  "${common[@]}" "dds.interfaces=$learner_addr" "${learner_sets[@]}" "${extra[@]}" \
+  > "$run/logs/learner.json" &
 learner=$!
 
 # One actor per task; SLURM_PROCID is the actor id, SLURM_NTASKS the number of actors. The
@@ -79,7 +111,7 @@ srun "${where[@]}" --ntasks="$actors" --cpus-per-task=1 --kill-on-bad-exit=0 \
            DDQ_LOG_FILE="$0/logs/actor-$SLURM_PROCID.log" exec "$1" actor \
              --id "$SLURM_PROCID" --actors "$SLURM_NTASKS" --endpoints "$0/endpoints.json" \
              --json "${@:2}" "dds.interfaces=$addr" > "$0/logs/actor-$SLURM_PROCID.json"' \
-  "$run" "$bin" "${common[@]}" "${extra[@]}" &
+  "$run" "$bin" "${common[@]}" "${actor_sets[@]}" "${extra[@]}" &
 actors_step=$!
 
 set +e
@@ -91,7 +123,9 @@ while kill -0 "$learner" 2>/dev/null; do wait "$learner"; rc=$?; done
 for _ in $(seq 1 60); do kill -0 "$actors_step" 2>/dev/null || break; sleep 1; done
 kill -TERM "$actors_step" 2>/dev/null
 wait "$actors_step"
-kill -TERM "${pids[@]}" 2>/dev/null
-wait "${pids[@]}" 2>/dev/null
+if [ "${#pids[@]}" -gt 0 ]; then
+  kill -TERM "${pids[@]}" 2>/dev/null
+  wait "${pids[@]}" 2>/dev/null
+fi
 echo "ddq-train: learner exited with $rc; results in $run"
 exit "$rc"
