@@ -27,4 +27,15 @@ fi
 for want in ddq-bridge ddq-discovery ddq-learner ddq-model-server ddq-actor@; do
   [ -e "$tmp/$want.service" ] || { echo "deploy/systemd/$want.service is missing"; exit 1; }
 done
+# Secured as they come: the learner and the actors join with their role's identity, loaded as
+# credentials from /etc/ddq/pki, and neither allows running without DDS Security.
+for pair in ddq-learner:learner ddq-actor@:actor; do
+  unit="$src/deploy/systemd/${pair%%:*}.service" role=${pair##*:}
+  for f in ca.cert.pem "$role.cert.pem" "$role.key.pem" governance.p7s permissions.p7s; do
+    grep -q "^LoadCredential=$f:/etc/ddq/pki/$f\$" "$unit" || { echo "$unit does not load $f"; exit 1; }
+  done
+  grep -q "^ExecStart=.* --set dds.security_dir=%d dds.security_role=$role " "$unit" ||
+    { echo "$unit does not join as $role with its credentials"; exit 1; }
+  ! grep -q "allow_insecure" "$unit" || { echo "$unit allows running without DDS Security"; exit 1; }
+done
 echo "verified: $(cd "$tmp" && ls ./*.service)"

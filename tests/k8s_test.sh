@@ -12,5 +12,12 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 node "$src/tests/k8s/validate.js" "$src/deploy/k8s" "$tmp/train.yaml"
 "$ddq" config --config "$tmp/train.yaml" > "$tmp/resolved.yaml"
-grep -q 'discovery_server: "ddq-discovery:11811"' "$tmp/resolved.yaml"
+grep -q 'profile: "cluster"' "$tmp/resolved.yaml"
+grep -q 'allow_insecure: false' "$tmp/resolved.yaml"
+# The config as the learner's pod runs it: on the cluster profile, with no discovery server
+# behind it and without a PKI it is refused; with the Secret's files it would start.
+if "$ddq" learner --out "$tmp/run" --config "$tmp/train.yaml" > /dev/null 2> "$tmp/refused.err"; then
+  echo "the learner started on the k8s config without DDS Security"; exit 1
+fi
+grep -q "DDS Security is off" "$tmp/refused.err"
 echo "deploy/k8s: the ConfigMap's config loads in ddq"

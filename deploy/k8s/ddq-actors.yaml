@@ -1,7 +1,9 @@
 # The actors: an Indexed Job, one pod per actor id. JOB_COMPLETION_INDEX (0 .. completions-1)
 # is the actor's --id; completions, parallelism and --actors are the same number, and the
 # config's service.actors too. An actor exits 0 when the learner has finished, which completes
-# its index; a pod that fails is started again under the same index.
+# its index; a pod that fails is started again under the same index. DDS Security: each pod
+# has the actor identity of the Secret ddq-pki-actor (never the learner's key), and announces
+# itself to the learner's pod by its stable name.
 apiVersion: batch/v1
 kind: Job
 metadata:
@@ -26,7 +28,9 @@ spec:
           image: ddq:0.1.0
           command: ["ddq", "actor"]
           args: ["--id", "$(JOB_COMPLETION_INDEX)", "--actors", "8",
-                 "--config", "/etc/ddq/train.yaml", "--set", "dds.interfaces=$(POD_IP)"]
+                 "--config", "/etc/ddq/train.yaml", "--set", "dds.interfaces=$(POD_IP)",
+                 "dds.initial_peers=ddq-learner-0.ddq-learner",
+                 "dds.security_dir=/etc/ddq/pki", "dds.security_role=actor"]
           env:
             - name: POD_IP
               valueFrom: {fieldRef: {fieldPath: status.podIP}}
@@ -37,6 +41,9 @@ spec:
             limits: {memory: 1Gi}
           volumeMounts:
             - {name: config, mountPath: /etc/ddq, readOnly: true}
+            - {name: pki, mountPath: /etc/ddq/pki, readOnly: true}
       volumes:
         - name: config
           configMap: {name: ddq-config}
+        - name: pki
+          secret: {secretName: ddq-pki-actor, defaultMode: 256}  # 0400

@@ -11,7 +11,7 @@ data:
     dds:
       profile: cluster
       domain: 42
-      discovery_server: ddq-discovery:11811
+      protection: encrypt   # docs/SECURITY.md, "Costs"; the same in every pod
       shared_memory: false
     service:
       actors: 8

@@ -2,6 +2,9 @@
 # metrics.jsonl, progress.csv, curve.png) lives on a volume that outlives the pod. A new pod
 # resumes from the newest good checkpoint. On deletion it gets SIGTERM and writes a final
 # checkpoint within terminationGracePeriodSeconds. Metrics on :9464 (docs/OPERATIONS.md).
+# DDS Security: the learner's identity and the job's CA, governance and permissions come from
+# the Secret ddq-pki-learner (docs/DEPLOY.md says how to make it from `ddq pki init`). The
+# learner finds the actors from their announcements (they name ddq-learner-0.ddq-learner).
 apiVersion: apps/v1
 kind: StatefulSet
 metadata:
@@ -25,7 +28,8 @@ spec:
           image: ddq:0.1.0
           command: ["ddq", "learner"]
           args: ["--out", "/var/lib/ddq/run", "--resume", "--config", "/etc/ddq/train.yaml",
-                 "--set", "dds.interfaces=$(POD_IP)"]
+                 "--set", "dds.interfaces=$(POD_IP)", "dds.initial_peers=127.0.0.1",
+                 "dds.security_dir=/etc/ddq/pki", "dds.security_role=learner"]
           env:
             - name: POD_IP
               valueFrom: {fieldRef: {fieldPath: status.podIP}}
@@ -38,9 +42,12 @@ spec:
           volumeMounts:
             - {name: run, mountPath: /var/lib/ddq}
             - {name: config, mountPath: /etc/ddq, readOnly: true}
+            - {name: pki, mountPath: /etc/ddq/pki, readOnly: true}
       volumes:
         - name: config
           configMap: {name: ddq-config}
+        - name: pki
+          secret: {secretName: ddq-pki-learner, defaultMode: 256}  # 0400
   volumeClaimTemplates:
     - metadata:
         name: run
@@ -57,5 +64,8 @@ metadata:
 spec:
   clusterIP: None
   selector: {app.kubernetes.io/name: ddq, app.kubernetes.io/component: learner}
+  # The actors announce themselves to ddq-learner-0.ddq-learner, which resolves to the pod's
+  # own address (Fast DDS answers from it) as soon as it runs.
+  publishNotReadyAddresses: true
   ports:
     - {name: metrics, port: 9464, targetPort: 9464, protocol: TCP}

@@ -86,15 +86,29 @@ need(args[args.indexOf("--id") + 1] === "$(JOB_COMPLETION_INDEX)",
      "the actor id is not JOB_COMPLETION_INDEX");
 need(Number(args[args.indexOf("--actors") + 1]) === as.completions,
      "--actors is not the Job's completions");
-const discovery = find("Service", "ddq-discovery");
-need(discovery, "no Service ddq-discovery");
-need(discovery.doc.spec.ports.some((p) => p.port === 11811 && p.protocol === "UDP"),
-     "the discovery Service does not carry UDP 11811");
+// Secured (docs/SECURITY.md): each role's pod mounts its own Secret, never another role's key,
+// joins with that role, and discovers by unicast (Fast DDS 2.9 has no secure discovery server).
+for (const [who, spec, role] of [["learner", ls, "learner"], ["actors", as, "actor"]]) {
+  const c = spec.template.spec.containers[0];
+  const mount = c.volumeMounts.find((m) => m.mountPath === "/etc/ddq/pki");
+  need(mount && mount.readOnly, `the ${who} do not mount the PKI read-only at /etc/ddq/pki`);
+  const vol = spec.template.spec.volumes.find((v) => v.name === mount.name);
+  need(vol.secret && vol.secret.secretName === `ddq-pki-${role}`,
+       `the PKI of the ${who} is not the Secret ddq-pki-${role}`);
+  need(vol.secret.defaultMode === 0o400, `the PKI files of the ${who} are not mode 0400`);
+  need(c.args.includes("dds.security_dir=/etc/ddq/pki") &&
+       c.args.includes(`dds.security_role=${role}`), `the ${who} do not join as ${role}`);
+  need(c.args.some((a) => a.startsWith("dds.initial_peers=")),
+       `the ${who} have no dds.initial_peers`);
+  need(!c.args.includes("dds.allow_insecure=true"), `the ${who} run without DDS Security`);
+}
+need(args.includes("dds.initial_peers=ddq-learner-0.ddq-learner"),
+     "the actors do not announce themselves to the learner's pod");
 const config = find("ConfigMap", "ddq-config");
 need(config, "no ConfigMap ddq-config");
 const cfg = yaml.load(config.doc.data["train.yaml"]);
-need(cfg.dds.discovery_server === "ddq-discovery:11811",
-     "the config's dds.discovery_server is not the discovery Service");
+need(cfg.dds.discovery_server === undefined && cfg.dds.allow_insecure !== true,
+     "the config names a discovery server or allows running without DDS Security");
 need(cfg.service.actors === as.completions, "service.actors is not the Job's completions");
 // The config must load in ddq itself: written out for the caller (the ctest) to check.
 if (process.argv[3]) fs.writeFileSync(process.argv[3], config.doc.data["train.yaml"]);
