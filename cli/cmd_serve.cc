@@ -22,6 +22,7 @@ void RegisterServe(CLI::App& app) {
     int keep_last = 50;
     bool no_keep_best = false;
     int threads = 32;
+    bool allow_insecure = false;
     uint64_t max_snapshot_bytes = SnapshotStore::kMaxSnapshotBytes;
   };
   auto a = std::make_shared<Args>();
@@ -34,6 +35,9 @@ void RegisterServe(CLI::App& app) {
                   "bearer token required on every route but /healthz");
   cmd->add_option("--push-token-file", a->push_token_file,
                   "bearer token required to add or pin snapshots (default: --token-file's)");
+  cmd->add_flag("--allow-insecure", a->allow_insecure,
+                "listen beyond loopback with no --token-file: anyone who can reach it can read "
+                "(warned on every start)");
   cmd->add_option("--tls-cert", a->cert, "serve HTTPS with this certificate (PEM)");
   cmd->add_option("--tls-key", a->key, "and this private key (PEM)");
   cmd->add_option("--keep-last", a->keep_last, "retention: the newest snapshots kept")
@@ -59,11 +63,16 @@ void RegisterServe(CLI::App& app) {
     o.max_body_bytes = a->max_snapshot_bytes;
     o.retention.keep_last = a->keep_last;
     o.retention.keep_best = !a->no_keep_best;
+    // Refused before anything binds; allowed with --allow-insecure, and then warned.
+    if (const std::string why = ExposureProblem(o.host, !o.token.empty(), false); !why.empty()) {
+      if (!a->allow_insecure) throw ConfigError(why);
+      spdlog::warn(
+          "serve: listening on {} with no --token-file (--allow-insecure): anyone who "
+          "can reach it can read every snapshot",
+          o.host);
+    }
     const auto* stop = InstallStopSignals();
     ModelServer server(o);
-    if (o.host != "127.0.0.1" && o.host != "localhost" && o.host != "::1" && o.token.empty())
-      spdlog::warn("serve: listening on {} with no --token-file: anyone who can reach it can read",
-                   o.host);
     if (!a->address_file.empty())
       WriteFileAtomic(a->address_file,
                       {nlohmann::json({{"url", server.url()}, {"pid", ::getpid()}}).dump() + "\n"});

@@ -270,7 +270,8 @@ ModelClient::PullResult ModelClient::Pull(const std::string& id, const std::stri
   while (have < size) {
     httplib::Headers headers = impl_->Headers();
     if (have > 0) headers.emplace("Range", "bytes=" + std::to_string(have) + "-");
-    const uint64_t have_before = have;
+    // Bytes this reply brought (`have` can fall, when a server that ignores Range starts over).
+    const uint64_t received_before = received_total;
     int status = 0;
     // The response handler sorts the reply before its body arrives. Only a 200 or 206 of this
     // snapshot is written to the part; an error's body is kept as the reason. Whatever the
@@ -355,7 +356,8 @@ ModelClient::PullResult ModelClient::Pull(const std::string& id, const std::stri
     }
     // A lost connection, a short reply or a 5xx: retry, then resume. The clock runs from the
     // last reply that brought bytes, so a long download survives more than one loss.
-    if (lost_since == Clock::time_point{} || have > have_before) lost_since = Clock::now();
+    if (lost_since == Clock::time_point{} || received_total > received_before)
+      lost_since = Clock::now();
     const double lost = std::chrono::duration<double>(Clock::now() - lost_since).count();
     if (lost >= opt.retry_seconds)
       throw ModelServerError(url_ + ": snapshot " + id + ": no connection for " +

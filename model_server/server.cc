@@ -541,4 +541,14 @@ std::string ModelServer::HandleRequestBytes(const std::string& request) {
   return stream.out();
 }
 
+std::string ExposureProblem(const std::string& host, bool read_token, bool allow_insecure) {
+  const bool loopback = host == "localhost" || host == "::1" || host == "[::1]" ||
+                        (IsIpv4Literal(host) && host.rfind("127.", 0) == 0);
+  if (loopback || read_token || allow_insecure) return "";
+  return "serve: --listen " + host +
+         " is beyond loopback and there is no --token-file: anyone who can reach it could read "
+         "every snapshot (and push, with no --push-token-file). Give --token-file FILE (clients "
+         "then pass --token-file too), or --allow-insecure to serve openly";
+}
+
 }  // namespace ddq

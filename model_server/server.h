@@ -41,6 +41,11 @@ struct ModelServerOptions {
   bool listen = true;
 };
 
+// "" when a server may listen on `host` as configured, else why not, naming the fix. Beyond
+// loopback (anything but 127.0.0.0/8, ::1 and "localhost") reads need a token (`read_token`),
+// unless the operator said `allow_insecure` (then it is warned about).
+std::string ExposureProblem(const std::string& host, bool read_token, bool allow_insecure);
+
 class ModelServer {
  public:
   // Opens the store and binds the socket; throws (SnapshotError, std::runtime_error) with the

@@ -150,3 +150,24 @@ TEST(ServerPort, LocalhostIsServedWhereItsUrlSays) {
 
 }  // namespace
 }  // namespace ddq
+
+namespace ddq {
+namespace {
+
+// Beyond loopback a server needs a read token, or the operator's explicit --allow-insecure.
+TEST(ServerExposure, BeyondLoopbackNeedsATokenOrAnExplicitOptOut) {
+  for (const char* loopback : {"127.0.0.1", "127.8.0.2", "::1", "localhost"})
+    EXPECT_EQ(ExposureProblem(loopback, false, false), "") << loopback;
+  for (const char* open : {"0.0.0.0", "198.51.100.7", "::", "models.lab", "128.0.0.1"}) {
+    const std::string why = ExposureProblem(open, false, false);
+    EXPECT_NE(why.find(std::string("--listen ") + open + " is beyond loopback"), std::string::npos)
+        << why;
+    EXPECT_NE(why.find("--token-file"), std::string::npos) << why;
+    EXPECT_NE(why.find("--allow-insecure"), std::string::npos) << why;
+    EXPECT_EQ(ExposureProblem(open, true, false), "") << open;
+    EXPECT_EQ(ExposureProblem(open, false, true), "") << open;
+  }
+}
+
+}  // namespace
+}  // namespace ddq

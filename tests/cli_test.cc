@@ -145,6 +145,19 @@ TEST(Cli, DdsProcessesRefuseToRunWithoutSecurityUnlessAskedTo) {
   std::system(("rm -rf " + d).c_str());
 }
 
+// The model server refuses to listen beyond loopback with no read token, before it binds
+// anything (so the test opens no socket on 0.0.0.0), and says how to fix it.
+TEST(Cli, ServeRefusesToListenBeyondLoopbackWithoutAToken) {
+  const std::string d = ddq::testing::ScratchDir() + "/ddq_cli_serve_" + std::to_string(getpid());
+  const Result r = Ddq("serve --store " + d + "/store --listen 0.0.0.0:0");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--listen 0.0.0.0 is beyond loopback and there is no --token-file"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(d + "/store")) << "the refusal came after the store opened";
+  std::system(("rm -rf " + d).c_str());
+}
+
 TEST(Cli, EverySubcommandHasHelp) {
   for (const char* sub : {"oracle", "render", "config", "bench arena", "bench serve", "serve",
                           "push", "pull", "export", "twin-study", "eval", "train", "learner",
