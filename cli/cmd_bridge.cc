@@ -19,13 +19,6 @@
 namespace ddq::cli {
 namespace {
 
-// The robots' domain (ROS_DOMAIN_ID) with the config's transport profile (loopback by default).
-DdsDef RosDds(const DdqConfig& cfg) {
-  DdsDef ros = cfg.dds;
-  ros.domain = RosDomainId();
-  return ros;
-}
-
 // The policy argument as a feed, and the arena it acts in (which the bridge's own checks use).
 std::unique_ptr<PolicyFeed> MakeFeed(DdqConfig* cfg, const std::string& snapshot,
                                      const std::string& token_file, bool live) {
@@ -85,7 +78,9 @@ void RegisterBridge(CLI::App& app) {
     if (!a->layout.empty())
       for (const NamedLayout& l : LoadLayouts(cfg.arena, a->layout))
         o.layouts.push_back(FieldLayoutOf(cfg.arena, l.layout));
-    const DdsDef ros = RosDds(cfg);
+    // The robots' domain with the config's transport profile (loopback by default), secured as
+    // ROS 2's switches say (the enclave /ddq/bridge) or by dds.security_dir.
+    const DdsDef ros = dds::RobotsDomainDds(cfg.dds, RosDomainId(), "/ddq/bridge", "ddq bridge");
     const auto* stop = InstallStopSignals();
     const std::string source = feed->source();
     BridgeNode node(cfg, ros, std::move(feed), o);

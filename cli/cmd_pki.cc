@@ -17,6 +17,7 @@ void RegisterPkiInit(CLI::App* pki) {
   struct Args {
     std::string dir;
     pki::PkiOptions o;
+    bool ros2 = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("dir", a->dir, "directory to create them in (refused if it holds a CA)")
@@ -30,11 +31,25 @@ void RegisterPkiInit(CLI::App* pki) {
   cmd->add_option("--server-name", a->o.server_names,
                   "subject alternative names of the model server's TLS certificate "
                   "(DNS:host or IP:address; default DNS:localhost IP:127.0.0.1)");
+  cmd->add_flag("--ros2", a->ros2,
+                "write an SROS2 keystore for the robots' domain instead (enclaves /ddq/bridge and "
+                "/ddq/robots; ROS_SECURITY_KEYSTORE=DIR)");
   cmd->callback([a] {
+    if (a->ros2) {
+      pki::InitRos2Keystore(a->dir, {a->o.robots_domain, a->o.days});
+      std::cout << "wrote an SROS2 keystore (public/, private/ca.key.pem: keep it offline, "
+                   "enclaves/governance.p7s) with the enclaves";
+      for (const pki::Role& r : pki::Ros2Enclaves(a->o.robots_domain)) std::cout << " " << r.name;
+      std::cout << " for the robots' domain " << a->o.robots_domain << " in " << a->dir
+                << "\n(on a robot: ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce "
+                   "ROS_SECURITY_KEYSTORE="
+                << a->dir << " ROS_SECURITY_ENCLAVE_OVERRIDE=/ddq/robots)\n";
+      return;
+    }
     pki::InitPki(a->dir, a->o);
     std::cout << "wrote a CA (ca.cert.pem, ca.key.pem: keep the key offline), identities for";
     for (const pki::Role& r : pki::Roles(a->o)) std::cout << " " << r.name;
-    std::cout << ", and governance.p7s and permissions.p7s (training domain "
+    std::cout << ", and governance.p7s, governance-sign.p7s and permissions.p7s (training domain "
               << a->o.training_domain << ", robots' domain " << a->o.robots_domain << ") in "
               << a->dir << "\n";
   });

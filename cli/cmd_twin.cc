@@ -4,6 +4,7 @@
 
 #include "cli/cli.h"
 #include "cli/signals.h"
+#include "core/dds/security_choice.h"
 #include "core/sim/layout_file.h"
 #include "twin/twin_node.h"
 
@@ -40,9 +41,9 @@ void RegisterTwin(CLI::App& app) {
     o.plant_seed = a->plant_seed;
     if (!a->layout.empty())
       for (const NamedLayout& l : LoadLayouts(cfg.arena, a->layout)) o.layouts.push_back(l.layout);
-    // The robots' domain, with the training profile's transport limits (loopback by default).
-    DdsDef ros = cfg.dds;
-    ros.domain = RosDomainId();
+    // The robots' domain, with the training profile's transport limits (loopback by default),
+    // secured as ROS 2's switches say (the enclave /ddq/robots) or by dds.security_dir.
+    const DdsDef ros = dds::RobotsDomainDds(cfg.dds, RosDomainId(), "/ddq/robots", "ddq twin");
     const auto* stop = InstallStopSignals();
     TwinNode node(cfg, ros, o);
     spdlog::info(

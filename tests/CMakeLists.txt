@@ -7,7 +7,7 @@ ddq_add_test(fault_tests SOURCES fault_test.cc LIBS ddq_dds ddq_policy nlohmann_
 add_dependencies(fault_tests ddq)
 ddq_add_test(train_tests SOURCES train_test.cc LIBS nlohmann_json::nlohmann_json)
 ddq_add_test(secure_default_tests SOURCES secure_default_test.cc
-             LIBS ddq_dds ddq_policy nlohmann_json::nlohmann_json)
+             LIBS ddq_dds ddq_policy ddq_ros2_idl nlohmann_json::nlohmann_json)
 add_dependencies(secure_default_tests ddq)
 add_dependencies(train_tests ddq)
 ddq_add_test(model_server_tests SOURCES model_server_test.cc

@@ -676,6 +676,11 @@ TEST(BridgeProcess, SendsZeroToEveryRobotWhenStopped) {
   bridge.Signal(SIGTERM);
   ASSERT_TRUE(bridge.Wait(20));
   EXPECT_EQ(bridge.exit_code(), 143) << bridge.err();
+  // The robots' domain here has no DDS Security, and the bridge says what that leaves open.
+  EXPECT_NE(bridge.err().find("the robots' ROS 2 domain 159 runs without DDS Security: any "
+                              "process on this host can command the robots"),
+            std::string::npos)
+      << bridge.err();
   // The zeros were written before the exit; they arrive (waited for, up to 10 s).
   auto zero = [](const Twist& t) {
     return t.linear().x() == 0.0 && t.linear().y() == 0.0 && t.angular().z() == 0.0;

@@ -9,10 +9,14 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <csignal>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <thread>
+#include <vector>
 
+#include "TwistPubSubTypes.h"
 #include "core/base/rng.h"
 #include "core/config/run_config.h"
 #include "core/dds/dds.h"
@@ -201,6 +205,79 @@ TEST(SecureDefault, APeerWithoutACertificateCannotStopStarveOrSteerADefaultTrain
   RecordProperty("eval_mean_reward_disturbed", std::to_string(disturbed));
   RecordProperty("eval_mean_reward_undisturbed", std::to_string(undisturbed));
   EXPECT_NEAR(disturbed, undisturbed, 60.0);
+  fs::remove_all(d);
+}
+
+// The robots' side as processes: `ddq pki init --ros2` makes a keystore, and `ddq twin` (the
+// robots' enclave) and `ddq bridge` (the bridge's) join it through ROS 2's own switches, as a
+// Pi's node would. A peer with no certificate writes 0.3 m/s to every robot for 5 s: no robot
+// moves. Then the bridge drives a fresh twin: the robots move.
+TEST(SecureDefault, ThroughAnSros2KeystoreOnlyTheBridgeMovesTheRobots) {
+  const int domain = 183;
+  const std::string d = testing::FreshDir("secure", "sros2");
+  const std::string keystore = d + "/keystore";
+  ASSERT_EQ(testing::Sh(DdqBinary() + " pki init --ros2 " + keystore + " --robots-domain " +
+                        std::to_string(domain) + " > " + d + "/pki.out 2>&1"),
+            0)
+      << testing::ReadFile(d + "/pki.out");
+  const std::string layouts = std::string(DDQ_SOURCE_DIR) + "/configs/layouts/paper.yaml";
+  const std::string snapshot =
+      std::string(DDQ_SOURCE_DIR) + "/docs/results/study60k_box/ddq_lr0.001_g0.85/final.ddq";
+  ::setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1);
+  ::setenv("ROS_SECURITY_ENABLE", "true", 1);
+  ::setenv("ROS_SECURITY_STRATEGY", "Enforce", 1);
+  ::setenv("ROS_SECURITY_KEYSTORE", keystore.c_str(), 1);
+  const std::string twin_seconds = std::to_string(int(10 * kSlow));
+  Proc twin({DdqBinary(), "twin", "--layout", layouts, "--seconds", twin_seconds, "--json"},
+            d + "/twin.out", d + "/twin.err");
+  {
+    DdsDef open;
+    open.domain = domain;
+    dds::Participant intruder(open, "intruder");
+    using Twist = geometry_msgs::msg::Twist;
+    using TwistType = geometry_msgs::msg::TwistPubSubType;
+    std::vector<std::unique_ptr<dds::Writer<Twist, TwistType>>> cmd;
+    for (int r = 0; r < 3; ++r)
+      cmd.push_back(std::make_unique<dds::Writer<Twist, TwistType>>(
+          intruder, "rt/robot" + std::to_string(r) + "/cmd_vel", dds::Channel::kRos2, 10));
+    Twist go;
+    go.linear().x(0.3);
+    int matched = 0;
+    for (int k = 0; k < 250 && twin.running(); ++k) {  // 5 s, 20 ms apart
+      for (auto& w : cmd) {
+        w->Write(go);
+        matched = std::max(matched, w->matched());
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_EQ(matched, 0) << "the peer without a certificate reached a robot";
+  }
+  ASSERT_TRUE(twin.Wait(60 * kSlow)) << twin.err();
+  ASSERT_EQ(twin.exit_code(), 0) << twin.err();
+  EXPECT_NE(
+      twin.err().find("with DDS Security (the SROS2 enclave " + keystore + "/enclaves/ddq/robots)"),
+      std::string::npos)
+      << twin.err();
+  const auto t = nlohmann::json::parse(twin.out());
+  EXPECT_EQ(t["commands"], 0u);
+  EXPECT_EQ(t["max_travel_m"], 0.0);
+
+  // The control: the bridge's enclave drives a fresh twin.
+  Proc twin2({DdqBinary(), "twin", "--layout", layouts, "--seconds", twin_seconds, "--json"},
+             d + "/twin2.out", d + "/twin2.err");
+  Proc bridge({DdqBinary(), "bridge", "--snapshot", snapshot, "--layout", layouts, "--json"},
+              d + "/bridge.out", d + "/bridge.err");
+  for (const char* v :
+       {"ROS_DOMAIN_ID", "ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY", "ROS_SECURITY_KEYSTORE"})
+    ::unsetenv(v);
+  ASSERT_TRUE(twin2.Wait(60 * kSlow)) << twin2.err();
+  bridge.Signal(SIGTERM);
+  ASSERT_TRUE(bridge.Wait(30 * kSlow)) << bridge.err();
+  EXPECT_EQ(bridge.exit_code(), 143) << bridge.err();
+  EXPECT_EQ(bridge.err().find("runs without DDS Security"), std::string::npos) << bridge.err();
+  const auto t2 = nlohmann::json::parse(twin2.out());
+  EXPECT_GT(t2["commands"].get<uint64_t>(), 0u) << twin2.err();
+  EXPECT_GT(t2["max_travel_m"].get<double>(), 0.1) << twin2.err();
   fs::remove_all(d);
 }
 

@@ -1,17 +1,20 @@
 // DDS Security with the files of `ddq pki init`, on real participants (shared memory and
-// loopback, domains 173-176 and 179 of this file's own): an authenticated learner and actor talk; a
-// participant with no certificate hears nothing and is heard by no one; an actor's identity
+// loopback, domains 173-176, 179 and 182 of this file's own): an authenticated learner and actor
+// talk; a participant with no certificate hears nothing and is heard by no one; an actor's identity
 // cannot write the learner's topics.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <thread>
 
 #include "TwistPubSubTypes.h"
 #include "core/config/run_config.h"
 #include "core/dds/dds.h"
+#include "core/dds/security_choice.h"
 #include "core/security/pki.h"
 #include "tests/temp_tree.h"
 #include "trainingPubSubTypes.h"
@@ -202,6 +205,110 @@ TEST(SecureDds, AMissingFileIsNamed) {
     EXPECT_NE(std::string(e.what()).find("actor.key.pem is missing"), std::string::npos)
         << e.what();
   }
+}
+
+// ROS 2's switches for a secured robot (ROS_SECURITY_*), set for one test and then cleared.
+struct Ros2SecurityEnv {
+  Ros2SecurityEnv(const std::string& keystore, const char* strategy) {
+    ::setenv("ROS_SECURITY_ENABLE", "true", 1);
+    ::setenv("ROS_SECURITY_KEYSTORE", keystore.c_str(), 1);
+    if (strategy) ::setenv("ROS_SECURITY_STRATEGY", strategy, 1);
+  }
+  ~Ros2SecurityEnv() {
+    for (const char* v : {"ROS_SECURITY_ENABLE", "ROS_SECURITY_KEYSTORE", "ROS_SECURITY_STRATEGY",
+                          "ROS_SECURITY_ENCLAVE_OVERRIDE"})
+      ::unsetenv(v);
+  }
+};
+
+// `ddq pki init --ros2`'s keystore, read through ROS 2's own switches as the bridge and the twin
+// read it (dds::RobotsDomainDds): every signature verifies against the keystore's CA; the bridge's
+// enclave commands a robot's enclave; the robots' enclave cannot even create a cmd_vel writer;
+// a peer with no certificate is matched by no one; and a missing enclave is refused under
+// Enforce and warned about (no security) otherwise.
+TEST(SecureDds, AnSros2KeystoreLetsOnlyTheBridgesEnclaveCommandARobot) {
+  const int domain = 182;
+  const std::string dir = testing::OwnedDir("secdds_sros2");
+  fs::remove_all(dir);
+  pki::InitRos2Keystore(dir, {domain, 30});
+  const auto sh = [](const std::string& cmd) {
+    return std::system((cmd + " >/dev/null 2>&1").c_str());
+  };
+  if (sh("openssl version") == 0) {
+    for (const char* e : {"/ddq/bridge", "/ddq/robots"}) {
+      const std::string ed = dir + "/enclaves" + e;
+      EXPECT_EQ(sh("openssl verify -CAfile " + ed + "/identity_ca.cert.pem " + ed + "/cert.pem"), 0)
+          << e;
+      EXPECT_EQ(sh("openssl smime -verify -CAfile " + ed + "/permissions_ca.cert.pem -in " + ed +
+                   "/permissions.p7s -out /dev/null"),
+                0)
+          << e;
+      EXPECT_EQ(sh("openssl smime -verify -CAfile " + dir + "/public/ca.cert.pem -in " + ed +
+                   "/governance.p7s -out /dev/null"),
+                0)
+          << e;
+    }
+  }
+  struct stat st {};
+  ASSERT_EQ(::stat((dir + "/enclaves/ddq/bridge/key.pem").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  EXPECT_THROW(pki::InitRos2Keystore(dir, {domain, 30}), std::runtime_error);
+
+  DdsDef plain;
+  plain.domain = domain;
+  using Twist = geometry_msgs::msg::Twist;
+  using TwistType = geometry_msgs::msg::TwistPubSubType;
+  const std::string topic = "rt/robot0/cmd_vel";
+  {
+    const Ros2SecurityEnv env(dir, "Enforce");
+    const DdsDef bridge_def = dds::RobotsDomainDds(plain, domain, "/ddq/bridge", "test bridge");
+    const DdsDef robot_def = dds::RobotsDomainDds(plain, domain, "/ddq/robots", "test twin");
+    EXPECT_TRUE(bridge_def.security_enclave);
+    EXPECT_EQ(bridge_def.security_dir, dir + "/enclaves/ddq/bridge");
+    dds::Participant bridge(bridge_def, "bridge");
+    dds::Participant robot(robot_def, "robot");
+    dds::Participant intruder(plain, "intruder");
+    dds::Writer<Twist, TwistType> cmd(bridge, topic, dds::Channel::kRos2, 10);
+    dds::Writer<Twist, TwistType> fake(intruder, topic, dds::Channel::kRos2, 10);
+    dds::Reader<Twist, TwistType> in(robot, topic, dds::Channel::kRos2, 10);
+    ASSERT_TRUE(WaitFor([&] { return cmd.matched() > 0 && in.matched() > 0; }, 20))
+        << "the bridge's and the robots' enclaves did not match";
+    Twist t;
+    t.linear().x(0.25);
+    for (int k = 0; k < 20; ++k) {  // 2 s of the intruder's commands: time to be matched
+      Twist bad;
+      bad.linear().x(0.9);
+      fake.Write(bad);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_TRUE(cmd.Write(t));
+    Twist got;
+    ASSERT_TRUE(WaitFor([&] { return in.Take(&got); }, 10));
+    EXPECT_EQ(got.linear().x(), 0.25);
+    EXPECT_FALSE(in.Take(&got)) << "a second command arrived: " << got.linear().x();
+    EXPECT_EQ(fake.matched(), 0) << "a peer with no certificate reached the robot";
+    EXPECT_EQ(in.matched(), 1);
+    EXPECT_THROW((dds::Writer<Twist, TwistType>(robot, topic, dds::Channel::kRos2, 10)),
+                 std::runtime_error)
+        << "the robots' enclave may write cmd_vel";
+    // An enclave the keystore does not have: refused under Enforce, by name.
+    ::setenv("ROS_SECURITY_ENCLAVE_OVERRIDE", "/ddq/nobody", 1);
+    try {
+      dds::RobotsDomainDds(plain, domain, "/ddq/bridge", "test bridge");
+      ADD_FAILURE() << "a missing enclave was accepted under Enforce";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("/enclaves/ddq/nobody/identity_ca.cert.pem is missing"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  {
+    const Ros2SecurityEnv env(dir + "/no-such-keystore", nullptr);  // Permissive, ROS 2's default
+    const DdsDef open = dds::RobotsDomainDds(plain, domain, "/ddq/bridge", "test bridge");
+    EXPECT_TRUE(open.security_dir.empty());
+    EXPECT_FALSE(open.security_enclave);
+  }
+  fs::remove_all(dir);
 }
 
 }  // namespace

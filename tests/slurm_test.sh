@@ -131,9 +131,9 @@ grep -q "ddq-train: learner exited with 0" "$dir/job.out" || fail "the batch scr
 grep -q "DDS Security on ($run/pki)" "$dir/job.out" || fail "the job did not run with DDS Security"
 [ "$(stat -c %a "$run/pki/ca.key.pem")" = 600 ] || fail "the CA's key is not mode 0600"
 [ "$(stat -c %a "$run/pki")" = 700 ] || fail "the PKI folder is not mode 0700"
-grep -q "with DDS Security (.*) as learner" "$run/logs/learner.log" || fail "the learner ran without DDS Security"
+grep -q "with DDS Security (.*, as learner," "$run/logs/learner.log" || fail "the learner ran without DDS Security"
 for i in 0 1; do
-  grep -q "with DDS Security (.*) as actor" "$run/logs/actor-$i.log" || fail "actor $i ran without DDS Security"
+  grep -q "with DDS Security (.*, as actor," "$run/logs/actor-$i.log" || fail "actor $i ran without DDS Security"
 done
 
 echo "PASS: deploy/slurm/ddq-train.sbatch on single-node Slurm"

@@ -32,6 +32,9 @@ struct DdsDef {
   std::string security_role;
   DdsProtection protection = DdsProtection::kEncrypt;
   bool allow_insecure = false;
+  // Not a config key: security_dir is an SROS2 enclave's directory (cert.pem, key.pem, ...), set
+  // from ROS 2's own switches on the robots' domain (dds::RobotsDomainDds).
+  bool security_enclave = false;
   double transitions_nack_ms = 5.0;
 };
 

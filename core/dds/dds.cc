@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/log/Log.hpp>
 #include <filesystem>
@@ -53,30 +54,45 @@ constexpr bool kDiscoveryServerWithSecurity = FASTRTPS_VERSION_MAJOR > 2 ||
 // Fast DDS's built-in security plugins on the files of `ddq pki init` (core/security/pki.h).
 // Every file is checked here, so that a missing one is named, not a bare refusal later.
 void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
-  if (def.security_role.empty())
-    throw std::runtime_error("dds.security_dir is set but dds.security_role is not");
   const std::string dir = std::filesystem::absolute(def.security_dir).string();
-  const std::string role = def.security_role;
-  const pki::Protection protection =
-      def.protection == DdsProtection::kSign ? pki::Protection::kSign : pki::Protection::kEncrypt;
-  for (const std::string& f : pki::ParticipantFiles(role, protection))
+  // The files, by what they are: this project's layout (`ddq pki init`: one folder, a file
+  // stem per role) or an SROS2 enclave's (`ddq pki init --ros2`, ros2 security).
+  std::string identity_ca, cert, key, permissions_ca, governance, permissions = "permissions.p7s",
+                                                                  who;
+  if (def.security_enclave) {
+    identity_ca = "identity_ca.cert.pem", cert = "cert.pem", key = "key.pem";
+    permissions_ca = "permissions_ca.cert.pem", governance = "governance.p7s";
+    who = "the SROS2 enclave " + dir;
+  } else {
+    if (def.security_role.empty())
+      throw std::runtime_error("dds.security_dir is set but dds.security_role is not");
+    const std::string role = def.security_role;
+    identity_ca = permissions_ca = "ca.cert.pem";
+    cert = role + ".cert.pem", key = role + ".key.pem";
+    governance =
+        pki::GovernanceFile(def.protection == DdsProtection::kSign ? pki::Protection::kSign
+                                                                   : pki::Protection::kEncrypt);
+    who = std::string(Name(def.protection)) + ", as " + role + ", from " + dir;
+  }
+  for (const std::string& f : {identity_ca, cert, key, permissions_ca, governance, permissions})
     if (!std::filesystem::is_regular_file(dir + "/" + f))
-      throw std::runtime_error("DDS Security: " + dir + "/" + f + " is missing (dds.security_dir " +
-                               def.security_dir + ", dds.security_role " + role +
-                               "; `ddq pki init` makes the files)");
-  spdlog::info("dds: domain {} with DDS Security ({}) as {}, from {}", def.domain,
-               Name(def.protection), role, dir);
+      throw std::runtime_error(
+          "DDS Security: " + dir + "/" + f + " is missing (" +
+          (def.security_enclave ? "the SROS2 enclave; `ddq pki init --ros2` makes a keystore"
+                                : "dds.security_dir " + def.security_dir + ", dds.security_role " +
+                                      def.security_role + "; `ddq pki init` makes the files") +
+          ")");
+  spdlog::info("dds: domain {} with DDS Security ({})", def.domain, who);
   const std::string file = "file://" + dir + "/";
   auto& p = q->properties().properties();
   p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
-  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file + "ca.cert.pem");
-  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file + role + ".cert.pem");
-  p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + role + ".key.pem");
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file + identity_ca);
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file + cert);
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + key);
   p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file + "ca.cert.pem");
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance",
-                 file + pki::GovernanceFile(protection));
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + "permissions.p7s");
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file + permissions_ca);
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + governance);
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + permissions);
   p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
 }
 
@@ -274,6 +290,63 @@ void CheckSecurityChoice(const DdsDef& def, const std::string& who) {
       "{}: DDS Security is off (dds.allow_insecure): {} can read domain {} and impersonate this "
       "run's learner and actors (docs/SECURITY.md)",
       who, reach, def.domain);
+}
+
+DdsDef RobotsDomainDds(const DdsDef& training, int ros_domain, const std::string& enclave,
+                       const std::string& who) {
+  DdsDef ros = training;
+  ros.domain = ros_domain;
+  const auto env = [](const char* name) {
+    const char* v = std::getenv(name);
+    return std::string(v ? v : "");
+  };
+  if (env("ROS_SECURITY_ENABLE") != "true") {
+    WarnIfRobotsDomainOpen(ros, who);
+    return ros;
+  }
+  const bool enforce = env("ROS_SECURITY_STRATEGY") == "Enforce";
+  const std::string keystore = env("ROS_SECURITY_KEYSTORE");
+  const std::string name =
+      env("ROS_SECURITY_ENCLAVE_OVERRIDE").empty() ? enclave : env("ROS_SECURITY_ENCLAVE_OVERRIDE");
+  std::string missing;
+  if (keystore.empty()) {
+    missing = "ROS_SECURITY_KEYSTORE is not set";
+  } else {
+    const std::string dir = keystore + "/enclaves" + (name.front() == '/' ? "" : "/") + name;
+    for (const std::string& f : pki::EnclaveFiles())
+      if (missing.empty() && !std::filesystem::is_regular_file(dir + "/" + f))
+        missing = dir + "/" + f + " is missing";
+    ros.security_dir = dir;
+  }
+  if (missing.empty()) {
+    ros.security_enclave = true;
+    return ros;
+  }
+  // ROS 2's rule: Enforce refuses to start; otherwise (Permissive) it runs without security.
+  if (enforce)
+    throw ConfigError(who + ": ROS_SECURITY_ENABLE=true and ROS_SECURITY_STRATEGY=Enforce, but " +
+                      missing + " (the enclave " + name +
+                      "; `ddq pki init --ros2 DIR` makes a keystore)");
+  spdlog::warn(
+      "{}: ROS_SECURITY_ENABLE=true, but {}: running without DDS Security "
+      "(ROS_SECURITY_STRATEGY is not Enforce)",
+      who, missing);
+  ros.security_dir.clear();
+  ros.security_role.clear();
+  WarnIfRobotsDomainOpen(ros, who);
+  return ros;
+}
+
+void WarnIfRobotsDomainOpen(const DdsDef& ros, const std::string& who) {
+  if (!ros.security_dir.empty()) return;
+  spdlog::warn(
+      "{}: the robots' ROS 2 domain {} runs without DDS Security: {} can command the robots "
+      "(rt/robot<k>/cmd_vel, past the bridge's limits), fake their poses, enable or disable "
+      "them, and press or release the e-stop (docs/SECURITY.md)",
+      who, ros.domain,
+      ros.profile == DdsProfile::kLocal
+          ? "any process on this host"
+          : "any host on the robots' network (" + ros.interfaces + ")");
 }
 
 fdds::DataWriterQos WriterQos(Channel c, int depth, double nack_ms) {

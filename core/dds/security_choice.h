@@ -13,4 +13,20 @@ namespace ddq::dds {
 // left open. `who` names the process ("ddq learner").
 void CheckSecurityChoice(const DdsDef& def, const std::string& who);
 
+// The robots' ROS 2 domain follows the robots (most run ROS 2 without SROS2), so it is not
+// refused: a start on it without dds.security_dir logs a warning naming what that leaves open.
+void WarnIfRobotsDomainOpen(const DdsDef& ros, const std::string& who);
+
+// The robots' ROS 2 domain `ros_domain` (ROS_DOMAIN_ID) for `who`, with `training`'s transport,
+// following ROS 2's own security switches, so that the bridge and the twin join secured and
+// unsecured robots alike:
+//   - ROS_SECURITY_ENABLE=true: the SROS2 enclave ROS_SECURITY_ENCLAVE_OVERRIDE (default
+//     `enclave`, e.g. "/ddq/bridge") of the keystore ROS_SECURITY_KEYSTORE. A keystore or an
+//     enclave file that is missing throws ConfigError with ROS_SECURITY_STRATEGY=Enforce, and
+//     is warned about (and no security used) otherwise, as ROS 2 does;
+//   - otherwise: `training`'s dds.security_dir (this project's PKI) when set, else no security,
+//     warned about (WarnIfRobotsDomainOpen).
+DdsDef RobotsDomainDds(const DdsDef& training, int ros_domain, const std::string& enclave,
+                       const std::string& who);
+
 }  // namespace ddq::dds

@@ -207,10 +207,13 @@ std::string MissingPkiFile(const std::string& dir) {
 }
 
 std::string GovernanceXml(const PkiOptions& o, Protection p) {
-  // Sign: each RTPS message carries a GMAC, which authenticates every submessage in it, so the
-  // samples need no second one. Encrypt: the messages and, end to end, the samples.
+  // Each RTPS message carries a GMAC (sign) or is encrypted with AES-GCM (encrypt), which
+  // covers every submessage in it, so the samples need no second pass of their own: on one hop
+  // with no relay or persistence service in between, payload protection would only repeat the
+  // message's (encrypting both measured 0.64 M transitions/s of ingest against 2.2 without
+  // security, docs/SECURITY.md "Costs").
   const std::string message = p == Protection::kSign ? "SIGN" : "ENCRYPT";
-  const std::string sample = p == Protection::kSign ? "NONE" : "ENCRYPT";
+  const std::string sample = "NONE";
   std::string s = std::string(kXmlHead) +
                   "     xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/"
                   "20170901/omg_shared_ca_governance.xsd\">\n"
@@ -252,13 +255,16 @@ std::string GovernanceXml(const PkiOptions& o, Protection p) {
   return s + "  </domain_access_rules>\n</dds>\n";
 }
 
-std::string PermissionsXml(const PkiOptions& o, const std::string& not_before,
-                           const std::string& not_after) {
+namespace {
+
+// One grant per role, default DENY.
+std::string GrantsXml(const std::vector<Role>& roles, const std::string& not_before,
+                      const std::string& not_after) {
   std::string s = std::string(kXmlHead) +
                   "     xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/"
                   "20170901/omg_shared_ca_permissions.xsd\">\n"
                   "  <permissions>\n";
-  for (const Role& role : Roles(o)) {
+  for (const Role& role : roles) {
     s += "    <grant name=\"" + role.name + "\">\n      <subject_name>" + role.subject +
          "</subject_name>\n      <validity>\n        <not_before>" + not_before +
          "</not_before>\n        <not_after>" + not_after + "</not_after>\n      </validity>\n";
@@ -275,6 +281,85 @@ std::string PermissionsXml(const PkiOptions& o, const std::string& not_before,
     s += "      <default>DENY</default>\n    </grant>\n";
   }
   return s + "  </permissions>\n</dds>\n";
+}
+
+}  // namespace
+
+std::string PermissionsXml(const PkiOptions& o, const std::string& not_before,
+                           const std::string& not_after) {
+  return GrantsXml(Roles(o), not_before, not_after);
+}
+
+std::vector<Role> Ros2Enclaves(int robots_domain) {
+  const int r = robots_domain;
+  // What only the robot PC (the bridge, and the operator's tools in its enclave) may say.
+  const std::vector<std::string> commands = {"rt/robot*/cmd_vel", "rt/robot*/enable", "rt/estop",
+                                             "rt/estop_reset"};
+  // A ROS 2 node's own topics and services (its log, parameters and parameter services).
+  const std::vector<std::string> node_out = {"rt/rosout", "rt/parameter_events", "rr/*"};
+  const std::vector<std::string> node_in = {"rt/parameter_events", "rq/*"};
+  std::vector<std::string> bridge_out = commands, robots_out = node_out, robots_in = node_in;
+  bridge_out.push_back("rt/bridge/status");
+  for (const char* t : {"rt/robot*/pose", "rt/team*/layout"}) robots_out.push_back(t);
+  for (const std::string& t : commands) robots_in.push_back(t);
+  robots_in.push_back("rt/bridge/status");
+  return {
+      {"/ddq/bridge",
+       "CN=/ddq/bridge",
+       {{r,
+         bridge_out,
+         {"rt/robot*/pose", "rt/robot*/enable", "rt/team*/layout", "rt/estop", "rt/estop_reset"}}}},
+      {"/ddq/robots", "CN=/ddq/robots", {{r, robots_out, robots_in}}},
+  };
+}
+
+std::vector<std::string> EnclaveFiles() {
+  return {"identity_ca.cert.pem",    "cert.pem",       "key.pem",
+          "permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"};
+}
+
+void InitRos2Keystore(const std::string& dir, const Ros2KeystoreOptions& o) {
+  if (fs::exists(dir + "/public/ca.cert.pem") || fs::exists(dir + "/private/ca.key.pem"))
+    throw std::runtime_error("pki: " + dir +
+                             " holds an SROS2 keystore's CA already; a new one would orphan "
+                             "every enclave it issued (use another directory, or delete it)");
+  for (const char* sub : {"public", "private", "enclaves"}) fs::create_directories(dir + "/" + sub);
+  fs::permissions(dir + "/private", fs::perms::owner_all, fs::perm_options::replace);
+  const Key ca_key = NewKey();
+  const Cert ca = MakeCert(ca_key.get(), "CN=ddq-sros2-ca,O=ddq", nullptr, nullptr, 1, o.days, {});
+  WriteFileAtomic(dir + "/public/ca.cert.pem", {CertPem(ca.get())});
+  WriteFileAtomic(dir + "/private/ca.key.pem", {KeyPem(ca_key.get())}, 0600);
+  // One CA for identities and permissions, as `ros2 security create_keystore` makes it.
+  for (const char* link : {"identity_ca", "permissions_ca"}) {
+    fs::create_symlink("ca.cert.pem", dir + "/public/" + std::string(link) + ".cert.pem");
+    fs::create_symlink("ca.key.pem", dir + "/private/" + std::string(link) + ".key.pem");
+  }
+  PkiOptions domain;
+  domain.training_domain = domain.robots_domain = o.robots_domain;
+  const std::string governance = GovernanceXml(domain, Protection::kEncrypt);
+  WriteFileAtomic(dir + "/enclaves/governance.xml", {governance});
+  WriteFileAtomic(dir + "/enclaves/governance.p7s",
+                  {SmimeSign(governance, ca.get(), ca_key.get())});
+  const std::time_t now = std::time(nullptr);
+  long serial = 2;
+  for (const Role& enclave : Ros2Enclaves(o.robots_domain)) {
+    const std::string e = dir + "/enclaves" + enclave.name;
+    fs::create_directories(e);
+    const Key key = NewKey();
+    const Cert cert =
+        MakeCert(key.get(), enclave.subject, ca.get(), ca_key.get(), serial++, o.days, {});
+    WriteFileAtomic(e + "/key.pem", {KeyPem(key.get())}, 0600);
+    WriteFileAtomic(e + "/cert.pem", {CertPem(cert.get())});
+    const std::string permissions =
+        GrantsXml({enclave}, IsoUtc(now), IsoUtc(now + std::time_t(o.days) * 86400));
+    WriteFileAtomic(e + "/permissions.xml", {permissions});
+    WriteFileAtomic(e + "/permissions.p7s", {SmimeSign(permissions, ca.get(), ca_key.get())});
+    // The enclave's links to the keystore's shared files, relative as SROS2 makes them.
+    const std::string up = fs::relative(dir, e).string();
+    fs::create_symlink(up + "/public/identity_ca.cert.pem", e + "/identity_ca.cert.pem");
+    fs::create_symlink(up + "/public/permissions_ca.cert.pem", e + "/permissions_ca.cert.pem");
+    fs::create_symlink(up + "/enclaves/governance.p7s", e + "/governance.p7s");
+  }
 }
 
 void InitPki(const std::string& dir, const PkiOptions& o) {

@@ -40,7 +40,7 @@ std::vector<Role> Roles(const PkiOptions& o);
 // How the governance protects what crosses the wire (dds.protection). Both refuse
 // unauthenticated participants and control joining, reading and writing every topic.
 //  - kEncrypt: every RTPS message, discovery and liveliness encrypted and authenticated
-//    (AES-GCM), and every sample's payload and metadata encrypted again end to end;
+//    (AES-GCM): a listener sees the participants' announcements and handshakes only;
 //  - kSign: every RTPS message, discovery and liveliness authenticated (AES-GMAC), sent in
 //    the clear: a listener reads, but cannot write or alter a sample.
 enum class Protection { kSign, kEncrypt };
@@ -61,6 +61,27 @@ std::string PermissionsXml(const PkiOptions& o, const std::string& not_before,
 // std::runtime_error, naming the file, on any failure, and refuses a `dir` that holds a CA
 // already (a new CA would orphan every identity deployed from the old one).
 void InitPki(const std::string& dir, const PkiOptions& o);
+
+// An SROS2 keystore for the robots' ROS 2 domain (the layout `ros2 security create_keystore`
+// and `create_enclave` make, which ROS 2 nodes read under ROS_SECURITY_KEYSTORE):
+//   public/ca.cert.pem (identity_ca.cert.pem, permissions_ca.cert.pem link to it),
+//   private/ca.key.pem (mode 0600; identity_ca.key.pem, permissions_ca.key.pem link to it),
+//   enclaves/governance.{xml,p7s},
+//   enclaves/<enclave>/{cert.pem, key.pem (0600), identity_ca.cert.pem, permissions_ca.cert.pem,
+//                       governance.p7s, permissions.xml, permissions.p7s}
+// with two enclaves (Ros2Enclaves): /ddq/bridge, the only one that may command a robot
+// (cmd_vel, enable, estop, estop_reset), and /ddq/robots, the robots' nodes (and the twin,
+// the ceiling camera), which read those and write the poses and layouts.
+struct Ros2KeystoreOptions {
+  int robots_domain = 0;  // ROS_DOMAIN_ID
+  int days = 365;
+};
+std::vector<Role> Ros2Enclaves(int robots_domain);
+// Throws std::runtime_error, naming the file, on a failure, and refuses a `dir` that holds a
+// keystore's CA already.
+void InitRos2Keystore(const std::string& dir, const Ros2KeystoreOptions& o);
+// The files a participant of an SROS2 enclave reads, relative to the enclave's directory.
+std::vector<std::string> EnclaveFiles();
 
 // The files a participant of `role` reads, relative to the directory (ca.cert.pem, the role's
 // certificate and key, the governance for `p`, permissions.p7s).

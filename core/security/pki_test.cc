@@ -84,7 +84,7 @@ TEST_F(PkiTest, TheDocumentsAreSignedByTheCa) {
   EXPECT_EQ(sign.find("ENCRYPT"), std::string::npos);
   EXPECT_NE(encrypt.find("<rtps_protection_kind>ENCRYPT</rtps_protection_kind>"),
             std::string::npos);
-  EXPECT_NE(encrypt.find("<data_protection_kind>ENCRYPT</data_protection_kind>"),
+  EXPECT_NE(encrypt.find("<discovery_protection_kind>ENCRYPT</discovery_protection_kind>"),
             std::string::npos);
   for (const std::string& doc : {sign, encrypt})
     EXPECT_NE(doc.find("<allow_unauthenticated_participants>false"), std::string::npos);
@@ -143,7 +143,7 @@ TEST_F(PkiTest, EachRolePublishesOnlyItsOwnTopics) {
   const std::string g = GovernanceXml(o);
   EXPECT_NE(g.find("<domains><id>42</id></domains>"), std::string::npos);
   EXPECT_NE(g.find("<domains><id>0</id></domains>"), std::string::npos);
-  EXPECT_NE(g.find("<data_protection_kind>ENCRYPT</data_protection_kind>"), std::string::npos);
+  EXPECT_NE(g.find("<rtps_protection_kind>ENCRYPT</rtps_protection_kind>"), std::string::npos);
   EXPECT_NE(g.find("<allow_unauthenticated_participants>false"), std::string::npos);
 }
 
