@@ -1,6 +1,11 @@
 #include "bench/serve_bench.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <mutex>
 #include <stdexcept>
@@ -79,6 +84,53 @@ Phase RunPhase(const std::string& url, const std::string& path, const ServeBench
   return phase;
 }
 
+// The slow clients: connections from 127.0.0.10 and up (50 an address, under the server's
+// per-address cap), half sending a header line a second until `done`.
+class SlowClients {
+ public:
+  SlowClients(int n, int port) {
+    if (n <= 0) return;
+    rlimit lim{};
+    ::getrlimit(RLIMIT_NOFILE, &lim);
+    const rlim_t want = std::min<rlim_t>(lim.rlim_max, rlim_t(2 * n + 512));
+    if (lim.rlim_cur < want) lim.rlim_cur = want, ::setrlimit(RLIMIT_NOFILE, &lim);
+    for (int k = 0; k < n; ++k) {
+      const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+      sockaddr_in from{}, to{};
+      from.sin_family = to.sin_family = AF_INET;
+      ::inet_pton(AF_INET, ("127.0.0." + std::to_string(10 + k / 50)).c_str(), &from.sin_addr);
+      ::inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+      to.sin_port = htons(uint16_t(port));
+      if (fd < 0 || ::bind(fd, reinterpret_cast<sockaddr*>(&from), sizeof from) != 0 ||
+          ::connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to) != 0) {
+        if (fd >= 0) ::close(fd);
+        throw std::runtime_error("bench serve: slow connection " + std::to_string(k) +
+                                 " could not be made");
+      }
+      fds_.push_back(fd);
+      if (k % 2) ::send(fd, "GET /healthz HTTP/1.1\r\n", 23, MSG_NOSIGNAL);
+    }
+    trickle_ = std::thread([this] {
+      while (!done_.load()) {
+        for (size_t k = 1; k < fds_.size(); k += 2)
+          ::send(fds_[k], "X-Slow: 1\r\n", 11, MSG_NOSIGNAL);
+        for (int t = 0; t < 10 && !done_.load(); ++t)
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    });
+  }
+  ~SlowClients() {
+    done_ = true;
+    if (trickle_.joinable()) trickle_.join();
+    for (int fd : fds_) ::close(fd);
+  }
+
+ private:
+  std::vector<int> fds_;
+  std::atomic<bool> done_{false};
+  std::thread trickle_;
+};
+
 }  // namespace
 
 std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
@@ -91,6 +143,7 @@ std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
   so.store_dir = dir.path + "/store";
   so.port = 0;
   so.threads = o.threads;
+  if (o.slow_connections > 0) so.header_seconds = 3600;  // the slow clients stay all along
   ModelServer server(so);
   server.store().Add(bytes, o.snapshot.empty() ? "default snapshot" : o.snapshot);
   // A few entries for the listing to page through, as a run's store would have.
@@ -109,8 +162,11 @@ std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 
-  spdlog::info("bench serve: {} clients, {:.0f} s per phase, a {} byte snapshot", o.clients,
-               o.seconds, bytes.size());
+  const SlowClients slow(o.slow_connections, server.port());
+  spdlog::info(
+      "bench serve: {} clients, {:.0f} s per phase, a {} byte snapshot, {} slow "
+      "connections open",
+      o.clients, o.seconds, bytes.size(), o.slow_connections);
   ServeBenchOptions warm = o;
   warm.seconds = std::min(0.5, o.seconds);
   RunPhase(server.url(), "/v1/snapshots/latest", warm, bytes.size(), stop);
@@ -123,6 +179,7 @@ std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
   nlohmann::json j = {
       {"clients", o.clients},
       {"server_threads", o.threads},
+      {"slow_connections", o.slow_connections},
       {"snapshot_bytes", bytes.size()},
       {"downloads", dl.requests},
       {"downloads_per_second", rate(dl)},

@@ -17,6 +17,10 @@ struct ServeBenchOptions {
   uint64_t max_requests = 500000;  // per phase, whatever the time
   std::string snapshot;            // file to serve; empty = a default-config snapshot
   int threads = 32;                // the server's (ModelServerOptions::threads)
+  // Connections held open through every phase from other loopback addresses (50 each from
+  // 127.0.0.10, .11, ...): half idle, half sending a header line a second and never finishing
+  // (the server's header deadline is lifted for the bench, so they stay).
+  int slow_connections = 0;
 };
 
 // Nullopt when `stop` was raised mid-run; throws std::runtime_error when a request fails.

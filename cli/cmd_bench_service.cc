@@ -114,6 +114,10 @@ void RegisterBenchServe(CLI::App* parent) {
                   "serve this file (default: a default-config snapshot)");
   cmd->add_option("--threads", b->threads, "the server's connection threads (default 32)")
       ->check(CLI::Range(2, 1024));
+  cmd->add_option("--slow-connections", b->slow_connections,
+                  "hold this many idle or trickling connections open throughout (50 per "
+                  "loopback address from 127.0.0.10)")
+      ->check(CLI::Range(0, 10000));
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->callback(
       [b, json] { PrintUnlessStopped(bench::RunServeBench(*b, InstallStopSignals()), *json); });

@@ -79,8 +79,10 @@ void RegisterBridge(CLI::App& app) {
       for (const NamedLayout& l : LoadLayouts(cfg.arena, a->layout))
         o.layouts.push_back(FieldLayoutOf(cfg.arena, l.layout));
     // The robots' domain with the config's transport profile (loopback by default), secured as
-    // ROS 2's switches say (the enclave /ddq/bridge) or by dds.security_dir.
-    const DdsDef ros = dds::RobotsDomainDds(cfg.dds, RosDomainId(), "/ddq/bridge", "ddq bridge");
+    // ROS 2's switches say (the enclave /ddq/bridge) or by dds.security_dir. With --live,
+    // dds.security_dir is the training run's: the robots' domain follows ROS 2's switches alone.
+    const DdsDef ros =
+        dds::RobotsDomainDds(cfg.dds, RosDomainId(), "/ddq/bridge", "ddq bridge", !a->live);
     const auto* stop = InstallStopSignals();
     const std::string source = feed->source();
     BridgeNode node(cfg, ros, std::move(feed), o);

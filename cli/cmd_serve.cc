@@ -23,6 +23,8 @@ void RegisterServe(CLI::App& app) {
     bool no_keep_best = false;
     int threads = 32;
     bool allow_insecure = false;
+    double header_seconds = 10;
+    int per_address = 64, max_connections = 4096;
     uint64_t max_snapshot_bytes = SnapshotStore::kMaxSnapshotBytes;
   };
   auto a = std::make_shared<Args>();
@@ -46,6 +48,15 @@ void RegisterServe(CLI::App& app) {
                 "retention: do not also keep each run's best snapshot");
   cmd->add_option("--threads", a->threads, "connections served at once (default 32)")
       ->check(CLI::Range(2, 1024));
+  cmd->add_option("--header-seconds", a->header_seconds,
+                  "a request's whole headers must arrive within this (else 408); trickling "
+                  "does not extend it")
+      ->check(CLI::Range(0.5, 3600.0));
+  cmd->add_option("--per-address", a->per_address,
+                  "connections at once from one client address (more: 503)")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--max-connections", a->max_connections, "connections at once in all")
+      ->check(CLI::Range(2, 1000000));
   cmd->add_option("--max-snapshot-bytes", a->max_snapshot_bytes,
                   "largest push accepted (default 256 MiB; larger is a 413)")
       ->check(CLI::Range(uint64_t(1024), uint64_t(SnapshotStore::kMaxSnapshotBytes)));
@@ -60,6 +71,9 @@ void RegisterServe(CLI::App& app) {
     o.tls_cert_file = a->cert;
     o.tls_key_file = a->key;
     o.threads = a->threads;
+    o.header_seconds = a->header_seconds;
+    o.per_address = a->per_address;
+    o.max_connections = a->max_connections;
     o.max_body_bytes = a->max_snapshot_bytes;
     o.retention.keep_last = a->keep_last;
     o.retention.keep_best = !a->no_keep_best;

@@ -15,7 +15,7 @@ target_link_libraries(ddq_model_client PUBLIC nlohmann_json::nlohmann_json
                       PRIVATE ddq_policy ddq_io PkgConfig::HTTPLIB ddq_flags)
 
 # ddq_model_server: the store over HTTP(S), on cpp-httplib.
-add_library(ddq_model_server STATIC server.cc)
+add_library(ddq_model_server STATIC server.cc front_door.cc)
 target_include_directories(ddq_model_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_model_server PUBLIC ddq_model_store
                       PRIVATE ddq_onnx ddq_policy ddq_io ddq_config PkgConfig::HTTPLIB

@@ -18,6 +18,7 @@
 #include "core/io/files.h"
 #include "core/io/sha256.h"
 #include "core/policy/policy.h"
+#include "model_server/front_door.h"
 #include "model_server/onnx/onnx_export.h"
 
 // After Eigen (via the policy headers): httplib includes <resolv.h>, whose `_res` macro
@@ -143,6 +144,25 @@ struct RequestProcessor : httplib::Server {
     bool closed = false;
     return (s.*&RequestProcessor::process_request)(strm, true, closed, nullptr);
   }
+  // One request of a kept-alive connection: `*closed` when it must not be used again.
+  static void Serve(httplib::Server& s, httplib::Stream& strm, bool close, bool* closed) {
+    bool c = false;
+    const bool ok = (s.*&RequestProcessor::process_request)(strm, close, c, nullptr);
+    *closed = c || !ok;
+  }
+};
+
+// A plain-HTTP server whose accepted connections go to a FrontDoor, which reads each request's
+// headers on its reactor and serves them on its workers; httplib's own threads only hand over.
+class DoorServer : public httplib::Server {
+ public:
+  FrontDoor* door = nullptr;
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    door->Adopt(sock);
+    return true;
+  }
 };
 
 }  // namespace
@@ -151,6 +171,7 @@ struct ModelServer::Impl {
   ModelServerOptions o;
   SnapshotStore store;
   std::unique_ptr<httplib::Server> http;
+  std::unique_ptr<FrontDoor> door;  // plain HTTP only; destroyed before `http`, which it calls
   int port = 0;
   std::string address;  // the numeric address bound (ChooseBindAddress)
 
@@ -254,6 +275,22 @@ struct ModelServer::Impl {
                      cumulative);
     t += fmt::format("ddq_model_server_request_duration_seconds_sum {}\n", latency_sum);
     t += fmt::format("ddq_model_server_request_duration_seconds_count {}\n", latency_count);
+    if (door) {
+      const FrontDoorCounters& k = door->counters();
+      t += "# HELP ddq_model_server_connections_open Client connections open now.\n";
+      t += "# TYPE ddq_model_server_connections_open gauge\n";
+      t += fmt::format("ddq_model_server_connections_open {}\n", door->open_connections());
+      t += "# HELP ddq_model_server_connections_closed_total Connections refused or closed by "
+           "the server's limits (docs/SECURITY.md, \"Slow clients\").\n";
+      t += "# TYPE ddq_model_server_connections_closed_total counter\n";
+      for (const auto& [why, n] :
+           {std::pair<const char*, uint64_t>{"per_address", k.refused_per_address.load()},
+            {"max_connections", k.refused_full.load()},
+            {"header_timeout", k.header_timeouts.load()},
+            {"idle", k.idle_closed.load()},
+            {"headers_too_large", k.headers_too_large.load()}})
+        t += fmt::format("ddq_model_server_connections_closed_total{{reason=\"{}\"}} {}\n", why, n);
+    }
     t += "# HELP ddq_model_server_response_bytes_total Response body bytes sent.\n";
     t += "# TYPE ddq_model_server_response_bytes_total counter\n";
     t += fmt::format("ddq_model_server_response_bytes_total {}\n", body_bytes.load());
@@ -485,9 +522,25 @@ ModelServer::ModelServer(ModelServerOptions options)
                                "' and key '" + m.o.tls_key_file + "'");
     m.http = std::move(tls);
   } else {
-    m.http = std::make_unique<httplib::Server>();
+    auto plain = std::make_unique<DoorServer>();
+    FrontDoorOptions d;
+    d.header_seconds = m.o.header_seconds;
+    d.idle_seconds = m.o.idle_seconds;
+    d.per_address = m.o.per_address;
+    d.max_connections = m.o.max_connections;
+    // Room for the request line: the precise limit (and its 431) is PreRoute's; this one bounds
+    // what a connection can make the reactor hold.
+    d.max_header_bytes = m.o.max_header_bytes + 8192;
+    d.workers = std::max(2, m.o.threads);
+    httplib::Server* srv = plain.get();
+    m.door = std::make_unique<FrontDoor>(d, [srv](httplib::Stream& st, bool close, bool* closed) {
+      RequestProcessor::Serve(*srv, st, close, closed);
+    });
+    plain->door = m.door.get();
+    m.http = std::move(plain);
   }
-  const int threads = std::max(2, m.o.threads);
+  // With the front door, httplib's threads only hand accepted sockets over.
+  const int threads = m.door ? 2 : std::max(2, m.o.threads);
   m.http->new_task_queue = [threads] { return new httplib::ThreadPool(size_t(threads)); };
   m.http->set_keep_alive_max_count(100000);
   // Headers and body go out in separate writes: with Nagle's algorithm a small response waits
@@ -531,6 +584,7 @@ void ModelServer::Run() { impl_->http->listen_after_bind(); }
 
 void ModelServer::Stop() {
   if (impl_ && impl_->http) impl_->http->stop();
+  if (impl_ && impl_->door) impl_->door->Stop();
 }
 
 SnapshotStore& ModelServer::store() { return impl_->store; }

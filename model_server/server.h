@@ -36,6 +36,14 @@ struct ModelServerOptions {
   int threads = 32;  // one per keep-alive connection being served; more connections wait
   RetentionPolicy retention;
   size_t max_header_bytes = 16 << 10;  // all request headers together; more is a 431
+  // Slow and idle clients (plain HTTP; model_server/front_door.h): a request's whole header
+  // section must arrive within header_seconds (else 408), a kept-alive connection may be idle
+  // idle_seconds, and at most per_address connections from one client address (and
+  // max_connections in all) are open at once (else 503).
+  double header_seconds = 10;
+  double idle_seconds = 5;
+  int per_address = 64;
+  int max_connections = 4096;
   size_t max_body_bytes = SnapshotStore::kMaxSnapshotBytes;  // a larger push is a 413
   // false: no socket at all; requests come only through HandleRequestBytes (the fuzz target).
   bool listen = true;

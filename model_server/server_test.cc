@@ -2,13 +2,23 @@
 // tests/fuzz's fuzz_http drives), and the regressions that fuzzer found.
 #include "model_server/server.h"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <thread>
+#include <vector>
 
+#include "model_server/test_snapshots.h"
 #include "tests/fake_hosts.h"
 #include "tests/temp_tree.h"
 
@@ -167,6 +177,171 @@ TEST(ServerExposure, BeyondLoopbackNeedsATokenOrAnExplicitOptOut) {
     EXPECT_EQ(ExposureProblem(open, true, false), "") << open;
     EXPECT_EQ(ExposureProblem(open, false, true), "") << open;
   }
+}
+
+}  // namespace
+}  // namespace ddq
+
+namespace ddq {
+namespace {
+
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define DDQ_TEST_TSAN 1
+#endif
+#endif
+#if defined(DDQ_ASAN) || defined(DDQ_TEST_TSAN)
+constexpr double kSlow = 4.0;  // the sanitizer trees run several times slower
+#else
+constexpr double kSlow = 1.0;
+#endif
+
+// A TCP connection to 127.0.0.1:`port` from the loopback address `source` (127.0.0.0/8 is all
+// this host's, so a test can be many clients); -1 when it cannot be made.
+int ConnectFrom(const std::string& source, int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  sockaddr_in from{};
+  from.sin_family = AF_INET;
+  ::inet_pton(AF_INET, source.c_str(), &from.sin_addr);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(uint16_t(port));
+  ::inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&from), sizeof from) != 0 ||
+      ::connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// What the server sent on `fd` within `seconds` ("" if nothing), and whether it closed.
+std::string ReadFor(int fd, double seconds, bool* closed) {
+  std::string got;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  *closed = false;
+  while (std::chrono::steady_clock::now() < end) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 50) <= 0) continue;
+    char buf[1024];
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) {
+      *closed = true;
+      break;
+    }
+    got.append(buf, size_t(n));
+  }
+  return got;
+}
+
+// Slow and idle clients (docs/SECURITY.md, "Slow clients"): 1,000 connections from 20 client
+// addresses, half of them idle and half sending their headers a line a second, do not keep the
+// server from answering /healthz and a download from another address, each within 2 s. The
+// tricklers are answered 408 and closed at the header deadline (3 s here), however often they
+// send; a client address over its cap is answered 503 at once. Bounded: about 8 s.
+TEST(ServerSlowClients, HealthzAndDownloadsAnswerWith1000SlowOrIdleConnectionsOpen) {
+  rlimit lim{};
+  ::getrlimit(RLIMIT_NOFILE, &lim);
+  const rlim_t want = std::min<rlim_t>(lim.rlim_max, 8192);
+  if (lim.rlim_cur < want) {
+    lim.rlim_cur = want;
+    ::setrlimit(RLIMIT_NOFILE, &lim);
+  }
+  if (want < 2200) GTEST_SKIP() << "the open-file limit (" << want << ") is below 2,200";
+  testing::TempTree dir("ddq-server-slow");
+  ModelServerOptions o;
+  o.store_dir = dir.path() + "/store";
+  o.port = 0;
+  o.threads = 4;
+  o.header_seconds = 3 * kSlow;
+  o.per_address = 60;
+  ModelServer server(o);
+  const std::string id =
+      std::to_string(server.store().Add(testing::MakeSnapshot(1, 0.5), "test").snapshot.id);
+  std::thread run([&] { server.Run(); });
+  const int port = server.port();
+
+  // 20 addresses x 50: even ones idle, odd ones trickling.
+  std::vector<int> idle, trickle;
+  for (int a = 0; a < 20; ++a)
+    for (int k = 0; k < 50; ++k) {
+      const int fd = ConnectFrom("127.0.0." + std::to_string(10 + a), port);
+      ASSERT_GE(fd, 0) << "connection " << a << "/" << k << ": " << std::strerror(errno);
+      (k % 2 ? trickle : idle).push_back(fd);
+    }
+  const auto made = std::chrono::steady_clock::now();
+  for (int fd : trickle) ::send(fd, "GET /healthz HTTP/1.1\r\n", 23, MSG_NOSIGNAL);
+  std::atomic<bool> done{false};
+  std::thread trickler([&] {  // a header line a second to each, for at most 8 s
+    for (int s = 0; s < int(8 * kSlow) && !done.load(); ++s) {
+      for (int fd : trickle) ::send(fd, "X-Slow: 1\r\n", 11, MSG_NOSIGNAL);
+      for (int t = 0; t < 10 && !done.load(); ++t)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // From another address, while all 1,000 are open.
+  httplib::Client http("http://127.0.0.1:" + std::to_string(port));
+  http.set_connection_timeout(time_t(2 * kSlow), 0);
+  http.set_read_timeout(time_t(2 * kSlow), 0);
+  for (int k = 0; k < 10; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = http.Get("/healthz");
+    ASSERT_TRUE(r && r->status == 200) << "probe " << k << ": " << httplib::to_string(r.error());
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              2.0 * kSlow);
+  }
+  const auto got = http.Get("/v1/snapshots/" + id);
+  ASSERT_TRUE(got && got->status == 200) << httplib::to_string(got.error());
+  EXPECT_EQ(got->body, testing::MakeSnapshot(1, 0.5));
+  EXPECT_EQ(server.store().size(), 1u);
+
+  // A client address over its cap: refused at once, and told why.
+  std::vector<int> extra;
+  for (int k = 0; k < 60; ++k) extra.push_back(ConnectFrom("127.0.0.99", port));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const int over = ConnectFrom("127.0.0.99", port);
+  ASSERT_GE(over, 0);
+  bool closed = false;
+  const std::string refusal = ReadFor(over, 2 * kSlow, &closed);
+  EXPECT_NE(refusal.find("HTTP/1.1 503"), std::string::npos) << refusal;
+  EXPECT_NE(refusal.find("too many connections from 127.0.0.99"), std::string::npos) << refusal;
+  EXPECT_TRUE(closed);
+
+  // The tricklers kept sending, and still met the deadline: 408, then closed.
+  // (A client whose next line crosses the close may get a reset in place of the reply.)
+  // Each is waited for until 3 s after the last connection was made, and 2 s more (a
+  // connection the kernel held in its backlog was accepted, and its clock started, later).
+  int cut = 0, told = 0;
+  const auto until = made + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(5 * kSlow));
+  for (int fd : trickle) {
+    const double left =
+        std::chrono::duration<double>(until - std::chrono::steady_clock::now()).count();
+    const std::string r = ReadFor(fd, std::max(0.05, left), &closed);
+    cut += closed;
+    told += r.find("HTTP/1.1 408 Request Timeout") != std::string::npos;
+  }
+  done = true;
+  trickler.join();
+  EXPECT_EQ(cut, int(trickle.size())) << "tricklers left open past the header deadline";
+  EXPECT_GE(told, int(trickle.size()) * 9 / 10) << "tricklers told 408";
+  const std::string metrics = http.Get("/metrics")->body;
+  // Every trickler, and the idle ones whose 3 s have passed too (a connection that says
+  // nothing is held to the same deadline).
+  const std::string key = "ddq_model_server_connections_closed_total{reason=\"header_timeout\"} ";
+  const size_t at = metrics.find(key);
+  ASSERT_NE(at, std::string::npos) << metrics;
+  EXPECT_GE(std::stoul(metrics.substr(at + key.size())), trickle.size()) << metrics;
+  EXPECT_NE(metrics.find("ddq_model_server_connections_closed_total{reason=\"per_address\"} 1"),
+            std::string::npos)
+      << metrics;
+  for (const auto* v : {&idle, &trickle, &extra})
+    for (int fd : *v) ::close(fd);
+  ::close(over);
+  server.Stop();
+  run.join();
 }
 
 }  // namespace

@@ -303,6 +303,18 @@ TEST(SecureDds, AnSros2KeystoreLetsOnlyTheBridgesEnclaveCommandARobot) {
     }
   }
   {
+    // Without ROS 2's switches, a process's own PKI secures the robots' domain, unless it is a
+    // training run's (`ddq bridge --live`: own_pki false).
+    DdsDef with_pki = plain;
+    with_pki.security_dir = "/etc/ddq/pki";
+    with_pki.security_role = "bridge";
+    EXPECT_EQ(dds::RobotsDomainDds(with_pki, domain, "/ddq/bridge", "t").security_dir,
+              "/etc/ddq/pki");
+    const DdsDef live = dds::RobotsDomainDds(with_pki, domain, "/ddq/bridge", "t", false);
+    EXPECT_TRUE(live.security_dir.empty());
+    EXPECT_TRUE(live.security_role.empty());
+  }
+  {
     const Ros2SecurityEnv env(dir + "/no-such-keystore", nullptr);  // Permissive, ROS 2's default
     const DdsDef open = dds::RobotsDomainDds(plain, domain, "/ddq/bridge", "test bridge");
     EXPECT_TRUE(open.security_dir.empty());

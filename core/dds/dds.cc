@@ -293,9 +293,10 @@ void CheckSecurityChoice(const DdsDef& def, const std::string& who) {
 }
 
 DdsDef RobotsDomainDds(const DdsDef& training, int ros_domain, const std::string& enclave,
-                       const std::string& who) {
+                       const std::string& who, bool own_pki) {
   DdsDef ros = training;
   ros.domain = ros_domain;
+  if (!own_pki) ros.security_dir.clear(), ros.security_role.clear();
   const auto env = [](const char* name) {
     const char* v = std::getenv(name);
     return std::string(v ? v : "");

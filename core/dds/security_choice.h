@@ -24,9 +24,11 @@ void WarnIfRobotsDomainOpen(const DdsDef& ros, const std::string& who);
 //     `enclave`, e.g. "/ddq/bridge") of the keystore ROS_SECURITY_KEYSTORE. A keystore or an
 //     enclave file that is missing throws ConfigError with ROS_SECURITY_STRATEGY=Enforce, and
 //     is warned about (and no security used) otherwise, as ROS 2 does;
-//   - otherwise: `training`'s dds.security_dir (this project's PKI) when set, else no security,
-//     warned about (WarnIfRobotsDomainOpen).
+//   - otherwise: `training`'s dds.security_dir (this project's PKI) when `own_pki` and set,
+//     else no security, warned about (WarnIfRobotsDomainOpen). `own_pki` is false for a process
+//     that is also on the training domain (`ddq bridge --live`): its dds.security_dir is the
+//     training run's, which says nothing of the robots.
 DdsDef RobotsDomainDds(const DdsDef& training, int ros_domain, const std::string& enclave,
-                       const std::string& who);
+                       const std::string& who, bool own_pki = true);
 
 }  // namespace ddq::dds
