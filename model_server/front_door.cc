@@ -332,6 +332,44 @@ struct FrontDoor::Impl {
     for (int fd : fds) Forget(fd);
   }
 
+  // Serves the request in `c`, and the next ones while they arrive whole within
+  // kLingerSeconds of the last answer (a keep-alive client's next request usually comes at
+  // once: handing it back and forth through the reactor would cost two thread switches a
+  // request). False when the connection is done with; else `c` waits on the reactor again.
+  static constexpr double kLingerSeconds = 0.002;
+  bool ServeWhileReady(Conn& c) {
+    for (;;) {
+      ++k.requests;
+      bool closed = false;
+      std::string rest;
+      {
+        ConnStream stream(c, o.io_seconds);
+        try {
+          serve(stream, stopping.load(), &closed);
+        } catch (const std::exception&) {
+          closed = true;
+        }
+        rest = stream.Leftover();
+      }
+      c.buf = std::move(rest);
+      if (closed || stopping.load()) return false;
+      // A worker is held at most kLingerSeconds for a next request, however it trickles.
+      const auto until = After(kLingerSeconds);
+      while (!HasHeaderEnd(c.buf) && c.buf.size() <= o.max_header_bytes) {
+        const int ms = int(
+            std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()).count());
+        pollfd p{c.fd, POLLIN, 0};
+        if (ms <= 0 || ::poll(&p, 1, ms) <= 0) break;
+        char tmp[4096];
+        const ssize_t n = ::recv(c.fd, tmp, sizeof tmp, MSG_DONTWAIT);
+        if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR))
+          return false;
+        if (n > 0) c.buf.append(tmp, size_t(n));
+      }
+      if (!HasHeaderEnd(c.buf)) return true;
+    }
+  }
+
   void RunWorker() {
     for (;;) {
       std::unique_ptr<Conn> c;
@@ -342,26 +380,7 @@ struct FrontDoor::Impl {
         c = std::move(ready.front());
         ready.pop_front();
       }
-      if (stopping.load()) {
-        Close(std::move(c));
-        continue;
-      }
-      ++k.requests;
-      const int flags = ::fcntl(c->fd, F_GETFL);
-      ::fcntl(c->fd, F_SETFL, flags | O_NONBLOCK);
-      bool closed = false;
-      std::string rest;
-      {
-        ConnStream stream(*c, o.io_seconds);
-        try {
-          serve(stream, stopping.load(), &closed);
-        } catch (const std::exception&) {
-          closed = true;
-        }
-        rest = stream.Leftover();
-      }
-      c->buf = std::move(rest);
-      if (closed || stopping.load()) {
+      if (stopping.load() || !ServeWhileReady(*c)) {
         Close(std::move(c));
         continue;
       }

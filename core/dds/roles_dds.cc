@@ -20,7 +20,11 @@ DdsWeightSource::DdsWeightSource(dds::Participant& p, const std::vector<int>& la
                                  std::string who, const ServiceDef& service)
     : who_(std::move(who)),
       max_clock_ahead_seconds_(service.max_clock_ahead_seconds),
-      weights_(p, dds::kWeightsTopic, dds::Channel::kWeights, 8),
+      // Depth 64: without DDS Security, a peer flooding look-alike weights (150 a second in
+      // Fault.AForeignParticipantCannotStopOrFreezeATrainRun) pushed the learner's one
+      // transient-local sample out of an 8-deep history before a slow (ASan) actor took it,
+      // and an actor with no data makes the learner publish no other.
+      weights_(p, dds::kWeightsTopic, dds::Channel::kWeights, 64),
       // Depth 16: a burst of foreign statuses must not push the learner's own out unseen.
       status_(p, dds::kStatusTopic, dds::Channel::kStatus, 16),
       pin_(service.run_id, LearnerIdOf(service), service.learner_failover_seconds) {
