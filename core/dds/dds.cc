@@ -57,24 +57,20 @@ void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
   const std::string dir = std::filesystem::absolute(def.security_dir).string();
   // The files, by what they are: this project's layout (`ddq pki init`: one folder, a file
   // stem per role) or an SROS2 enclave's (`ddq pki init --ros2`, ros2 security).
-  std::string identity_ca, cert, key, permissions_ca, governance, permissions = "permissions.p7s",
-                                                                  who;
+  std::string who;
+  pki::ParticipantFiles files;
   if (def.security_enclave) {
-    identity_ca = "identity_ca.cert.pem", cert = "cert.pem", key = "key.pem";
-    permissions_ca = "permissions_ca.cert.pem", governance = "governance.p7s";
+    files = pki::EnclaveFiles();
     who = "the SROS2 enclave " + dir;
   } else {
     if (def.security_role.empty())
       throw std::runtime_error("dds.security_dir is set but dds.security_role is not");
-    const std::string role = def.security_role;
-    identity_ca = permissions_ca = "ca.cert.pem";
-    cert = role + ".cert.pem", key = role + ".key.pem";
-    governance =
-        pki::GovernanceFile(def.protection == DdsProtection::kSign ? pki::Protection::kSign
-                                                                   : pki::Protection::kEncrypt);
-    who = std::string(Name(def.protection)) + ", as " + role + ", from " + dir;
+    files = pki::RoleFiles(def.security_role, def.protection == DdsProtection::kSign
+                                                  ? pki::Protection::kSign
+                                                  : pki::Protection::kEncrypt);
+    who = std::string(Name(def.protection)) + ", as " + def.security_role + ", from " + dir;
   }
-  for (const std::string& f : {identity_ca, cert, key, permissions_ca, governance, permissions})
+  for (const std::string& f : files.All())
     if (!std::filesystem::is_regular_file(dir + "/" + f))
       throw std::runtime_error(
           "DDS Security: " + dir + "/" + f + " is missing (" +
@@ -86,13 +82,14 @@ void AddSecurity(const DdsDef& def, fdds::DomainParticipantQos* q) {
   const std::string file = "file://" + dir + "/";
   auto& p = q->properties().properties();
   p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
-  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file + identity_ca);
-  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file + cert);
-  p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + key);
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file + files.identity_ca);
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file + files.cert);
+  p.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + files.key);
   p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file + permissions_ca);
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + governance);
-  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + permissions);
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca",
+                 file + files.permissions_ca);
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + files.governance);
+  p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + files.permissions);
   p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
 }
 
@@ -314,7 +311,7 @@ DdsDef RobotsDomainDds(const DdsDef& training, int ros_domain, const std::string
     missing = "ROS_SECURITY_KEYSTORE is not set";
   } else {
     const std::string dir = keystore + "/enclaves" + (name.front() == '/' ? "" : "/") + name;
-    for (const std::string& f : pki::EnclaveFiles())
+    for (const std::string& f : pki::EnclaveFiles().All())
       if (missing.empty() && !std::filesystem::is_regular_file(dir + "/" + f))
         missing = dir + "/" + f + " is missing";
     ros.security_dir = dir;

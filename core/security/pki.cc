@@ -191,16 +191,25 @@ std::string GovernanceFile(Protection p) {
   return p == Protection::kSign ? "governance-sign.p7s" : "governance.p7s";
 }
 
-std::vector<std::string> ParticipantFiles(const std::string& role, Protection p) {
-  return {"ca.cert.pem", role + ".cert.pem", role + ".key.pem", GovernanceFile(p),
-          "permissions.p7s"};
+std::vector<std::string> ParticipantFiles::All() const {
+  return {identity_ca, cert, key, permissions_ca, governance, permissions};
+}
+
+ParticipantFiles RoleFiles(const std::string& role, Protection p) {
+  return {"ca.cert.pem", role + ".cert.pem", role + ".key.pem",
+          "ca.cert.pem", GovernanceFile(p),  "permissions.p7s"};
+}
+
+ParticipantFiles EnclaveFiles() {
+  return {"identity_ca.cert.pem",    "cert.pem",       "key.pem",
+          "permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"};
 }
 
 std::string MissingPkiFile(const std::string& dir) {
   for (const Role& role : Roles(PkiOptions{})) {
     if (role.rules.empty()) continue;  // the model server has no DDS identity to check here
     for (Protection p : {Protection::kSign, Protection::kEncrypt})
-      for (const std::string& f : ParticipantFiles(role.name, p))
+      for (const std::string& f : RoleFiles(role.name, p).All())
         if (!fs::is_regular_file(dir + "/" + f)) return dir + "/" + f;
   }
   return "";
@@ -311,11 +320,6 @@ std::vector<Role> Ros2Enclaves(int robots_domain) {
          {"rt/robot*/pose", "rt/robot*/enable", "rt/team*/layout", "rt/estop", "rt/estop_reset"}}}},
       {"/ddq/robots", "CN=/ddq/robots", {{r, robots_out, robots_in}}},
   };
-}
-
-std::vector<std::string> EnclaveFiles() {
-  return {"identity_ca.cert.pem",    "cert.pem",       "key.pem",
-          "permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"};
 }
 
 void InitRos2Keystore(const std::string& dir, const Ros2KeystoreOptions& o) {

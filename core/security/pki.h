@@ -80,12 +80,17 @@ std::vector<Role> Ros2Enclaves(int robots_domain);
 // Throws std::runtime_error, naming the file, on a failure, and refuses a `dir` that holds a
 // keystore's CA already.
 void InitRos2Keystore(const std::string& dir, const Ros2KeystoreOptions& o);
-// The files a participant of an SROS2 enclave reads, relative to the enclave's directory.
-std::vector<std::string> EnclaveFiles();
 
-// The files a participant of `role` reads, relative to the directory (ca.cert.pem, the role's
-// certificate and key, the governance for `p`, permissions.p7s).
-std::vector<std::string> ParticipantFiles(const std::string& role, Protection p);
+// The files a participant reads, by what each is to Fast DDS's PKI-DH and Access-Permissions
+// plugins, relative to its directory: the one place that names both layouts.
+struct ParticipantFiles {
+  std::string identity_ca, cert, key, permissions_ca, governance, permissions;
+  std::vector<std::string> All() const;
+};
+// `ddq pki init`'s layout: one folder, a file stem per role, one CA for both purposes.
+ParticipantFiles RoleFiles(const std::string& role, Protection p);
+// An SROS2 enclave's directory (`ddq pki init --ros2`, `ros2 security create_enclave`).
+ParticipantFiles EnclaveFiles();
 // "" when `dir` holds every file of every DDS role for both protections (a complete
 // `ddq pki init`), else the first missing one, named.
 std::string MissingPkiFile(const std::string& dir);
