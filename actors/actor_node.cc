@@ -68,6 +68,9 @@ ActorCounters RunActorNode(const DdqConfig& cfg, const ActorNodeOptions& o,
   if (!sv.metrics_host.empty())
     page = std::make_unique<metrics::ListedServer>(sv.metrics_host, metrics_port, o.endpoints,
                                                    "actor-" + std::to_string(o.id), "actor");
+  // The page is there (at zero) while the actor waits for its first weights, which can take
+  // a while under load with a security handshake: a scraper sees an actor that is up, waiting.
+  if (page) page->server().Set(ActorMetricsPage(actor.counters(), 0));
   auto last_log = Clock::now(), last_page = Clock::now();
   uint64_t steps_at_page = 0;
   actor.Run(stop, o.max_steps, [&](const ActorCounters& k) {

@@ -4,6 +4,7 @@
 #include "learner/service/service.h"
 
 #include <gtest/gtest.h>
+#include <httplib.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -37,7 +38,7 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // Domains 120-129 belong to this file (125: early stopping, 126: the shared-memory segment,
-// 128: starts over earlier checkpoints)
+// 128: starts over earlier checkpoints, 129: an actor that waits)
 // (fault_test.cc has 130-135 and 140): parallel ctest runs never hear each other.
 DdqConfig SmallConfig(int domain, int episodes) {
   return LoadConfig(
@@ -267,6 +268,46 @@ TEST(Service, ActorMetricsPortsStepByIdAndStopAtTheLastPort) {
   EXPECT_NE(page.find("ddq_actor_steps_total 1234"), std::string::npos) << page;
   EXPECT_NE(page.find("ddq_actor_policy_version 7"), std::string::npos) << page;
   EXPECT_NE(page.find("ddq_actor_steps_per_second 50"), std::string::npos) << page;
+}
+
+// An actor that has not yet heard a learner serves its metrics page (all at zero), so a
+// scraper sees it up and waiting, however long the wait (a handshake under load) takes.
+TEST(Service, AnActorWaitingForItsFirstWeightsServesItsPage) {
+  DdqConfig cfg = SmallConfig(129, 10);
+  cfg.service.weights_wait_seconds = 0;  // for ever: the test stops it
+  cfg.service.metrics_host = "127.0.0.1";
+  cfg.service.actor_metrics_port = 0;
+  const std::string dir = TempDir("service_actor_page");
+  fs::create_directories(dir);
+  const std::string endpoints = dir + "/endpoints.json";
+  std::atomic<bool> stop{false};
+  std::thread actor([&] { RunActorNode(cfg, {0, 1, 0, endpoints}, &stop); });
+  // The endpoints file names the page's port.
+  int port = 0;
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        std::ifstream in(endpoints);
+        const std::string text((std::istreambuf_iterator<char>(in)), {});
+        const size_t at = text.find("127.0.0.1:");
+        if (at != std::string::npos) port = std::atoi(text.c_str() + at + 10);
+        return port > 0;
+      },
+      10));
+  std::string page;
+  if (port > 0) {
+    httplib::Client http("127.0.0.1", port);
+    EXPECT_TRUE(WaitFor(
+        [&] {
+          const auto r = http.Get("/metrics");
+          if (r && r->status == 200) page = r->body;
+          return page.find("# TYPE") != std::string::npos;
+        },
+        5));
+  }
+  stop = true;
+  actor.join();
+  EXPECT_NE(page.find("ddq_actor_steps_total 0"), std::string::npos) << page;
+  EXPECT_NE(page.find("ddq_actor_weights_received_total 0"), std::string::npos) << page;
 }
 
 // Each batch carries an episode's static rectangles once, and every transition points at the
