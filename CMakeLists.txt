@@ -98,7 +98,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 # Debian ships cpp-httplib as a compiled library with a pkg-config file (and no CMake config).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto SSL)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 # Sanitizer runtime options for every test (ctest alone, or scripts/test).

@@ -19,6 +19,7 @@
 #include "core/io/sha256.h"
 #include "core/policy/policy.h"
 #include "core/policy/q_policy.h"
+#include "core/security/pki.h"
 #include "model_server/server.h"
 
 // After Eigen (see model_server/server.cc).
@@ -43,8 +44,9 @@ struct Phase {
 
 // `clients` threads, each on its own keep-alive connection, GET `path` until the time or the
 // count runs out; every response must be a 200 of `want_bytes` bytes (0 = any size).
-Phase RunPhase(const std::string& url, const std::string& path, const ServeBenchOptions& o,
-               size_t want_bytes, const std::atomic<bool>* stop) {
+// `ca`: the CA file an https URL's certificate is checked against.
+Phase RunPhase(const std::string& url, const std::string& ca, const std::string& path,
+               const ServeBenchOptions& o, size_t want_bytes, const std::atomic<bool>* stop) {
   std::atomic<uint64_t> issued{0};
   std::mutex mu;
   Phase phase;
@@ -56,6 +58,7 @@ Phase RunPhase(const std::string& url, const std::string& path, const ServeBench
   for (int c = 0; c < o.clients; ++c) {
     threads.emplace_back([&] {
       httplib::Client client(url);
+      if (!ca.empty()) client.set_ca_cert_path(ca.c_str());
       client.set_keep_alive(true);
       client.set_tcp_nodelay(true);
       std::vector<double> lat;
@@ -85,10 +88,11 @@ Phase RunPhase(const std::string& url, const std::string& path, const ServeBench
 }
 
 // The slow clients: connections from 127.0.0.10 and up (50 an address, under the server's
-// per-address cap), half sending a header line a second until `done`.
+// per-address cap), half sending a header line a second until `done`; over TLS half of them
+// stop halfway through a ClientHello instead.
 class SlowClients {
  public:
-  SlowClients(int n, int port) {
+  SlowClients(int n, int port, bool tls) {
     if (n <= 0) return;
     rlimit lim{};
     ::getrlimit(RLIMIT_NOFILE, &lim);
@@ -108,8 +112,12 @@ class SlowClients {
                                  " could not be made");
       }
       fds_.push_back(fd);
-      if (k % 2) ::send(fd, "GET /healthz HTTP/1.1\r\n", 23, MSG_NOSIGNAL);
+      // A TLS record header that promises a 512-byte handshake message, and 5 bytes of it.
+      static const char kPartialHello[] = "\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03";
+      if (k % 2 && tls) ::send(fd, kPartialHello, sizeof kPartialHello - 1, MSG_NOSIGNAL);
+      if (k % 2 && !tls) ::send(fd, "GET /healthz HTTP/1.1\r\n", 23, MSG_NOSIGNAL);
     }
+    if (tls) return;
     trickle_ = std::thread([this] {
       while (!done_.load()) {
         for (size_t k = 1; k < fds_.size(); k += 2)
@@ -144,6 +152,13 @@ std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
   so.port = 0;
   so.threads = o.threads;
   if (o.slow_connections > 0) so.header_seconds = 3600;  // the slow clients stay all along
+  std::string ca;
+  if (o.tls) {
+    pki::InitPki(dir.path + "/pki", pki::PkiOptions{});
+    ca = dir.path + "/pki/ca.cert.pem";
+    so.tls_cert_file = dir.path + "/pki/model-server.cert.pem";
+    so.tls_key_file = dir.path + "/pki/model-server.key.pem";
+  }
   ModelServer server(so);
   server.store().Add(bytes, o.snapshot.empty() ? "default snapshot" : o.snapshot);
   // A few entries for the listing to page through, as a run's store would have.
@@ -158,21 +173,23 @@ std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
   } joiner{server, http};
   for (int k = 0; k < 100; ++k) {
     httplib::Client probe(server.url());
+    if (!ca.empty()) probe.set_ca_cert_path(ca.c_str());
     if (probe.Get("/healthz")) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 
-  const SlowClients slow(o.slow_connections, server.port());
+  const SlowClients slow(o.slow_connections, server.port(), o.tls);
   spdlog::info(
-      "bench serve: {} clients, {:.0f} s per phase, a {} byte snapshot, {} slow "
+      "bench serve: {} clients over {}, {:.0f} s per phase, a {} byte snapshot, {} slow "
       "connections open",
-      o.clients, o.seconds, bytes.size(), o.slow_connections);
+      o.clients, o.tls ? "HTTPS" : "HTTP", o.seconds, bytes.size(), o.slow_connections);
   ServeBenchOptions warm = o;
   warm.seconds = std::min(0.5, o.seconds);
-  RunPhase(server.url(), "/v1/snapshots/latest", warm, bytes.size(), stop);
-  const Phase health = RunPhase(server.url(), "/healthz", o, 0, stop);
-  const Phase dl = RunPhase(server.url(), "/v1/snapshots/latest", o, bytes.size(), stop);
-  const Phase list = RunPhase(server.url(), "/v1/snapshots", o, 0, stop);
+  const std::string url = server.url();
+  RunPhase(url, ca, "/v1/snapshots/latest", warm, bytes.size(), stop);
+  const Phase health = RunPhase(url, ca, "/healthz", o, 0, stop);
+  const Phase dl = RunPhase(url, ca, "/v1/snapshots/latest", o, bytes.size(), stop);
+  const Phase list = RunPhase(url, ca, "/v1/snapshots", o, 0, stop);
   if (stop && stop->load()) return std::nullopt;
 
   auto rate = [](const Phase& p) { return double(p.requests) / std::max(1e-9, p.seconds); };
@@ -180,6 +197,7 @@ std::optional<nlohmann::json> RunServeBench(const ServeBenchOptions& o,
       {"clients", o.clients},
       {"server_threads", o.threads},
       {"slow_connections", o.slow_connections},
+      {"tls", o.tls},
       {"snapshot_bytes", bytes.size()},
       {"downloads", dl.requests},
       {"downloads_per_second", rate(dl)},

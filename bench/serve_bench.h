@@ -21,6 +21,9 @@ struct ServeBenchOptions {
   // 127.0.0.10, .11, ...): half idle, half sending a header line a second and never finishing
   // (the server's header deadline is lifted for the bench, so they stay).
   int slow_connections = 0;
+  // HTTPS with a scratch PKI's model-server identity; the slow connections then stop before or
+  // halfway through their TLS handshake.
+  bool tls = false;
 };
 
 // Nullopt when `stop` was raised mid-run; throws std::runtime_error when a request fails.

@@ -118,6 +118,8 @@ void RegisterBenchServe(CLI::App* parent) {
                   "hold this many idle or trickling connections open throughout (50 per "
                   "loopback address from 127.0.0.10)")
       ->check(CLI::Range(0, 10000));
+  cmd->add_flag("--tls", b->tls,
+                "serve HTTPS with a scratch PKI (the slow connections stall their handshakes)");
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->callback(
       [b, json] { PrintUnlessStopped(bench::RunServeBench(*b, InstallStopSignals()), *json); });

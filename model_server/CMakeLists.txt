@@ -19,9 +19,10 @@ add_library(ddq_model_server STATIC server.cc front_door.cc)
 target_include_directories(ddq_model_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ddq_model_server PUBLIC ddq_model_store
                       PRIVATE ddq_onnx ddq_policy ddq_io ddq_config PkgConfig::HTTPLIB
-                              OpenSSL::Crypto spdlog::spdlog ddq_flags)
+                              OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog ddq_flags)
 
 ddq_add_test(model_store_tests SOURCES store_test.cc LIBS ddq_model_store ddq_io ddq_proto)
 # The server without a socket, and the client's pulls against a server each test scripts.
 ddq_add_test(model_server_unit_tests SOURCES server_test.cc client_test.cc
-             LIBS ddq_model_server ddq_model_client ddq_io ddq_proto PkgConfig::HTTPLIB)
+             LIBS ddq_model_server ddq_model_client ddq_io ddq_proto ddq_security PkgConfig::HTTPLIB
+                  OpenSSL::SSL)

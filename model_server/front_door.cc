@@ -5,7 +5,11 @@
 #include <httplib.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <openssl/err.h>
+#include <openssl/ssl.h>
 #include <poll.h>
+#include <pthread.h>
+#include <signal.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
@@ -14,6 +18,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <climits>
 #include <condition_variable>
 #include <cstring>
 #include <deque>
@@ -38,13 +43,100 @@ Clock::time_point After(double seconds) {
 // A connection between requests, or the request it carries to a worker.
 struct Conn {
   int fd = -1;
-  std::string peer;  // the client's address
+  SSL* ssl = nullptr;       // over HTTPS; owned
+  bool handshaken = false;  // the TLS handshake is done
+  bool broken = false;      // TLS saw an error or the peer's close: no close_notify back
+  uint32_t events = 0;      // what the reactor waits for (epoll), while it holds the connection
+  std::string peer;         // the client's address
   int peer_port = 0;
   std::string buf;  // bytes read and not yet served (a header section, perhaps more)
   Clock::time_point deadline;
   bool idle = false;  // no byte yet of the next request on a kept-alive connection
   bool admitted = false;
 };
+
+// Why a non-blocking read or write of a connection did not go on.
+enum class Io { kWaitRead, kWaitWrite, kClosed, kError };
+
+Io TlsWhy(Conn& c, int r) {
+  switch (SSL_get_error(c.ssl, r)) {
+    case SSL_ERROR_WANT_READ:
+      return Io::kWaitRead;
+    case SSL_ERROR_WANT_WRITE:
+      return Io::kWaitWrite;
+    case SSL_ERROR_ZERO_RETURN:
+      c.broken = true;
+      return Io::kClosed;
+    default:
+      c.broken = true;
+      return Io::kError;
+  }
+}
+
+Io SocketWhy(ssize_t r, bool reading) {
+  if (r == 0 && reading) return Io::kClosed;
+  if (errno == EAGAIN || errno == EWOULDBLOCK) return reading ? Io::kWaitRead : Io::kWaitWrite;
+  return Io::kError;
+}
+
+// Up to `n` bytes of the request stream (decrypted over TLS), without blocking: the count read,
+// or 0 with `*io` saying why not.
+size_t ReadSome(Conn& c, char* p, size_t n, Io* io) {
+  for (;;) {
+    if (c.ssl) {
+      ERR_clear_error();
+      const int r = SSL_read(c.ssl, p, int(std::min<size_t>(n, INT_MAX)));
+      if (r > 0) return size_t(r);
+      *io = TlsWhy(c, r);
+      return 0;
+    }
+    const ssize_t r = ::recv(c.fd, p, n, MSG_DONTWAIT);
+    if (r > 0) return size_t(r);
+    if (r < 0 && errno == EINTR) continue;
+    *io = SocketWhy(r, true);
+    return 0;
+  }
+}
+
+// Writes up to `n` bytes without blocking: the count written, or 0 with `*io` saying why not.
+size_t WriteSome(Conn& c, const char* p, size_t n, Io* io) {
+  for (;;) {
+    if (c.ssl) {
+      ERR_clear_error();
+      const int r = SSL_write(c.ssl, p, int(std::min<size_t>(n, INT_MAX)));
+      if (r > 0) return size_t(r);
+      *io = TlsWhy(c, r);
+      return 0;
+    }
+    const ssize_t r = ::send(c.fd, p, n, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (r > 0) return size_t(r);
+    if (r < 0 && errno == EINTR) continue;
+    *io = SocketWhy(r, false);
+    return 0;
+  }
+}
+
+bool Pending(const Conn& c) { return c.ssl && SSL_has_pending(c.ssl); }
+
+// OpenSSL writes with write(2), whose SIGPIPE on a closed connection would end the process:
+// the door's threads take EPIPE instead.
+void BlockSigpipe() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGPIPE);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+}
+
+std::string OpenSslReason() {
+  std::string out;
+  for (unsigned long e = ERR_get_error(); e != 0; e = ERR_get_error()) {
+    char text[256];
+    ERR_error_string_n(e, text, sizeof text);
+    out += out.empty() ? "" : "; ";
+    out += text;
+  }
+  return out.empty() ? "no reason given" : out;
+}
 
 // What a refusal says before the connection is closed.
 std::string Reply(int status, const char* reason, const std::string& why) {
@@ -80,7 +172,9 @@ std::string Address(int fd, int (*get)(int, sockaddr*, socklen_t*), int* port) {
 class ConnStream : public httplib::Stream {
  public:
   ConnStream(Conn& c, double io_seconds) : c_(c), io_ms_(int(io_seconds * 1000)) {}
-  bool is_readable() const override { return pos_ < c_.buf.size() || Wait(POLLIN, 0); }
+  bool is_readable() const override {
+    return pos_ < c_.buf.size() || Pending(c_) || Wait(POLLIN, 0);
+  }
   bool is_writable() const override { return Wait(POLLOUT, io_ms_); }
   ssize_t read(char* ptr, size_t size) override {
     if (pos_ < c_.buf.size()) {
@@ -90,26 +184,23 @@ class ConnStream : public httplib::Stream {
       return ssize_t(n);
     }
     for (;;) {
-      const ssize_t n = ::recv(c_.fd, ptr, size, 0);
-      if (n >= 0) return n;
-      if (errno == EINTR) continue;
-      if (errno != EAGAIN && errno != EWOULDBLOCK) return -1;
-      if (!Wait(POLLIN, io_ms_)) return -1;
+      Io io;
+      const size_t n = ReadSome(c_, ptr, size, &io);
+      if (n > 0) return ssize_t(n);
+      if (io == Io::kClosed) return 0;
+      if (io == Io::kError || !Wait(io == Io::kWaitRead ? POLLIN : POLLOUT, io_ms_)) return -1;
     }
   }
   ssize_t write(const char* ptr, size_t size) override {
     size_t done = 0;
     while (done < size) {
-      const ssize_t n = ::send(c_.fd, ptr + done, size - done, MSG_NOSIGNAL);
-      if (n > 0) {
-        done += size_t(n);
-      } else if (n < 0 && errno == EINTR) {
-        continue;
-      } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-        if (!Wait(POLLOUT, io_ms_)) return -1;
-      } else {
+      Io io;
+      const size_t n = WriteSome(c_, ptr + done, size - done, &io);
+      done += n;
+      if (n > 0) continue;
+      if (io == Io::kClosed || io == Io::kError ||
+          !Wait(io == Io::kWaitRead ? POLLIN : POLLOUT, io_ms_))
         return -1;
-      }
     }
     return ssize_t(size);
   }
@@ -166,18 +257,24 @@ struct FrontDoor::Impl {
     [[maybe_unused]] const ssize_t n = ::write(wake, &one, sizeof one);
   }
 
-  // Closes `c` (after `reply`, best effort), and forgets it.
+  // Closes `c` (after `reply`, best effort), and forgets it. Over TLS a reply needs the
+  // handshake done: a connection refused or timed out before it is closed without one.
   void Close(std::unique_ptr<Conn> c, const std::string& reply = "") {
-    if (!reply.empty()) {
-      [[maybe_unused]] const ssize_t n =
-          ::send(c->fd, reply.data(), reply.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    const bool tls_open = c->ssl && c->handshaken && !c->broken;
+    if (!reply.empty() && (!c->ssl || tls_open)) {
+      Io io;
+      WriteSome(*c, reply.data(), reply.size(), &io);
+      if (tls_open) SSL_shutdown(c->ssl);
       // A close with unread input sends a reset, which can overtake the reply: say we are done,
       // and drop what the client had sent meanwhile.
       ::shutdown(c->fd, SHUT_WR);
       char sink[4096];
       for (int k = 0; k < 16 && ::recv(c->fd, sink, sizeof sink, MSG_DONTWAIT) > 0; ++k) {
       }
+    } else if (tls_open) {
+      SSL_shutdown(c->ssl);  // close_notify, best effort
     }
+    if (c->ssl) SSL_free(c->ssl);
     ::close(c->fd);
     if (!c->admitted) return;
     const std::lock_guard<std::mutex> lock(mu);
@@ -206,7 +303,8 @@ struct FrontDoor::Impl {
       }
       if (!c->admitted && per_address[c->peer] == 0) per_address.erase(c->peer);
     }
-    if (!c->admitted) return Close(std::move(c), refusal);
+    // Over TLS a refusal cannot be said before a handshake, which a refused client is not owed.
+    if (!c->admitted) return Close(std::move(c), o.tls ? "" : refusal);
     ++k.accepted;
     const int flags = ::fcntl(c->fd, F_GETFL);
     ::fcntl(c->fd, F_SETFL, flags | O_NONBLOCK);
@@ -214,6 +312,14 @@ struct FrontDoor::Impl {
     // client's delayed ACK on every keep-alive request.
     const int one = 1;
     ::setsockopt(c->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    if (o.tls) {
+      c->ssl = SSL_new(o.tls.get());
+      if (!c->ssl) return Close(std::move(c));
+      SSL_set_fd(c->ssl, c->fd);
+      SSL_set_accept_state(c->ssl);
+      SSL_set_mode(c->ssl, SSL_MODE_ENABLE_PARTIAL_WRITE | SSL_MODE_ACCEPT_MOVING_WRITE_BUFFER);
+    }
+    // The handshake and the headers, both: trickling either cannot extend it.
     c->deadline = After(o.header_seconds);
     Watch(std::move(c));
   }
@@ -222,11 +328,24 @@ struct FrontDoor::Impl {
   void Watch(std::unique_ptr<Conn> c) {
     if (HasHeaderEnd(c->buf)) return Hand(std::move(c));
     epoll_event ev{};
-    ev.events = EPOLLIN | EPOLLRDHUP;
+    ev.events = c->events = EPOLLIN | EPOLLRDHUP;
     ev.data.fd = c->fd;
     if (::epoll_ctl(ep, EPOLL_CTL_ADD, c->fd, &ev) != 0) return Close(std::move(c));
     const int fd = c->fd;
+    const bool pending = Pending(*c);
     waiting[fd] = std::move(c);
+    // Bytes TLS has already taken off the socket wake no epoll.
+    if (pending) Readable(fd);
+  }
+
+  // Waits on `c` for what its last read or handshake step needs next.
+  void Interest(Conn& c, Io io) {
+    const uint32_t want = EPOLLIN | EPOLLRDHUP | (io == Io::kWaitWrite ? uint32_t(EPOLLOUT) : 0u);
+    if (want == c.events) return;
+    epoll_event ev{};
+    ev.events = c.events = want;
+    ev.data.fd = c.fd;
+    ::epoll_ctl(ep, EPOLL_CTL_MOD, c.fd, &ev);
   }
 
   void Hand(std::unique_ptr<Conn> c) {
@@ -241,20 +360,27 @@ struct FrontDoor::Impl {
     auto it = waiting.find(fd);
     if (it == waiting.end()) return;
     Conn& c = *it->second;
-    char tmp[4096];
-    bool gone = false;
-    for (;;) {
-      const ssize_t n = ::recv(fd, tmp, sizeof tmp, 0);
-      if (n > 0) {
-        if (c.idle) c.idle = false, c.deadline = After(o.header_seconds);
-        c.buf.append(tmp, size_t(n));
-        if (c.buf.size() > o.max_header_bytes) break;
-        continue;
+    if (c.ssl && !c.handshaken) {
+      ERR_clear_error();
+      const int r = SSL_do_handshake(c.ssl);
+      if (r != 1) {
+        const Io io = TlsWhy(c, r);
+        if (io == Io::kWaitRead || io == Io::kWaitWrite) return Interest(c, io);
+        ++k.tls_failures;
+        return Forget(fd);
       }
-      if (n < 0 && errno == EINTR) continue;
-      gone = n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK);
-      break;
+      c.handshaken = true;
     }
+    char tmp[4096];
+    Io io = Io::kWaitRead;
+    for (;;) {
+      const size_t n = ReadSome(c, tmp, sizeof tmp, &io);
+      if (n == 0) break;
+      if (c.idle) c.idle = false, c.deadline = After(o.header_seconds);
+      c.buf.append(tmp, n);
+      if (c.buf.size() > o.max_header_bytes) break;
+    }
+    const bool gone = io == Io::kClosed || io == Io::kError;
     const bool complete = HasHeaderEnd(c.buf);
     if (!complete && c.buf.size() > o.max_header_bytes) {
       ++k.headers_too_large;
@@ -268,7 +394,8 @@ struct FrontDoor::Impl {
       waiting.erase(it);
       return Hand(std::move(conn));
     }
-    if (gone) Forget(fd);
+    if (gone) return Forget(fd);
+    Interest(c, io);
   }
 
   void Forget(int fd, const std::string& reply = "") {
@@ -356,15 +483,18 @@ struct FrontDoor::Impl {
       // A worker is held at most kLingerSeconds for a next request, however it trickles.
       const auto until = After(kLingerSeconds);
       while (!HasHeaderEnd(c.buf) && c.buf.size() <= o.max_header_bytes) {
+        char tmp[4096];
+        Io io;
+        const size_t n = ReadSome(c, tmp, sizeof tmp, &io);
+        if (n > 0) {
+          c.buf.append(tmp, n);
+          continue;
+        }
+        if (io == Io::kClosed || io == Io::kError) return false;
         const int ms = int(
             std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()).count());
-        pollfd p{c.fd, POLLIN, 0};
+        pollfd p{c.fd, short(io == Io::kWaitWrite ? POLLOUT : POLLIN), 0};
         if (ms <= 0 || ::poll(&p, 1, ms) <= 0) break;
-        char tmp[4096];
-        const ssize_t n = ::recv(c.fd, tmp, sizeof tmp, MSG_DONTWAIT);
-        if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR))
-          return false;
-        if (n > 0) c.buf.append(tmp, size_t(n));
       }
       if (!HasHeaderEnd(c.buf)) return true;
     }
@@ -406,12 +536,37 @@ FrontDoor::FrontDoor(const FrontDoorOptions& options, Serve serve)
   ev.events = EPOLLIN;
   ev.data.fd = m.wake;
   ::epoll_ctl(m.ep, EPOLL_CTL_ADD, m.wake, &ev);
-  m.reactor = std::thread([&m] { m.RunReactor(); });
+  m.reactor = std::thread([&m] {
+    BlockSigpipe();
+    m.RunReactor();
+  });
   for (int i = 0; i < std::max(1, m.o.workers); ++i)
-    m.workers.emplace_back([&m] { m.RunWorker(); });
+    m.workers.emplace_back([&m] {
+      BlockSigpipe();
+      m.RunWorker();
+    });
 }
 
 FrontDoor::~FrontDoor() { Stop(); }
+
+std::shared_ptr<ssl_ctx_st> ServerTlsContext(const std::string& cert_file,
+                                             const std::string& key_file) {
+  ERR_clear_error();
+  std::shared_ptr<ssl_ctx_st> ctx(SSL_CTX_new(TLS_server_method()), SSL_CTX_free);
+  if (!ctx) throw std::runtime_error("TLS: cannot make a server context: " + OpenSslReason());
+  SSL_CTX_set_min_proto_version(ctx.get(), TLS1_2_VERSION);
+  SSL_CTX_set_options(ctx.get(), SSL_OP_NO_COMPRESSION | SSL_OP_NO_RENEGOTIATION);
+  if (SSL_CTX_use_certificate_chain_file(ctx.get(), cert_file.c_str()) != 1)
+    throw std::runtime_error("cannot load the TLS certificate '" + cert_file +
+                             "' (a PEM certificate chain): " + OpenSslReason());
+  if (SSL_CTX_use_PrivateKey_file(ctx.get(), key_file.c_str(), SSL_FILETYPE_PEM) != 1)
+    throw std::runtime_error("cannot load the TLS key '" + key_file +
+                             "' (a PEM private key): " + OpenSslReason());
+  if (SSL_CTX_check_private_key(ctx.get()) != 1)
+    throw std::runtime_error("the TLS key '" + key_file + "' is not the key of the certificate '" +
+                             cert_file + "': " + OpenSslReason());
+  return ctx;
+}
 
 void FrontDoor::Adopt(int fd) {
   Impl& m = *impl_;

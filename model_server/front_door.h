@@ -11,7 +11,8 @@
 //   - connections are capped per client address and in all (503, then closed), before any byte
 //     is read.
 // The served part is httplib's own request processing, handed a Stream over the connection.
-// Plain HTTP only: an HTTPS server keeps httplib's own connection handling.
+// Over HTTPS the reactor runs the TLS handshake too, without blocking, inside the same header
+// deadline: a client that trickles its handshake, or stops halfway through it, holds no thread.
 #pragma once
 
 #include <atomic>
@@ -19,10 +20,12 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 
 namespace httplib {
 class Stream;
 }
+struct ssl_ctx_st;  // OpenSSL's SSL_CTX
 
 namespace ddq {
 
@@ -34,7 +37,14 @@ struct FrontDoorOptions {
   int max_connections = 4096;  // connections at once in all
   size_t max_header_bytes = 16 << 10;
   int workers = 32;  // requests served at once
+  // Set: every connection is TLS with this context (ServerTlsContext); null: plain HTTP.
+  std::shared_ptr<ssl_ctx_st> tls;
 };
+
+// A TLS server context from a PEM certificate chain and its private key (TLS 1.2 or later);
+// throws std::runtime_error naming the file and OpenSSL's reason.
+std::shared_ptr<ssl_ctx_st> ServerTlsContext(const std::string& cert_file,
+                                             const std::string& key_file);
 
 struct FrontDoorCounters {
   std::atomic<uint64_t> accepted{0};
@@ -43,6 +53,7 @@ struct FrontDoorCounters {
   std::atomic<uint64_t> header_timeouts{0};      // 408: headers not complete in header_seconds
   std::atomic<uint64_t> idle_closed{0};          // keep-alive connections idle for idle_seconds
   std::atomic<uint64_t> headers_too_large{0};    // 431
+  std::atomic<uint64_t> tls_failures{0};         // TLS handshakes that failed (closed)
   std::atomic<uint64_t> requests{0};             // handed to a worker
 };
 

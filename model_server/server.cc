@@ -152,8 +152,9 @@ struct RequestProcessor : httplib::Server {
   }
 };
 
-// A plain-HTTP server whose accepted connections go to a FrontDoor, which reads each request's
-// headers on its reactor and serves them on its workers; httplib's own threads only hand over.
+// A server whose accepted connections go to a FrontDoor, which runs each TLS handshake (over
+// HTTPS) and reads each request's headers on its reactor and serves them on its workers;
+// httplib's own threads only hand over.
 class DoorServer : public httplib::Server {
  public:
   FrontDoor* door = nullptr;
@@ -171,7 +172,7 @@ struct ModelServer::Impl {
   ModelServerOptions o;
   SnapshotStore store;
   std::unique_ptr<httplib::Server> http;
-  std::unique_ptr<FrontDoor> door;  // plain HTTP only; destroyed before `http`, which it calls
+  std::unique_ptr<FrontDoor> door;  // destroyed before `http`, which it calls
   int port = 0;
   std::string address;  // the numeric address bound (ChooseBindAddress)
 
@@ -288,7 +289,8 @@ struct ModelServer::Impl {
             {"max_connections", k.refused_full.load()},
             {"header_timeout", k.header_timeouts.load()},
             {"idle", k.idle_closed.load()},
-            {"headers_too_large", k.headers_too_large.load()}})
+            {"headers_too_large", k.headers_too_large.load()},
+            {"tls_handshake_failed", k.tls_failures.load()}})
         t += fmt::format("ddq_model_server_connections_closed_total{{reason=\"{}\"}} {}\n", why, n);
     }
     t += "# HELP ddq_model_server_response_bytes_total Response body bytes sent.\n";
@@ -514,33 +516,26 @@ ModelServer::ModelServer(ModelServerOptions options)
   Impl& m = *impl_;
   if (m.o.tls_cert_file.empty() != m.o.tls_key_file.empty())
     throw std::runtime_error("TLS needs both a certificate and a key file");
-  if (!m.o.tls_cert_file.empty()) {
-    auto tls =
-        std::make_unique<httplib::SSLServer>(m.o.tls_cert_file.c_str(), m.o.tls_key_file.c_str());
-    if (!tls->is_valid())
-      throw std::runtime_error("cannot load the TLS certificate '" + m.o.tls_cert_file +
-                               "' and key '" + m.o.tls_key_file + "'");
-    m.http = std::move(tls);
-  } else {
-    auto plain = std::make_unique<DoorServer>();
-    FrontDoorOptions d;
-    d.header_seconds = m.o.header_seconds;
-    d.idle_seconds = m.o.idle_seconds;
-    d.per_address = m.o.per_address;
-    d.max_connections = m.o.max_connections;
-    // Room for the request line: the precise limit (and its 431) is PreRoute's; this one bounds
-    // what a connection can make the reactor hold.
-    d.max_header_bytes = m.o.max_header_bytes + 8192;
-    d.workers = std::max(2, m.o.threads);
-    httplib::Server* srv = plain.get();
-    m.door = std::make_unique<FrontDoor>(d, [srv](httplib::Stream& st, bool close, bool* closed) {
-      RequestProcessor::Serve(*srv, st, close, closed);
-    });
-    plain->door = m.door.get();
-    m.http = std::move(plain);
-  }
+  auto door_server = std::make_unique<DoorServer>();
+  FrontDoorOptions d;
+  // Over HTTPS the front door runs each handshake on its reactor, inside the header deadline.
+  if (!m.o.tls_cert_file.empty()) d.tls = ServerTlsContext(m.o.tls_cert_file, m.o.tls_key_file);
+  d.header_seconds = m.o.header_seconds;
+  d.idle_seconds = m.o.idle_seconds;
+  d.per_address = m.o.per_address;
+  d.max_connections = m.o.max_connections;
+  // Room for the request line: the precise limit (and its 431) is PreRoute's; this one bounds
+  // what a connection can make the reactor hold.
+  d.max_header_bytes = m.o.max_header_bytes + 8192;
+  d.workers = std::max(2, m.o.threads);
+  httplib::Server* srv = door_server.get();
+  m.door = std::make_unique<FrontDoor>(d, [srv](httplib::Stream& st, bool close, bool* closed) {
+    RequestProcessor::Serve(*srv, st, close, closed);
+  });
+  door_server->door = m.door.get();
+  m.http = std::move(door_server);
   // With the front door, httplib's threads only hand accepted sockets over.
-  const int threads = m.door ? 2 : std::max(2, m.o.threads);
+  const int threads = 2;
   m.http->new_task_queue = [threads] { return new httplib::ThreadPool(size_t(threads)); };
   m.http->set_keep_alive_max_count(100000);
   // Headers and body go out in separate writes: with Nagle's algorithm a small response waits

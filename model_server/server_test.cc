@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <netinet/in.h>
+#include <openssl/ssl.h>
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -15,9 +16,11 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <thread>
 #include <vector>
 
+#include "core/security/pki.h"
 #include "model_server/test_snapshots.h"
 #include "tests/fake_hosts.h"
 #include "tests/temp_tree.h"
@@ -196,6 +199,12 @@ constexpr double kSlow = 4.0;  // the sanitizer trees run several times slower
 constexpr double kSlow = 1.0;
 #endif
 
+// Runs `f` when the scope ends, however it ends (a failed ASSERT returns early).
+struct OnExit {
+  std::function<void()> f;
+  ~OnExit() { f(); }
+};
+
 // A TCP connection to 127.0.0.1:`port` from the loopback address `source` (127.0.0.0/8 is all
 // this host's, so a test can be many clients); -1 when it cannot be made.
 int ConnectFrom(const std::string& source, int port) {
@@ -342,6 +351,144 @@ TEST(ServerSlowClients, HealthzAndDownloadsAnswerWith1000SlowOrIdleConnectionsOp
   ::close(over);
   server.Stop();
   run.join();
+}
+
+// The same over HTTPS, where the reactor runs each TLS handshake too: 300 connections from 10
+// addresses, a third silent before any handshake, a third stopped halfway through a ClientHello,
+// a third through the handshake and trickling their headers, on a server with 4 worker threads
+// (a thread for each connection, as httplib's own HTTPS server gives, would all be held). A
+// client from another address is answered within 2 s; every slow one is closed at the header
+// deadline, which a handshake does not extend, and those with a handshake are told 408 inside
+// TLS. Bounded: about 6 s.
+TEST(ServerSlowClients, OverHttpsStalledHandshakesAndTricklersHoldNoThread) {
+  testing::TempTree dir("ddq-server-slow-tls");
+  pki::InitPki(dir.path() + "/pki", pki::PkiOptions{});
+  const std::string ca = dir.path() + "/pki/ca.cert.pem";
+  ModelServerOptions o;
+  o.store_dir = dir.path() + "/store";
+  o.port = 0;
+  o.threads = 4;
+  o.header_seconds = 3 * kSlow;
+  o.per_address = 40;
+  o.tls_cert_file = dir.path() + "/pki/model-server.cert.pem";
+  o.tls_key_file = dir.path() + "/pki/model-server.key.pem";
+  ModelServer server(o);
+  const std::string id =
+      std::to_string(server.store().Add(testing::MakeSnapshot(1, 0.5), "test").snapshot.id);
+  std::thread run([&] { server.Run(); });
+  const OnExit stop_server{[&] {
+    server.Stop();
+    run.join();
+  }};
+  const int port = server.port();
+
+  std::unique_ptr<SSL_CTX, decltype(&SSL_CTX_free)> ctx(SSL_CTX_new(TLS_client_method()),
+                                                        SSL_CTX_free);
+  ASSERT_TRUE(ctx);
+  ASSERT_EQ(SSL_CTX_load_verify_locations(ctx.get(), ca.c_str(), nullptr), 1);
+  SSL_CTX_set_verify(ctx.get(), SSL_VERIFY_PEER, nullptr);
+  std::vector<int> silent, half;
+  std::vector<std::pair<int, SSL*>> trickle;
+  const OnExit close_clients{[&] {
+    for (const auto* v : {&silent, &half})
+      for (int fd : *v) ::close(fd);
+    for (const auto& [fd, ssl] : trickle) {
+      SSL_free(ssl);
+      ::close(fd);
+    }
+  }};
+  // A TLS record header that promises a 512-byte handshake message, and 5 bytes of it.
+  const char partial_hello[] = "\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03";
+  for (int a = 0; a < 10; ++a)
+    for (int k = 0; k < 30; ++k) {
+      const int fd = ConnectFrom("127.0.0." + std::to_string(10 + a), port);
+      ASSERT_GE(fd, 0) << "connection " << a << "/" << k << ": " << std::strerror(errno);
+      if (k % 3 == 0) {
+        silent.push_back(fd);
+      } else if (k % 3 == 1) {
+        ::send(fd, partial_hello, sizeof partial_hello - 1, MSG_NOSIGNAL);
+        half.push_back(fd);
+      } else {
+        // A handshake the server does not answer fails the test rather than hangs it.
+        const timeval wait{time_t(2 * kSlow), 0};
+        ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
+        SSL* ssl = SSL_new(ctx.get());
+        SSL_set_fd(ssl, fd);
+        trickle.emplace_back(fd, ssl);
+        ASSERT_EQ(SSL_connect(ssl), 1) << "handshake " << a << "/" << k << " not answered";
+        SSL_write(ssl, "GET /healthz HTTP/1.1\r\n", 23);
+      }
+    }
+  const auto made = std::chrono::steady_clock::now();
+  std::atomic<bool> done{false};
+  std::thread trickler([&] {  // a header line a second to each, for at most 8 s
+    for (int s = 0; s < int(8 * kSlow) && !done.load(); ++s) {
+      for (const auto& [fd, ssl] : trickle) SSL_write(ssl, "X-Slow: 1\r\n", 11);
+      for (int t = 0; t < 10 && !done.load(); ++t)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  const OnExit stop_trickler{[&] {
+    done = true;
+    trickler.join();
+  }};
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  httplib::SSLClient https("127.0.0.1", port);
+  https.set_ca_cert_path(ca.c_str());
+  https.enable_server_certificate_verification(true);
+  https.set_connection_timeout(time_t(2 * kSlow), 0);
+  https.set_read_timeout(time_t(2 * kSlow), 0);
+  for (int k = 0; k < 5; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = https.Get("/healthz");
+    ASSERT_TRUE(r && r->status == 200) << "probe " << k << ": " << httplib::to_string(r.error());
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              2.0 * kSlow);
+  }
+  const auto got = https.Get("/v1/snapshots/" + id);
+  ASSERT_TRUE(got && got->status == 200) << httplib::to_string(got.error());
+  EXPECT_EQ(got->body, testing::MakeSnapshot(1, 0.5));
+
+  // By the deadline (and 2 s for the backlog), every slow connection is closed.
+  const auto until = made + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(5 * kSlow));
+  const auto left = [&] {
+    return std::max(
+        0.05, std::chrono::duration<double>(until - std::chrono::steady_clock::now()).count());
+  };
+  int cut = 0;
+  bool closed = false;
+  for (const auto* v : {&silent, &half}) {
+    for (int fd : *v) {
+      const std::string r = ReadFor(fd, left(), &closed);
+      cut += closed;
+      EXPECT_EQ(r.find("HTTP/1.1"), std::string::npos) << "plain text on a TLS port: " << r;
+    }
+  }
+  EXPECT_EQ(cut, int(silent.size() + half.size())) << "stalled handshakes left open";
+  int told = 0, tls_cut = 0;
+  for (const auto& [fd, ssl] : trickle) {
+    std::string r;
+    for (;;) {
+      pollfd p{fd, POLLIN, 0};
+      if (!SSL_has_pending(ssl) && ::poll(&p, 1, int(left() * 1000)) <= 0) break;
+      char buf[1024];
+      const int n = SSL_read(ssl, buf, sizeof buf);
+      if (n <= 0) {
+        ++tls_cut;
+        break;
+      }
+      r.append(buf, size_t(n));
+    }
+    told += r.find("HTTP/1.1 408 Request Timeout") != std::string::npos;
+  }
+  EXPECT_EQ(tls_cut, int(trickle.size())) << "tricklers left open past the header deadline";
+  EXPECT_GE(told, int(trickle.size()) * 9 / 10) << "tricklers told 408";
+  const std::string metrics = https.Get("/metrics")->body;
+  const std::string key = "ddq_model_server_connections_closed_total{reason=\"header_timeout\"} ";
+  const size_t at = metrics.find(key);
+  ASSERT_NE(at, std::string::npos) << metrics;
+  EXPECT_GE(std::stoul(metrics.substr(at + key.size())), 300u) << metrics;
 }
 
 }  // namespace
