@@ -48,11 +48,11 @@ void RegisterTrain(CLI::App& app) {
     const TrainOutcome r = SuperviseTrain(plan, stop);
     PrintMetrics(r.summary, opts->json);
     if (!r.failure.empty())
-      throw std::runtime_error("train: " + r.failure + "; the run was stopped (checkpoints in " +
-                               *out + "/checkpoints)");
+      throw std::runtime_error("train: " + r.failure + "; the run was stopped (" +
+                               CheckpointNote(*out) + ")" +
+                               (r.failure_detail.empty() ? "" : "\n" + r.failure_detail));
     if (r.stopped) {
-      spdlog::info("train: stopped; resume with the same command (checkpoints in {}/checkpoints)",
-                   *out);
+      spdlog::info("train: stopped; resume with the same command ({})", CheckpointNote(*out));
       throw StoppedBySignal();
     }
     spdlog::info("train: done in {:.0f} s; results in {}", r.summary["wall_seconds"].get<double>(),

@@ -534,9 +534,8 @@ ModelServer::ModelServer(ModelServerOptions options)
   });
   door_server->door = m.door.get();
   m.http = std::move(door_server);
-  // With the front door, httplib's threads only hand accepted sockets over.
-  const int threads = 2;
-  m.http->new_task_queue = [threads] { return new httplib::ThreadPool(size_t(threads)); };
+  // With the front door, httplib's threads only hand accepted sockets over: two are plenty.
+  m.http->new_task_queue = [] { return new httplib::ThreadPool(2); };
   m.http->set_keep_alive_max_count(100000);
   // Headers and body go out in separate writes: with Nagle's algorithm a small response waits
   // for the client's delayed ACK (40 ms on Linux) on every keep-alive request.

@@ -205,9 +205,24 @@ SnapshotStore::AddResult SnapshotStore::Add(const std::string& bytes, const std:
   WriteFileAtomic(path, {bytes});
   const std::vector<StoredSnapshot> before = entries_;
   s.id = next_id_++;
-  entries_.push_back(s);
+  // A run's snapshot at an episode it has one for already supersedes it: the learner was
+  // restarted from an earlier checkpoint and came to that episode again, and the older one is
+  // of a branch of the run that died with it. A pinned one stays.
   std::vector<std::string> doomed;
-  r.removed_ids = ApplyRetentionLocked(&doomed);
+  if (!s.run_id.empty()) {
+    std::vector<StoredSnapshot> kept;
+    for (StoredSnapshot& e : entries_) {
+      if (e.run_id == s.run_id && e.episode == s.episode && !e.pinned) {
+        r.removed_ids.push_back(e.id);
+        doomed.push_back(e.sha256);
+      } else {
+        kept.push_back(std::move(e));
+      }
+    }
+    entries_ = std::move(kept);
+  }
+  entries_.push_back(s);
+  for (uint64_t id : ApplyRetentionLocked(&doomed)) r.removed_ids.push_back(id);
   try {
     WriteIndexLocked();
   } catch (...) {

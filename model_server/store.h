@@ -90,11 +90,13 @@ class SnapshotStore {
   struct AddResult {
     StoredSnapshot snapshot;
     bool added = false;                 // false: the same bytes were already stored
-    std::vector<uint64_t> removed_ids;  // dropped by retention
+    std::vector<uint64_t> removed_ids;  // dropped by retention, or superseded (below)
   };
   // Verifies `bytes` as a policy snapshot (ParsePolicy, named by `origin`) and stores it; throws
   // SnapshotError / ConfigError with the reason when it is not one. Adding bytes already stored
-  // returns the existing entry (and pins it, when `pin`).
+  // returns the existing entry (and pins it, when `pin`). A snapshot of a run at an episode
+  // the store holds one of that run for already replaces it, unless that one is pinned: a
+  // restarted learner came to the episode again (ddq train, docs/SERVICE.md "Supervision").
   AddResult Add(const std::string& bytes, const std::string& origin, bool pin = false);
 
   // "latest" (highest id), "best" (BetterEval over all with an evaluation), a decimal store id,

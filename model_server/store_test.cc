@@ -117,6 +117,28 @@ TEST_F(StoreTest, RetentionKeepsTheLastKTheBestOfEachRunAndThePinned) {
   EXPECT_FALSE(store.SetPinned("3", true));
 }
 
+// A restarted learner comes to an eval point again: the run's newer snapshot at that episode
+// replaces the older, so the store holds each of a run's eval points once; another run's and a
+// pinned one stay.
+TEST_F(StoreTest, ARunsSnapshotAtAnEpisodeItHoldsAlreadySupersedesItUnlessPinned) {
+  {
+    SnapshotStore store(dir_.string(), {});
+    store.Add(MakeSnapshot(1, 0.5, "run-a", true, 1000), "run a at 1000");  // id 1
+    store.Add(MakeSnapshot(2, 0.6, "run-b", true, 1000), "run b at 1000");  // id 2
+    const auto again = store.Add(MakeSnapshot(3, 0.7, "run-a", true, 1000), "restarted");
+    EXPECT_TRUE(again.added);
+    EXPECT_EQ(again.removed_ids, std::vector<uint64_t>{1});
+    store.Add(MakeSnapshot(4, 0.5, "run-a", true, 2000), "pinned", /*pin=*/true);  // id 4
+    store.Add(MakeSnapshot(5, 0.5, "run-a", true, 2000), "restarted again");       // id 5
+  }
+  SnapshotStore reopened(dir_.string(), {});
+  std::vector<uint64_t> ids;
+  for (const auto& s : reopened.List(0, 100)) ids.push_back(s.id);
+  EXPECT_EQ(ids, (std::vector<uint64_t>{5, 4, 3, 2}));
+  EXPECT_EQ(BlobCount(), 4u);
+  EXPECT_DOUBLE_EQ(reopened.Find("3")->eval.achievement_rate, 0.7);
+}
+
 TEST_F(StoreTest, ALeasedSnapshotKeepsItsFileUntilTheDownloadEnds) {
   SnapshotStore store(dir_.string(), {/*keep_last=*/1, /*keep_best=*/false});
   store.Add(MakeSnapshot(1, 0.5), "first");

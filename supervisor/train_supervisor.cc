@@ -1,14 +1,21 @@
 #include "supervisor/train_supervisor.h"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <sstream>
 #include <thread>
 
 #include "core/dds/dds.h"
+#include "core/dds/pinning.h"
 #include "core/dds/wire_check.h"
 #include "core/io/files.h"
 #include "core/metrics/metrics.h"
@@ -40,17 +47,74 @@ std::string ProgressLine(const wire::LearnerStatus& s, double elapsed, uint64_t 
 
 namespace {
 
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// A child that ddq train restarts when it dies: the learner, an actor, the model server.
+struct Supervised {
+  std::string name;               // "learner", "actor 3", "model server"
+  std::vector<std::string> args;  // as started the first time
+  std::string json_file, log_stem;
+  pid_t pid = -1;
+  bool running = false;
+  int restarts = 0;
+  std::deque<Clock::time_point> deaths;
+  std::optional<Clock::time_point> due;  // a restart waiting out its backoff
+  std::string last_exit;
+
+  // The log of its current start: <stem>.log, then <stem>.log.1, .2 ... after restarts, so a
+  // dead child's log is kept.
+  std::string LogFile() const {
+    std::string f = log_stem + ".log";
+    if (restarts > 0) f += fmt::format(".{}", restarts);
+    return f;
+  }
+  void Start(Launcher& launcher, const std::vector<std::string>& with) {
+    pid = launcher.Start(name, with, json_file, "", LogFile());
+    running = true;
+  }
+};
+
+// The last `lines` lines of `path` (at most its last 4 KB), each indented; "" when unreadable.
+std::string LogTail(const std::string& path, int lines) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "";
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  const std::streamoff from = std::max<std::streamoff>(0, size - 4096);
+  in.seekg(from);
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  std::vector<std::string> all;
+  std::stringstream ss(text);
+  for (std::string line; std::getline(ss, line);) all.push_back(line);
+  if (from > 0 && !all.empty()) all.erase(all.begin());  // a partial first line
+  std::string out;
+  for (size_t k = all.size() > size_t(lines) ? all.size() - size_t(lines) : 0; k < all.size(); ++k)
+    out += "\n    " + all[k];
+  return out;
+}
+
+// One row of <out>/metrics.jsonl, appended in one write (the learner appends its own rows to
+// the same file, also one write each).
+void AppendEventRow(const std::string& out, const nlohmann::json& row) {
+  const std::string line = row.dump() + "\n";
+  const int fd =
+      ::open((out + "/metrics.jsonl").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  [[maybe_unused]] const ssize_t n = ::write(fd, line.data(), line.size());
+  ::close(fd);
+}
+
 // The run's model server: a child `ddq serve` on loopback with the run's store (out/store) and a
 // push token only the learner holds (out/model_server.token, mode 0600); reads need no token
-// on loopback. If it dies it is started again on the same port.
+// on loopback. If it dies it is started again on the same port (RestartDelay's policy); in a
+// crash loop the run goes on without it.
 struct RunModelServer {
   static constexpr const char* kName = "model server";
-  static constexpr int kMaxRestarts = 20;
   std::string url, token_file;
   std::string host_port;  // of url, once it is up
-  std::vector<std::string> args;
-  std::string log;
-  int restarts = 0;
+  Supervised child;
 
   // False (with a warning) when it does not come up: training goes on without it.
   bool Start(Launcher& launcher, const std::string& out, const std::string& listen) {
@@ -65,55 +129,54 @@ struct RunModelServer {
     }
     const std::string address = out + "/model_server.json";
     fs::remove(address);
-    log = out + "/logs/model_server.log";
-    args = {"ddq",
-            "serve",
-            "--store",
-            out + "/store",
-            "--listen",
-            listen,
-            "--push-token-file",
-            token_file,
-            "--address-file",
-            address};
-    launcher.Start(kName, args, "", log);
+    child.name = kName;
+    child.log_stem = out + "/logs/model_server";
+    child.args = {"ddq",
+                  "serve",
+                  "--store",
+                  out + "/store",
+                  "--listen",
+                  listen,
+                  "--push-token-file",
+                  token_file,
+                  "--address-file",
+                  address};
+    child.Start(launcher, child.args);
     for (int k = 0; k < 200 && url.empty(); ++k) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
       try {
         url = nlohmann::json::parse(ReadFileBounded(address, 4096)).at("url").get<std::string>();
       } catch (const std::exception&) {
       }
-      const auto& kids = launcher.children();
-      if (url.empty() && !kids.empty() && kids.back().name == kName && !kids.back().running) break;
-      launcher.Reap();
+      if (const Launcher::Child* c = launcher.Reap(); c && c->pid == child.pid) {
+        child.running = false;
+        break;
+      }
     }
     if (url.empty()) {
-      spdlog::warn("train: the model server did not start (see {}); training without it", log);
+      spdlog::warn("train: the model server did not start (see {}); training without it",
+                   child.LogFile());
       return false;
     }
     // Restarts keep the port, so the learner's URL stays good.
     host_port = url.substr(url.find("://") + 3);
-    args[5] = host_port;
+    child.args[5] = host_port;
     return true;
-  }
-
-  void Restart(Launcher& launcher, const std::string& how) {
-    if (++restarts > kMaxRestarts) {
-      spdlog::error("train: the model server {} ({} restarts); training goes on without it", how,
-                    kMaxRestarts);
-      return;
-    }
-    spdlog::warn("train: the model server {}; starting it again (log: {}.{})", how, log, restarts);
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    launcher.Start(kName, args, "", log + "." + std::to_string(restarts));
   }
 };
 
-double Seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
-
 }  // namespace
+
+std::optional<double> RestartDelay(std::deque<std::chrono::steady_clock::time_point>* deaths,
+                                   std::chrono::steady_clock::time_point now,
+                                   const ServiceDef& policy) {
+  deaths->push_back(now);
+  while (!deaths->empty() && Seconds(deaths->front(), now) > policy.restart_window_seconds)
+    deaths->pop_front();
+  if (int(deaths->size()) > policy.restart_limit) return std::nullopt;
+  const double doubled = policy.restart_backoff_seconds * std::pow(2.0, double(deaths->size() - 1));
+  return std::min(doubled, std::max(30.0, policy.restart_backoff_seconds));
+}
 
 std::optional<RunFile> ReadRunFile(const std::string& path, pid_t pid) {
   try {
@@ -124,6 +187,18 @@ std::optional<RunFile> ReadRunFile(const std::string& path, pid_t pid) {
   } catch (const std::exception&) {
     return std::nullopt;  // not written yet (it is written atomically), or an older run's
   }
+}
+
+std::string CheckpointNote(const std::string& out) {
+  std::string newest;
+  std::error_code ec;
+  for (const auto& f : fs::directory_iterator(out + "/checkpoints", ec)) {
+    const std::string name = f.path().filename().string();
+    if (name.rfind("ckpt-", 0) == 0 && f.path().extension() == ".ddq" && name > newest)
+      newest = name;
+  }
+  if (newest.empty()) return "no checkpoint was written: a new start begins afresh";
+  return "the newest checkpoint is " + out + "/checkpoints/" + newest;
 }
 
 void EnsureRunPki(const std::string& dir, int training_domain) {
@@ -194,72 +269,175 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
       participant, dds::kStatusTopic, dds::Channel::kStatus);
   const std::string run_file = plan.out + "/run.json";
   fs::remove(run_file);
-  const pid_t learner_pid = launcher.Start("learner", learner_args, plan.out + "/logs/learner.json",
-                                           "", plan.out + "/logs/learner.log");
+  Supervised learner;
+  learner.name = "learner";
+  learner.args = learner_args;
+  learner.json_file = plan.out + "/logs/learner.json";
+  learner.log_stem = plan.out + "/logs/learner";
+  learner.Start(launcher, learner.args);
   if (!server.url.empty())
     spdlog::info("train: snapshots at {}/v1/snapshots while it trains (store in {}/store)",
                  server.url, plan.out);
   const double stall = cfg.service.stall_seconds;
-  std::string failure;
+  std::string failure, failure_detail;
   bool learner_done = false;
-  // A child that ended: the model server is started again (the learner goes on without it,
-  // and its publisher pushes what it missed); an actor that ended cleanly heard that the
-  // learner has finished (which is then writing its results). True when the run must end.
+  std::vector<Supervised> actors(size_t(std::max(0, n)));
+  std::optional<RunFile> run;
+  auto last_progress = Clock::now();
+  // The run's own metrics page: the restarts, for Prometheus beside the children's pages.
+  std::unique_ptr<metrics::ListedServer> page;
+  if (!cfg.service.metrics_host.empty()) {
+    try {
+      page = std::make_unique<metrics::ListedServer>(cfg.service.metrics_host, 0, endpoints,
+                                                     "launcher", "launcher");
+    } catch (const std::exception& e) {
+      spdlog::warn("train: no metrics page for the launcher: {}", e.what());
+    }
+  }
+  const auto all = [&] {
+    std::vector<Supervised*> v = {&learner};
+    for (Supervised& a : actors) v.push_back(&a);
+    if (!server.url.empty()) v.push_back(&server.child);
+    return v;
+  };
+  const auto update_page = [&] {
+    if (!page) return;
+    metrics::MetricsText m;
+    for (Supervised* c : all())
+      m.Counter("ddq_train_restarts_total", "Children restarted after they died, by child.",
+                c->restarts, {{"child", c->name}});
+    int running = 0;
+    for (Supervised* c : all()) running += c->running;
+    m.Gauge("ddq_train_children_running", "Children of the run running now.", running);
+    page->server().Set(m.str());
+  };
+  update_page();
+  // A child that ended. A clean end of an actor means it heard that the learner has finished,
+  // and of the learner that the run is done. Any other end is a death: the child is started
+  // again after its backoff, the learner with --resume from its newest good checkpoint and its
+  // run and learner ids (so the actors follow it at once), an actor with its id, the model
+  // server on its port; a crash loop ends the run (the model server's: the run goes on without
+  // it). An exit code of 2 is a bad command or config, which no restart mends. True when the
+  // run must end.
   int actors_running = 0;
   const auto ended = [&](const Launcher::Child& c) {
-    if (c.name == RunModelServer::kName) {
-      server.Restart(launcher, DescribeExit(c.status));
-      return false;
-    }
+    Supervised* who = nullptr;
+    for (Supervised* x : all())
+      if (x->running && x->pid == c.pid) who = x;
+    if (!who) return false;  // an earlier start's
+    who->running = false;
+    who->last_exit = DescribeExit(c.status);
     const bool clean = WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
-    if (clean && c.name != "learner") {
+    if (clean && who == &learner) return learner_done = true;
+    if (clean && who != &server.child) {
       --actors_running;
       return false;
     }
-    if (clean)
-      learner_done = true;
-    else
-      failure = c.name + " (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
-    return true;
+    const std::string how =
+        who->name + " (pid " + std::to_string(c.pid) + ") " + (clean ? "ended" : who->last_exit);
+    if (WIFEXITED(c.status) && WEXITSTATUS(c.status) == 2 && who != &server.child) {
+      failure = how + " (a bad command or config: see " + who->LogFile() + ")";
+      failure_detail = "the last lines of " + who->LogFile() + ":" + LogTail(who->LogFile(), 8);
+      return true;
+    }
+    const auto now = Clock::now();
+    const std::optional<double> wait =
+        cfg.service.restart_limit > 0 ? RestartDelay(&who->deaths, now, cfg.service) : std::nullopt;
+    if (!wait) {
+      const std::string loop =
+          cfg.service.restart_limit > 0
+              ? fmt::format("{}: {} deaths within {:.0f} s, over service.restart_limit ({})", how,
+                            who->deaths.size(), cfg.service.restart_window_seconds,
+                            cfg.service.restart_limit)
+              : how + " (service.restart_limit is 0: no restarts)";
+      if (who == &server.child) {
+        spdlog::error("train: the model server: {}; training goes on without it", loop);
+        return false;
+      }
+      failure = loop;
+      failure_detail = "the last lines of " + who->LogFile() + ":" + LogTail(who->LogFile(), 8);
+      return true;
+    }
+    who->due =
+        now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(*wait));
+    spdlog::warn("train: {}; restarting it in {:.1f} s (restart {}; its log: {})", how, *wait,
+                 who->restarts + 1, who->LogFile());
+    AppendEventRow(plan.out, {{"event", "child_died"},
+                              {"child", who->name},
+                              {"how", who->last_exit},
+                              {"restart_in_seconds", *wait},
+                              {"restarts", who->restarts},
+                              {"unix_time", double(WallMillis()) / 1000.0}});
+    if (who == &learner) last_progress = now;  // its restart is not a stall
+    return false;
+  };
+  // The restarts whose backoff is over.
+  const auto restart_due = [&] {
+    const auto now = Clock::now();
+    for (Supervised* c : all()) {
+      if (!c->due || *c->due > now) continue;
+      c->due.reset();
+      ++c->restarts;
+      std::vector<std::string> args = c->args;
+      if (c == &learner) {
+        // Never --fresh again: that would delete the checkpoints it is to resume from.
+        std::replace(args.begin(), args.end(), std::string("--fresh"), std::string("--resume"));
+        if (run)
+          args.insert(args.end(), {"--set", "service.run_id=" + run->run_id, "--set",
+                                   fmt::format("service.learner_id={:016x}", run->learner_id)});
+        last_progress = now;
+      }
+      c->Start(launcher, args);
+      spdlog::info("train: {} started again (pid {}, restart {})", c->name, c->pid, c->restarts);
+      AppendEventRow(plan.out, {{"event", "child_restarted"},
+                                {"child", c->name},
+                                {"pid", c->pid},
+                                {"restarts", c->restarts},
+                                {"unix_time", double(WallMillis()) / 1000.0}});
+    }
+    update_page();
   };
   // The learner names the run once it owns the domain (after its resume and its probe for
   // another learner). The actors are started on that run, and follow only that learner.
-  std::optional<RunFile> run;
   const auto t_learner = Clock::now();
   while (!run && !stop->load() && failure.empty() && !learner_done) {
-    run = ReadRunFile(run_file, learner_pid);
+    if (learner.running) run = ReadRunFile(run_file, learner.pid);
     if (const Launcher::Child* c = launcher.Reap()) ended(*c);
+    restart_due();
     if (!run && stall > 0 && Seconds(t_learner, Clock::now()) > stall)
       failure = fmt::format(
           "the learner (pid {}) has not started the run in {:.0f} s (service.stall_seconds)",
-          learner_pid, stall);
+          learner.pid, stall);
     if (!run) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   if (run) {
     for (int i = 0; i < n; ++i, ++actors_running) {
-      std::vector<std::string> args = {
-          "ddq",      "actor",
-          "--config", launch,
-          "--set",    "service.run_id=" + run->run_id,
-          "--set",    fmt::format("service.learner_id={:016x}", run->learner_id),
-          "--id",     std::to_string(i),
-          "--actors", std::to_string(n),
-          "--json"};
-      args.insert(args.end(), {"--endpoints", endpoints});
-      if (secure) args.insert(args.end(), {"--set", "dds.security_role=actor"});
-      const std::string stem = plan.out + "/logs/actor-" + std::to_string(i);
-      launcher.Start("actor " + std::to_string(i), args, stem + ".json", "", stem + ".log");
+      Supervised& a = actors[size_t(i)];
+      a.name = "actor " + std::to_string(i);
+      a.args = {"ddq",      "actor",
+                "--config", launch,
+                "--set",    "service.run_id=" + run->run_id,
+                "--set",    fmt::format("service.learner_id={:016x}", run->learner_id),
+                "--id",     std::to_string(i),
+                "--actors", std::to_string(n),
+                "--json"};
+      a.args.insert(a.args.end(), {"--endpoints", endpoints});
+      if (secure) a.args.insert(a.args.end(), {"--set", "dds.security_role=actor"});
+      a.json_file = plan.out + "/logs/actor-" + std::to_string(i) + ".json";
+      a.log_stem = plan.out + "/logs/actor-" + std::to_string(i);
+      a.Start(launcher, a.args);
     }
+    update_page();
     spdlog::info(
         "train: run '{}': learner (pid {}) and {} actors on DDS domain {} ({}, DDS Security {}); "
         "results in {}",
-        run->run_id, learner_pid, n, cfg.dds.domain, Name(cfg.dds.profile),
+        run->run_id, learner.pid, n, cfg.dds.domain, Name(cfg.dds.profile),
         secure ? Name(cfg.dds.protection) : "off", plan.out);
   }
   wire::LearnerStatus last;
   bool have_status = false;
   const auto t0 = Clock::now();
-  auto last_line = t0, last_progress = t0;
+  auto last_line = t0;
   // When the last actor ended (actors_gone_at is good while actors_gone).
   bool actors_gone = false;
   Clock::time_point actors_gone_at = t0;
@@ -287,9 +465,12 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
       if (ended(*c)) break;
       continue;
     }
+    restart_due();
     const auto now = Clock::now();
     // A run that goes nowhere says why and ends, rather than printing the same line for ever.
-    const bool learner_finished = have_status && last.state() == wire::LEARNER_FINISHED;
+    // A restarted learner says it is stopping or finished afresh.
+    const bool learner_finished =
+        have_status && last.state() == wire::LEARNER_FINISHED && learner.running;
     if (actors_running > 0 || learner_finished) {
       actors_gone = false;
     } else if (!actors_gone) {
@@ -322,12 +503,13 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
                               episodes_at_start));
   // The learner writes its final checkpoint when it gets SIGTERM; actors just stop.
   launcher.Stop();
+  page.reset();
   if (!server.url.empty()) metrics::UnregisterEndpoint(endpoints, "model-server");
   // The learner's last words (finished or stopping, with its final counts) arrive while it
   // shuts down; the summary reports them rather than the last status before the stop.
   take_statuses();
   for (const Launcher::Child& c : launcher.children())
-    if (failure.empty() && c.name == "learner" && !learner_done && !stop->load() &&
+    if (failure.empty() && c.pid == learner.pid && !learner_done && !stop->load() &&
         !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))
       failure = "learner (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
   nlohmann::json j = have_status ? LearnerStatusJson(last) : nlohmann::json::object();
@@ -336,9 +518,13 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   j["wall_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
   j["stopped"] = stop->load();
   j["dds_security"] = secure ? Name(cfg.dds.protection) : "off";
+  nlohmann::json restarts = nlohmann::json::object();
+  for (Supervised* c : all()) restarts[c->name] = c->restarts;
+  j["restarts"] = restarts;
   if (!server.url.empty()) j["model_server"] = server.url;
   TrainOutcome outcome;
   outcome.failure = failure;
+  outcome.failure_detail = failure_detail;
   outcome.stopped = stop->load();
   if (!failure.empty()) j["failed"] = failure;
   outcome.summary = j;

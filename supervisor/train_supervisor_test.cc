@@ -111,6 +111,44 @@ TEST(TrainSupervisor, AnIncompleteRunPkiIsRefusedNotReplaced) {
   fs::remove_all(d);
 }
 
+// A death is restarted after the backoff, doubled for each earlier death in the window and at
+// most 30 s; more deaths in the window than the limit are a crash loop; deaths that have left
+// the window no longer count.
+TEST(TrainSupervisor, RestartsBackOffAndACrashLoopIsCountedInItsWindow) {
+  ServiceDef p;
+  p.restart_limit = 3;
+  p.restart_window_seconds = 60;
+  p.restart_backoff_seconds = 10;
+  std::deque<std::chrono::steady_clock::time_point> deaths;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto at = [&](double s) {
+    return t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                    std::chrono::duration<double>(s));
+  };
+  EXPECT_EQ(RestartDelay(&deaths, at(0), p), 10.0);
+  EXPECT_EQ(RestartDelay(&deaths, at(5), p), 20.0);
+  EXPECT_EQ(RestartDelay(&deaths, at(10), p), 30.0);  // 40, at most 30
+  EXPECT_FALSE(RestartDelay(&deaths, at(20), p).has_value()) << "a 4th death within 60 s";
+  // Long after: the old deaths have left the window.
+  deaths.clear();
+  EXPECT_EQ(RestartDelay(&deaths, at(0), p), 10.0);
+  EXPECT_EQ(RestartDelay(&deaths, at(100), p), 10.0);
+  EXPECT_EQ(deaths.size(), 1u);
+  p.restart_limit = 0;  // never restart
+  EXPECT_FALSE(RestartDelay(&deaths, at(200), p).has_value());
+}
+
+TEST(TrainSupervisor, TheStopMessageNamesOnlyACheckpointThatExists) {
+  const std::string d = testing::FreshDir("supervisor", "ckpt_note");
+  EXPECT_EQ(CheckpointNote(d), "no checkpoint was written: a new start begins afresh");
+  fs::create_directories(d + "/checkpoints");
+  std::ofstream(d + "/checkpoints/ckpt-000001000.ddq") << "x";
+  std::ofstream(d + "/checkpoints/ckpt-000004000.ddq") << "x";
+  std::ofstream(d + "/checkpoints/ckpt-000009000.ddq.tmp.1.2") << "x";  // half written
+  EXPECT_EQ(CheckpointNote(d), "the newest checkpoint is " + d + "/checkpoints/ckpt-000004000.ddq");
+  fs::remove_all(d);
+}
+
 TEST(TrainSupervisor, APlanWithoutActorsIsRefused) {
   TrainPlan plan;
   plan.cfg.service.actors = 0;

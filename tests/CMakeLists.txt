@@ -165,3 +165,12 @@ foreach(t ${ddq_script_tests})
     set_property(TEST ${t} APPEND PROPERTY FIXTURES_REQUIRED ddq_leftovers)
   endif()
 endforeach()
+
+# ddq train's supervision (docs/SERVICE.md, "Supervision"): a crash loop in every tree; the
+# soak, two training runs, in Release only (label "soak"; the sanitizer trees run -LE soak).
+ddq_add_test(supervision_tests SOURCES supervision_test.cc LIBS nlohmann_json::nlohmann_json)
+ddq_add_test(soak_tests SOURCES soak_test.cc LIBS nlohmann_json::nlohmann_json LABELS soak)
+foreach(t supervision_tests soak_tests)
+  target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR})
+  add_dependencies(${t} ddq)
+endforeach()

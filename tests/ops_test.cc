@@ -93,10 +93,11 @@ TEST(Ops, PrometheusScrapesARunThroughItsEndpointsFile) {
              d + "/t.out", d + "/t.err");
   const std::string endpoints = out + "/endpoints.json";
   std::map<std::string, std::string> eps;
-  for (int k = 0; k < 1200 && (eps = Endpoints(endpoints)).size() < 3 && train.running(); ++k)
+  for (int k = 0; k < 1200 && (eps = Endpoints(endpoints)).size() < 4 && train.running(); ++k)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  ASSERT_EQ(eps.size(), 3u) << "endpoints.json: " << ReadFile(endpoints) << "\n" << train.err();
-  ASSERT_TRUE(eps.count("learner") && eps.count("actor-0") && eps.count("model-server"));
+  ASSERT_EQ(eps.size(), 4u) << "endpoints.json: " << ReadFile(endpoints) << "\n" << train.err();
+  ASSERT_TRUE(eps.count("learner") && eps.count("actor-0") && eps.count("model-server") &&
+              eps.count("launcher"));
 
   // promtool's lint on every endpoint's page.
   for (const auto& [name, url] : eps) {
@@ -137,10 +138,13 @@ TEST(Ops, PrometheusScrapesARunThroughItsEndpointsFile) {
   EXPECT_GT(later, first);
   // Every process of the run is a target that is up, the actor's steps among the series.
   nlohmann::json up;
-  for (int k = 0; k < 100 && Query(port, "sum(up{job=\"ddq\"})") < 3; ++k)
+  for (int k = 0; k < 100 && Query(port, "sum(up{job=\"ddq\"})") < 4; ++k)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  EXPECT_EQ(Query(port, "sum(up{job=\"ddq\"})", &up), 3) << up.dump();
+  EXPECT_EQ(Query(port, "sum(up{job=\"ddq\"})", &up), 4) << up.dump();
   EXPECT_GT(Query(port, "ddq_actor_steps_total{name=\"actor-0\"}"), 0);
+  // The launcher's page: its children's restarts (none here).
+  EXPECT_EQ(Query(port, "ddq_train_restarts_total{child=\"actor 0\"}"), 0);
+  EXPECT_EQ(Query(port, "ddq_train_children_running"), 3);
   EXPECT_GE(Query(port, "ddq_model_server_requests_total"), 0);
   ::testing::Test::RecordProperty("prometheus_updates_first", std::to_string(first));
   ::testing::Test::RecordProperty("prometheus_updates_later", std::to_string(later));

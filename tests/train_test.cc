@@ -204,7 +204,11 @@ TEST(Train, TheModelServerCanDieMidRunAndTheStoreCatchesUp) {
   ASSERT_EQ(kill(address["pid"].get<pid_t>(), SIGKILL), 0);
   ASSERT_TRUE(train.Wait(300));
   ASSERT_EQ(train.exit_code(), 0) << train.err();
-  EXPECT_NE(train.err().find("starting it again"), std::string::npos) << train.err();
+  EXPECT_NE(train.err().find("model server (pid " + std::to_string(address["pid"].get<pid_t>()) +
+                             ") was killed by signal Killed; restarting it in"),
+            std::string::npos)
+      << train.err();
+  EXPECT_EQ(nlohmann::json::parse(train.out())["restarts"]["model server"], 1);
   // Every eval point is in the store, once.
   const auto index = nlohmann::json::parse(testing::ReadFile(index_path));
   std::set<uint64_t> episodes;

@@ -137,6 +137,12 @@ struct ServiceDef {
   double max_clock_ahead_seconds = 600;
   // --- launcher ---
   double stall_seconds = 300;
+  // ddq train restarts a child that dies (docs/SERVICE.md, "Supervision"): after
+  // restart_backoff_seconds, doubled for each earlier death in the window (at most 30 s); more
+  // than restart_limit deaths of one child within restart_window_seconds end the run.
+  int restart_limit = 5;
+  double restart_window_seconds = 300;
+  double restart_backoff_seconds = 1;
   // --- metrics (docs/OPERATIONS.md) ---
   std::string metrics_host = "127.0.0.1";
   int metrics_port = 0;
@@ -171,7 +177,8 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("history_depth", d.history_depth, 1, 100000,
           "transition batches buffered per writer and reader (flow control)");
   v.Field("checkpoint_seconds", d.checkpoint_seconds, 0.0, 1e7,
-          "wall seconds between learner checkpoints (0 = only at exit)");
+          "wall seconds between learner checkpoints, and one at a learner's first eval point "
+          "(0 = only at exit)");
   v.Field("status_seconds", d.status_seconds, 0.01, 3600.0,
           "seconds between learner status samples");
   v.Field("learner_probe_seconds", d.learner_probe_seconds, 0.0, 60.0,
@@ -184,7 +191,8 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
           "(\"\" = the first learner heard); letters, digits, . _ - (at most 64)");
   v.Field("learner_id", d.learner_id, {},
           "actors follow only this learner of the run (16 hex digits, as in <out>/run.json; "
-          "\"\" = the first heard, then another after learner_failover_seconds of silence)");
+          "\"\" = the first heard, then another after learner_failover_seconds of silence); a "
+          "learner given it takes it as its own (\"\" = a random one)");
   v.Field("learner_failover_seconds", d.learner_failover_seconds, 0.0, 86400.0,
           "an actor follows another learner of its run only after its own has been silent this "
           "long (a restart)");
@@ -194,6 +202,14 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("stall_seconds", d.stall_seconds, 0.0, 1e7,
           "ddq train stops a run with an error when no episode, insert or update happens for this "
           "long, or no status arrives (0 = never)");
+  v.Field("restart_limit", d.restart_limit, 0, 1000000,
+          "ddq train restarts a learner, actor or model server that dies; more than this many "
+          "deaths of one child within restart_window_seconds end the run (0 = never restart)");
+  v.Field("restart_window_seconds", d.restart_window_seconds, 1.0, 1e7,
+          "the window in which restart_limit counts one child's deaths");
+  v.Field("restart_backoff_seconds", d.restart_backoff_seconds, 0.0, 3600.0,
+          "the wait before a restart, doubled for each earlier death in the window (at most "
+          "30 s)");
   v.Field("metrics_host", d.metrics_host, {},
           "where the learner and the actors serve Prometheus metrics: an address or host name of "
           "this host (\"\" = no metrics); each lists its address in the run's endpoints.json");

@@ -50,22 +50,34 @@ std::string ActorRoster::CheckId(uint32_t id) const {
 }
 
 bool ActorRoster::Saw(uint32_t id, uint64_t instance, double now_seconds) {
-  auto& instances = last_seen_[id];
-  instances[instance] = now_seconds;
+  auto& instances = seen_[id];
+  Sightings& me =
+      instances.try_emplace(instance, Sightings{now_seconds, now_seconds}).first->second;
+  me.last = now_seconds;
   // Forget instances that have gone quiet: a restarted actor's old self.
   for (auto it = instances.begin(); it != instances.end();)
-    it = now_seconds - it->second > live_seconds_ ? instances.erase(it) : std::next(it);
-  if (instances.size() < 2 || duplicate_ids_.count(id)) return false;
-  duplicate_ids_[id] = true;
-  return true;
+    it = now_seconds - it->second.last > live_seconds_ ? instances.erase(it) : std::next(it);
+  if (duplicate_ids_.count(id)) return false;
+  // Two processes at once send in turn: one is heard again after the other's first sample. A
+  // restart's old instance was last heard before its successor's first.
+  for (const auto& [other, o] : instances) {
+    if (other == instance) continue;
+    const bool interleaved =
+        (o.first < me.first && me.first <= o.last) || (me.first < o.first && o.first <= me.last);
+    if (interleaved) {
+      duplicate_ids_[id] = true;
+      return true;
+    }
+  }
+  return false;
 }
 
 std::vector<uint64_t> ActorRoster::LiveInstances(uint32_t id, double now_seconds) const {
   std::vector<uint64_t> out;
-  const auto it = last_seen_.find(id);
-  if (it == last_seen_.end()) return out;
+  const auto it = seen_.find(id);
+  if (it == seen_.end()) return out;
   for (const auto& [instance, t] : it->second)
-    if (now_seconds - t <= live_seconds_) out.push_back(instance);
+    if (now_seconds - t.last <= live_seconds_) out.push_back(instance);
   return out;
 }
 

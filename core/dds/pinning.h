@@ -75,9 +75,11 @@ class ActorRoster {
   // "" when a sample of actor `id` may be used, else why not.
   std::string CheckId(uint32_t id) const;
   // Records a sample of (id, instance) at `now_seconds`. True when this reveals a new
-  // duplicate: another instance of `id` is live too.
+  // duplicate: two live instances of `id` send in turn (one is heard again after the other's
+  // first sample). An instance that follows another, as a restarted actor follows the one that
+  // died, is not one, however soon it comes.
   bool Saw(uint32_t id, uint64_t instance, double now_seconds);
-  // Ids ever seen with two live instances.
+  // Ids ever seen with two live instances sending in turn.
   uint32_t duplicates() const { return uint32_t(duplicate_ids_.size()); }
   // The other live instances of `id`, for a log line.
   std::vector<uint64_t> LiveInstances(uint32_t id, double now_seconds) const;
@@ -85,7 +87,10 @@ class ActorRoster {
  private:
   int max_actors_;
   double live_seconds_;
-  std::map<uint32_t, std::map<uint64_t, double>> last_seen_;  // id -> instance -> time
+  struct Sightings {
+    double first, last;
+  };
+  std::map<uint32_t, std::map<uint64_t, Sightings>> seen_;  // id -> instance -> when
   std::map<uint32_t, bool> duplicate_ids_;
 };
 

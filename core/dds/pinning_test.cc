@@ -69,10 +69,11 @@ TEST(ActorRoster, TwoLiveInstancesOfOneIdAreADuplicateOnce) {
   EXPECT_FALSE(roster.Saw(3, 111, 0.0));
   EXPECT_FALSE(roster.Saw(3, 111, 1.0));
   EXPECT_FALSE(roster.Saw(4, 222, 1.0));
-  EXPECT_TRUE(roster.Saw(3, 333, 2.0));   // a second process says it is actor 3
-  EXPECT_FALSE(roster.Saw(3, 111, 2.5));  // reported once
+  EXPECT_FALSE(roster.Saw(3, 333, 2.0));  // a second process says it is actor 3 ...
+  EXPECT_TRUE(roster.Saw(3, 111, 2.5));   // ... while the first goes on
+  EXPECT_FALSE(roster.Saw(3, 333, 3.0));  // reported once
   EXPECT_EQ(roster.duplicates(), 1u);
-  EXPECT_EQ(roster.LiveInstances(3, 2.5).size(), 2u);
+  EXPECT_EQ(roster.LiveInstances(3, 3.0).size(), 2u);
 }
 
 TEST(ActorRoster, ARestartedActorIsNotADuplicate) {
@@ -81,6 +82,13 @@ TEST(ActorRoster, ARestartedActorIsNotADuplicate) {
   EXPECT_FALSE(roster.Saw(0, 2, 10.5));  // the first instance has been quiet for 10.5 s
   EXPECT_EQ(roster.duplicates(), 0u);
   EXPECT_EQ(roster.LiveInstances(0, 10.5), std::vector<uint64_t>{2});
+  // ddq train restarts a killed actor within a second: its old self is still "live", but is
+  // never heard after the new one's first batch.
+  EXPECT_FALSE(roster.Saw(1, 10, 20.0));
+  EXPECT_FALSE(roster.Saw(1, 10, 21.0));
+  EXPECT_FALSE(roster.Saw(1, 11, 21.5));
+  EXPECT_FALSE(roster.Saw(1, 11, 22.0));
+  EXPECT_EQ(roster.duplicates(), 0u);
 }
 
 TEST(RandomId64, IsNeverZeroAndDiffers) {

@@ -135,7 +135,12 @@ struct ServiceLearner::Impl {
       any = true;
       actors.insert(e.actor_id);
       // At the episode an evaluation falls due, not after the rest of what has arrived.
-      if (learner.TakeEpisode(e.stats) && learner.EvalDue()) RunEval();
+      if (learner.TakeEpisode(e.stats) && learner.EvalDue()) {
+        RunEval();
+        // A first checkpoint at the first eval point, not service.checkpoint_seconds in: a
+        // learner that dies in its first minute is restarted from it, not from nothing.
+        if (!checkpoint_written && cfg.service.checkpoint_seconds > 0) SaveCheckpoint();
+      }
     }
     return any;
   }
@@ -283,8 +288,10 @@ struct ServiceLearner::Impl {
   DdqConfig cfg;
   std::string out_dir;
   DirLock lock;  // one learner per run folder
-  // Names this learner process on the wire: actors follow one learner of their run.
-  uint64_t learner_id = RandomId64();
+  // Names this learner on the wire: actors follow one learner of their run. A random one per
+  // process, unless service.learner_id gives it: ddq train restarts a learner that died with
+  // its id, so that the actors it started follow the new one at once.
+  uint64_t learner_id = LearnerIdOf(cfg.service) != 0 ? LearnerIdOf(cfg.service) : RandomId64();
   std::unique_ptr<SnapshotPublisher> publisher;           // when a model server was given
   std::unique_ptr<metrics::ListedServer> metrics_server;  // unless service.metrics_host is ""
   std::unique_ptr<ProgressFiles> progress_files;

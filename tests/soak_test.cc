@@ -1,0 +1,106 @@
+// The soak, short (issue 34): `ddq train` while its children are killed with SIGKILL at random,
+// as a scheduler or the kernel's OOM killer would. Domains 184 and 185 belong to this file; it
+// runs in Release only (label "soak"): two training runs take about 2 minutes there.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "tests/train_children.h"
+
+namespace ddq {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::Proc;
+using testing::ReadFile;
+using namespace testing;  // the run's children (tests/train_children.h)
+
+// The soak, short: while a default run (two actors) trains, a random child is killed with
+// SIGKILL every 3-6 s, 5 times, the learner first. The run reaches its budget and exits 0;
+// metrics.jsonl records each death, and the summary each restart (a kill as the run ends may
+// not be restarted); the store holds each eval point's snapshot once; the final
+// policy evaluates within noise of an undisturbed run on the same seed (0.15 of achievement:
+// two asynchronous runs of 100 evaluation episodes at episode 6,000 differ by up to about 0.1).
+// About 2 minutes in Release; not in the sanitizer trees (label "soak").
+TEST(Supervision, ChildrenKilledAtRandomAreRestartedAndTheRunEndsAsAnUndisturbedOneDoes) {
+  const std::string d = testing::FreshDir("supervision", "soak");
+  constexpr int kEpisodes = 6000, kEvalInterval = 1000;
+  const std::vector<std::string> shared = {"service.actors=2",
+                                           "train.eval_interval=" + std::to_string(kEvalInterval)};
+  Proc calm(Train(d + "/calm", 184, kEpisodes, shared), d + "/calm.out", d + "/calm.err");
+  ASSERT_TRUE(calm.Wait(900)) << calm.err();
+  ASSERT_EQ(calm.exit_code(), 0) << calm.err();
+
+  const std::string out = d + "/soak";
+  Proc train(Train(out, 185, kEpisodes, shared), d + "/soak.out", d + "/soak.err");
+  ASSERT_TRUE(AllChildrenUp(out, train, 120)) << train.err();
+  std::mt19937 rng(7);
+  const auto patterns = ChildPatterns(out);
+  std::vector<std::string> names;
+  for (const auto& [name, pattern] : patterns) names.push_back(name);
+  std::map<std::string, int> killed;
+  for (int kill = 0; kill < 5 && train.running(); ++kill) {
+    const int wait_ms = std::uniform_int_distribution<int>(3000, 6000)(rng);
+    for (int t = 0; t < wait_ms / 100 && train.running(); t++)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // The chosen child, once it is running again after an earlier kill.
+    // The learner first, whose restart matters most; then any child.
+    const std::string who =
+        kill == 0 ? "learner"
+                  : names[std::uniform_int_distribution<size_t>(0, names.size() - 1)(rng)];
+    std::vector<pid_t> pids;
+    for (int t = 0; t < 100 && train.running() && (pids = Pgrep(patterns.at(who))).size() != 1; ++t)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (pids.size() != 1) break;
+    ASSERT_EQ(::kill(pids[0], SIGKILL), 0) << who;
+    ++killed[who];
+  }
+  ASSERT_TRUE(train.Wait(900)) << train.err();
+  EXPECT_EQ(train.exit_code(), 0) << train.err();
+  int kills = 0;
+  for (const auto& [who, n] : killed) kills += n;
+  EXPECT_GE(kills, 3) << "the run ended before the test could disturb it\n" << train.err();
+
+  const nlohmann::json calm_j = Summary(calm), soak_j = Summary(train);
+  ASSERT_TRUE(soak_j.contains("restarts")) << train.out() << train.err();
+  EXPECT_EQ(soak_j.value("episodes", 0), kEpisodes);
+  EXPECT_EQ(soak_j.value("state", ""), "finished");
+  // Every kill was a restart, but for one that came as the run was ending, whose restart the
+  // end overtook.
+  int restarts = 0;
+  for (const std::string& who : names) {
+    const int n = soak_j["restarts"].value(who, -1);
+    EXPECT_LE(n, killed[who]) << who << "\n" << soak_j.dump();
+    restarts += n;
+  }
+  EXPECT_GE(restarts, kills - 1) << soak_j.dump();
+  EXPECT_GE(soak_j["restarts"].value("learner", 0), 1) << soak_j.dump();
+  // Each eval point once (a learner resumed from an earlier checkpoint came to some again).
+  std::vector<uint64_t> stored = StoredEpisodes(out);
+  std::sort(stored.begin(), stored.end());
+  std::vector<uint64_t> want;
+  for (uint64_t e = kEvalInterval; e <= uint64_t(kEpisodes); e += kEvalInterval) want.push_back(e);
+  EXPECT_EQ(stored, want) << ReadFile(out + "/store/index.json");
+  // metrics.jsonl says what happened, beside the learner's rows.
+  const std::string rows = ReadFile(out + "/metrics.jsonl");
+  size_t died = 0;
+  for (size_t at = 0; (at = rows.find("\"event\":\"child_died\"", at)) != std::string::npos; ++at)
+    ++died;
+  EXPECT_EQ(died, size_t(kills));
+  const double a_calm = calm_j["eval"].value("achievement_rate", -1.0);
+  const double a_soak = soak_j["eval"].value("achievement_rate", -1.0);
+  ::testing::Test::RecordProperty("achievement_calm", std::to_string(a_calm));
+  ::testing::Test::RecordProperty("achievement_soak", std::to_string(a_soak));
+  EXPECT_GE(a_soak, a_calm - 0.15)
+      << "undisturbed " << a_calm << ", killed " << kills << " times " << a_soak;
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace ddq
