@@ -8,7 +8,9 @@ namespace ddq {
 
 void CheckpointDir::Save(const pb::Checkpoint& c, uint64_t index) const {
   if (dir_.empty()) return;
-  std::filesystem::create_directories(dir_);
+  std::error_code ec;
+  std::filesystem::create_directories(dir_, ec);
+  if (ec) throw SnapshotError(dir_, "cannot make the checkpoints folder: " + ec.message());
   const std::string path = CheckpointPath(dir_, index);
   std::string payload;
   if (!c.SerializeToString(&payload))

@@ -20,7 +20,9 @@ uint64_t WallMillis() {
 
 void WriteCreatingParent(const std::string& path, const pb::Snapshot& s) {
   const auto parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent);
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  if (ec) throw SnapshotError(parent.string(), "cannot make the folder: " + ec.message());
   WriteSnapshot(path, s);
 }
 

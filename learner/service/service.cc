@@ -139,7 +139,7 @@ struct ServiceLearner::Impl {
         RunEval();
         // A first checkpoint at the first eval point, not service.checkpoint_seconds in: a
         // learner that dies in its first minute is restarted from it, not from nothing.
-        if (!checkpoint_written && cfg.service.checkpoint_seconds > 0) SaveCheckpoint();
+        if (!checkpoint_written && cfg.service.checkpoint_seconds > 0) TryCheckpoint();
       }
     }
     return any;
@@ -147,7 +147,17 @@ struct ServiceLearner::Impl {
 
   void RunEval() {
     std::vector<std::string> written;  // snapshots/episode-N.ddq first, then best.ddq
-    const EvalPoint& p = learner.Evaluate(&written);
+    try {
+      learner.Evaluate(&written);
+    } catch (const SnapshotError& e) {
+      // A full or failing disk: the eval point is measured and kept (curve, status), its
+      // snapshot file is not, and training goes on.
+      ++write_failures;
+      spdlog::warn("learner: {}; the eval point's snapshot is not kept, training goes on",
+                   e.what());
+      written.clear();
+    }
+    const EvalPoint& p = learner.evals().back();
     const EvalMetrics& m = p.metrics;
     spdlog::info(
         "learner: eval at episode {}: achievement {:.2f}, collisions {:.2f}/{:.2f}, reward "
@@ -177,6 +187,7 @@ struct ServiceLearner::Impl {
         checkpoint_written ? Seconds(*checkpoint_written, Clock::now()) : -1.0;
     g.reward_model_loss = agent.stats().model_loss.reward_mse;
     g.plan_loss = agent.stats().plan_loss;
+    g.write_failures = write_failures;
     return g;
   }
 
@@ -195,6 +206,18 @@ struct ServiceLearner::Impl {
 
   const EvalMetrics* LastEval() const {
     return learner.evals().empty() ? nullptr : &learner.evals().back().metrics;
+  }
+
+  // A periodic checkpoint that cannot be written (a full disk) is tried again at the next
+  // one; the newest good checkpoint stays where it was.
+  void TryCheckpoint() {
+    try {
+      SaveCheckpoint();
+    } catch (const SnapshotError& e) {
+      ++write_failures;
+      spdlog::warn("learner: {}; a checkpoint is tried again in {:.0f} s, training goes on",
+                   e.what(), cfg.service.checkpoint_seconds);
+    }
   }
 
   void SaveCheckpoint() {
@@ -296,6 +319,7 @@ struct ServiceLearner::Impl {
   std::unique_ptr<metrics::ListedServer> metrics_server;  // unless service.metrics_host is ""
   std::unique_ptr<ProgressFiles> progress_files;
   std::optional<Clock::time_point> progress_row, checkpoint_written;
+  uint64_t write_failures = 0;  // checkpoints and eval snapshots that could not be written
   // The learning, the run's schedule, its checkpoints' content and its snapshots. Its run id
   // names this run in every snapshot it writes; kept across resumes (it is in the checkpoint).
   Learner learner;
@@ -449,7 +473,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
     }
     if (sv.checkpoint_seconds > 0 && Seconds(last_checkpoint, now) >= sv.checkpoint_seconds) {
       last_checkpoint = now;
-      s.SaveCheckpoint();
+      s.TryCheckpoint();
     }
   }
   if (s.finished && s.learner.EvalDue()) s.RunEval();

@@ -121,6 +121,10 @@ std::string LearnerMetricsPage(const wire::LearnerStatus& s, const LearnerGauges
   gauge("ddq_learner_replay_capacity", "The replay's capacity.", double(g.replay_capacity));
   gauge("ddq_learner_checkpoint_age_seconds",
         "Seconds since this process wrote a checkpoint (-1: none yet).", g.checkpoint_age_seconds);
+  m.Counter("ddq_learner_write_failures_total",
+            "Checkpoints and eval snapshots this process could not write (a full disk); "
+            "training went on.",
+            double(g.write_failures));
   gauge("ddq_learner_actors_seen", "Actors heard from.", double(s.actors_seen()));
   gauge("ddq_learner_wall_seconds", "Training wall time, across resumes.", s.wall_seconds());
   gauge("ddq_learner_eval_episode", "Episode of the newest evaluation (0: none yet).",
@@ -152,6 +156,7 @@ void ProgressFiles::Write(const wire::LearnerStatus& s, const LearnerGauges& g) 
   nlohmann::json j = LearnerStatusJson(s);
   j["replay_size"] = g.replay_size;
   j["checkpoint_age_seconds"] = g.checkpoint_age_seconds;
+  j["write_failures"] = g.write_failures;
   jsonl_ << j.dump() << '\n' << std::flush;
   csv_ << fmt::format(
       "{:.3f},{},{},{},{},{:.1f},{:.1f},{:.4f},{:.2f},{:.4f},{:.4f},{:.6g},{:.6g},{},",

@@ -25,6 +25,7 @@ struct LearnerGauges {
   double checkpoint_age_seconds = -1;  // -1: none written yet by this process
   double reward_model_loss = 0;        // the status carries the transition model's loss only
   double plan_loss = 0;
+  uint64_t write_failures = 0;  // checkpoints and eval snapshots this process could not write
 };
 // The learner's Prometheus page: counters for what only grows (episodes, inserts, updates,
 // drops by reason), gauges for rates, losses, lag, replay and the newest evaluation.
