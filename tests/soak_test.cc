@@ -1,13 +1,17 @@
 // The soak, short (issue 34): `ddq train` while its children are killed with SIGKILL at random,
-// as a scheduler or the kernel's OOM killer would. Domains 184 and 185 belong to this file; it
-// runs in Release only (label "soak"): two training runs take about 2 minutes there.
+// as a scheduler or the kernel's OOM killer would, and a run folder whose disk fails for a
+// while. Domains 184, 185 and 187 belong to this file; it runs in Release only (label "soak"):
+// its three training runs take about 90 s there, and many times that under the sanitizers.
 #include <gtest/gtest.h>
 #include <signal.h>
 
 #include <filesystem>
+#include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -99,6 +103,62 @@ TEST(Supervision, ChildrenKilledAtRandomAreRestartedAndTheRunEndsAsAnUndisturbed
   ::testing::Test::RecordProperty("achievement_soak", std::to_string(a_soak));
   EXPECT_GE(a_soak, a_calm - 0.15)
       << "undisturbed " << a_calm << ", killed " << kills << " times " << a_soak;
+  fs::remove_all(d);
+}
+
+// The run folder's disk fails for a while (here: its checkpoints and snapshots folders are
+// files, so every write there fails as on a full disk): the learner warns and trains on, counts
+// the failures, and writes again once the folder is back; the run reaches its budget with no
+// restart.
+TEST(Supervision, ALearnerTrainsOnThroughCheckpointsAndSnapshotsItCannotWrite) {
+  const std::string d = testing::FreshDir("supervision", "disk");
+  const std::string out = d + "/run";
+  Proc train(Train(out, 187, 6000,
+                   {"service.actors=2", "service.checkpoint_seconds=1", "train.eval_interval=500",
+                    "train.eval_episodes=10", "learner.replay_capacity=20000"}),
+             d + "/t.out", d + "/t.err");
+  const auto wait_for = [&](const std::function<bool()>& done, double seconds) {
+    for (int k = 0; k < int(seconds * 20) && train.running() && !done(); ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return done();
+  };
+  const auto has_checkpoint = [&] {
+    std::error_code ec;
+    for (const auto& f : fs::directory_iterator(out + "/checkpoints", ec))
+      if (f.path().extension() == ".ddq") return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_for([&] { return has_checkpoint() && fs::exists(out + "/snapshots"); }, 120))
+      << train.err();
+  for (const char* dir : {"checkpoints", "snapshots"}) {
+    fs::rename(out + "/" + dir, out + "/" + dir + ".away");
+    std::ofstream(out + "/" + dir) << "not a folder\n";
+  }
+  const auto warned = [&](const std::string& what) {
+    return
+        [&, what] { return ReadFile(out + "/logs/learner.log").find(what) != std::string::npos; };
+  };
+  EXPECT_TRUE(wait_for(warned("a checkpoint is tried again"), 30)) << train.err();
+  EXPECT_TRUE(wait_for(warned("the eval point's snapshot is not kept"), 30)) << train.err();
+  for (const char* dir : {"checkpoints", "snapshots"}) {
+    fs::remove(out + "/" + dir);
+    fs::rename(out + "/" + dir + ".away", out + "/" + dir);
+  }
+  ASSERT_TRUE(train.Wait(300)) << train.err();
+  EXPECT_EQ(train.exit_code(), 0) << train.err();
+  const nlohmann::json j = Summary(train);
+  EXPECT_EQ(j.value("episodes", 0), 6000) << j.dump();
+  EXPECT_EQ(j["restarts"].value("learner", -1), 0) << j.dump();
+  EXPECT_TRUE(fs::exists(out + "/checkpoints/ckpt-000006000.ddq"));
+  // The learner's rows count the writes that failed.
+  uint64_t failures = 0;
+  std::stringstream rows(ReadFile(out + "/metrics.jsonl"));
+  for (std::string line; std::getline(rows, line);) {
+    const auto row = nlohmann::json::parse(line, nullptr, false);
+    if (row.is_object() && row.contains("write_failures"))
+      failures = std::max(failures, row["write_failures"].get<uint64_t>());
+  }
+  EXPECT_GE(failures, 2u);
   fs::remove_all(d);
 }
 

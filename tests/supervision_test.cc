@@ -1,7 +1,7 @@
 // `ddq train` supervises its children (docs/SERVICE.md, "Supervision"): a child that keeps
 // dying ends the run, naming it and its log. The soak, where killed children are restarted and
-// the run ends as an undisturbed one does, is tests/soak_test.cc. Domains 186 and 187 belong to
-// this file.
+// the run ends as an undisturbed one does, and a disk that fails are tests/soak_test.cc. Domain
+// 186 belongs to this file.
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -48,8 +48,12 @@ TEST(Supervision, ACrashLoopEndsTheRunNamingTheChildAndItsLastLogLines) {
     ASSERT_EQ(pids.size(), 1u) << "kill " << kill << "\n" << train.err();
     seen.insert(pids[0]);
     last = pids[0];
-    // Killed once it has logged: its log's last lines are in the message.
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    // Killed once it has logged (its log's last lines are in the message): the log of its
+    // current start is actor-1.log, then .1, .2.
+    std::string log = out + "/logs/actor-1.log";
+    if (kill > 0) log.append(1, '.').append(std::to_string(kill));
+    for (int t = 0; t < 600 && train.running() && ReadFile(log).empty(); ++t)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
     ASSERT_EQ(::kill(pids[0], SIGKILL), 0);
   }
   ASSERT_TRUE(train.Wait(120)) << train.err();
@@ -63,62 +67,6 @@ TEST(Supervision, ACrashLoopEndsTheRunNamingTheChildAndItsLastLogLines) {
   const nlohmann::json j = Summary(train);
   EXPECT_EQ(j["restarts"].value("actor 1", -1), 2) << j.dump();
   EXPECT_EQ(j["restarts"].value("actor 0", -1), 0) << j.dump();
-  fs::remove_all(d);
-}
-
-// The run folder's disk fails for a while (here: its checkpoints and snapshots folders are
-// files, so every write there fails as on a full disk): the learner warns and trains on, counts
-// the failures, and writes again once the folder is back; the run reaches its budget with no
-// restart.
-TEST(Supervision, ALearnerTrainsOnThroughCheckpointsAndSnapshotsItCannotWrite) {
-  const std::string d = testing::FreshDir("supervision", "disk");
-  const std::string out = d + "/run";
-  Proc train(Train(out, 187, 6000,
-                   {"service.actors=2", "service.checkpoint_seconds=1", "train.eval_interval=500",
-                    "train.eval_episodes=10", "learner.replay_capacity=20000"}),
-             d + "/t.out", d + "/t.err");
-  const auto wait_for = [&](const std::function<bool()>& done, double seconds) {
-    for (int k = 0; k < int(seconds * 20) && train.running() && !done(); ++k)
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    return done();
-  };
-  const auto has_checkpoint = [&] {
-    std::error_code ec;
-    for (const auto& f : fs::directory_iterator(out + "/checkpoints", ec))
-      if (f.path().extension() == ".ddq") return true;
-    return false;
-  };
-  ASSERT_TRUE(wait_for([&] { return has_checkpoint() && fs::exists(out + "/snapshots"); }, 120))
-      << train.err();
-  for (const char* dir : {"checkpoints", "snapshots"}) {
-    fs::rename(out + "/" + dir, out + "/" + dir + ".away");
-    std::ofstream(out + "/" + dir) << "not a folder\n";
-  }
-  const auto warned = [&](const std::string& what) {
-    return
-        [&, what] { return ReadFile(out + "/logs/learner.log").find(what) != std::string::npos; };
-  };
-  EXPECT_TRUE(wait_for(warned("a checkpoint is tried again"), 30)) << train.err();
-  EXPECT_TRUE(wait_for(warned("the eval point's snapshot is not kept"), 30)) << train.err();
-  for (const char* dir : {"checkpoints", "snapshots"}) {
-    fs::remove(out + "/" + dir);
-    fs::rename(out + "/" + dir + ".away", out + "/" + dir);
-  }
-  ASSERT_TRUE(train.Wait(300)) << train.err();
-  EXPECT_EQ(train.exit_code(), 0) << train.err();
-  const nlohmann::json j = Summary(train);
-  EXPECT_EQ(j.value("episodes", 0), 6000) << j.dump();
-  EXPECT_EQ(j["restarts"].value("learner", -1), 0) << j.dump();
-  EXPECT_TRUE(fs::exists(out + "/checkpoints/ckpt-000006000.ddq"));
-  // The learner's rows count the writes that failed.
-  uint64_t failures = 0;
-  std::stringstream rows(ReadFile(out + "/metrics.jsonl"));
-  for (std::string line; std::getline(rows, line);) {
-    const auto row = nlohmann::json::parse(line, nullptr, false);
-    if (row.is_object() && row.contains("write_failures"))
-      failures = std::max(failures, row["write_failures"].get<uint64_t>());
-  }
-  EXPECT_GE(failures, 2u);
   fs::remove_all(d);
 }
 
