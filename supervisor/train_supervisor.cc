@@ -1,6 +1,7 @@
 #include "supervisor/train_supervisor.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -70,9 +71,11 @@ struct Supervised {
     if (restarts > 0) f += fmt::format(".{}", restarts);
     return f;
   }
+  Clock::time_point started;
   void Start(Launcher& launcher, const std::vector<std::string>& with) {
     pid = launcher.Start(name, with, json_file, "", LogFile());
     running = true;
+    started = Clock::now();
   }
 };
 
@@ -264,9 +267,11 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   // a moment, and a short run's last status (volatile) would be over before it was matched.
   DdsDef own = cfg.dds;
   if (secure) own.security_role = "launcher";
-  dds::Participant participant(own, "ddq-train");
-  dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType> status(
-      participant, dds::kStatusTopic, dds::Channel::kStatus);
+  using StatusReader = dds::Reader<wire::LearnerStatus, wire::LearnerStatusPubSubType>;
+  // Made again when the learner's status stops arriving while it runs (below).
+  auto participant = std::make_unique<dds::Participant>(own, "ddq-train");
+  auto status =
+      std::make_unique<StatusReader>(*participant, dds::kStatusTopic, dds::Channel::kStatus);
   const std::string run_file = plan.out + "/run.json";
   fs::remove(run_file);
   Supervised learner;
@@ -437,6 +442,11 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   wire::LearnerStatus last;
   bool have_status = false;
   const auto t0 = Clock::now();
+  // Liveness: a learner that runs, with actors running, but makes no progress the launcher
+  // hears of (a pause past the DDS lease, after which Fast DDS 2.9 does not always match its
+  // endpoints again; a hang) for half of service.learner_liveness_seconds has the launcher join
+  // DDS again, and for all of it is killed, which restarts it with a participant of its own.
+  bool rejoined = false;
   auto last_line = t0;
   // When the last actor ended (actors_gone_at is good while actors_gone).
   bool actors_gone = false;
@@ -446,7 +456,7 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   // progress line's baseline. Any change in episodes, inserts or updates is progress.
   const auto take_statuses = [&] {
     wire::LearnerStatus s;
-    while (status.Take(&s)) {
+    while (status->Take(&s)) {
       if (!CheckLearnerStatus(s).empty() || !run || s.run_id().to_string() != run->run_id ||
           s.learner_id() != run->learner_id)
         continue;
@@ -460,13 +470,35 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   };
   while (run && failure.empty() && !learner_done) {
     if (stop->load()) break;
-    if (status.Wait(0.1)) take_statuses();
+    if (status->Wait(0.1)) take_statuses();
     if (const Launcher::Child* c = launcher.Reap()) {
       if (ended(*c)) break;
       continue;
     }
     restart_due();
     const auto now = Clock::now();
+    const double liveness = cfg.service.learner_liveness_seconds;
+    const double unheard = Seconds(std::max(last_progress, learner.started), now);
+    const bool watched = liveness > 0 && learner.running && actors_running > 0 &&
+                         !(have_status && last.state() == wire::LEARNER_FINISHED);
+    if (watched && unheard > liveness / 2 && !rejoined) {
+      rejoined = true;
+      spdlog::warn("train: no progress from the learner (pid {}) for {:.0f} s; joining DDS again",
+                   learner.pid, unheard);
+      status.reset();
+      participant = std::make_unique<dds::Participant>(own, "ddq-train");
+      status =
+          std::make_unique<StatusReader>(*participant, dds::kStatusTopic, dds::Channel::kStatus);
+    }
+    if (watched && unheard > liveness) {
+      spdlog::warn(
+          "train: no progress from the learner (pid {}) for {:.0f} s "
+          "(service.learner_liveness_seconds); killing it, to start it again",
+          learner.pid, unheard);
+      ::kill(learner.pid, SIGKILL);
+      learner.started = now;  // one kill; its death restarts it
+    }
+    if (unheard < liveness / 2) rejoined = false;
     // A run that goes nowhere says why and ends, rather than printing the same line for ever.
     // A restarted learner says it is stopping or finished afresh.
     const bool learner_finished =

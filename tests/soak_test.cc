@@ -42,7 +42,9 @@ TEST(Supervision, ChildrenKilledAtRandomAreRestartedAndTheRunEndsAsAnUndisturbed
   ASSERT_EQ(calm.exit_code(), 0) << calm.err();
 
   const std::string out = d + "/soak";
-  Proc train(Train(out, 185, kEpisodes, shared), d + "/soak.out", d + "/soak.err");
+  std::vector<std::string> soak = shared;
+  soak.push_back("service.learner_liveness_seconds=12");
+  Proc train(Train(out, 185, kEpisodes, soak), d + "/soak.out", d + "/soak.err");
   ASSERT_TRUE(AllChildrenUp(out, train, 120)) << train.err();
   std::mt19937 rng(7);
   const auto patterns = ChildPatterns(out);
@@ -65,6 +67,14 @@ TEST(Supervision, ChildrenKilledAtRandomAreRestartedAndTheRunEndsAsAnUndisturbed
     ASSERT_EQ(::kill(pids[0], SIGKILL), 0) << who;
     ++killed[who];
   }
+  // Then the learner is stopped (SIGSTOP) for 6 s, past the DDS lease (4 s): afterwards DDS does
+  // not always match it again (Fast DDS 2.9), and the launcher, no longer hearing it, kills and
+  // restarts it after service.learner_liveness_seconds. The run finishes either way.
+  if (const std::vector<pid_t> pids = Pgrep(patterns.at("learner")); pids.size() == 1) {
+    ::kill(pids[0], SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::seconds(6));
+    ::kill(pids[0], SIGCONT);
+  }
   ASSERT_TRUE(train.Wait(900)) << train.err();
   EXPECT_EQ(train.exit_code(), 0) << train.err();
   int kills = 0;
@@ -80,7 +90,8 @@ TEST(Supervision, ChildrenKilledAtRandomAreRestartedAndTheRunEndsAsAnUndisturbed
   int restarts = 0;
   for (const std::string& who : names) {
     const int n = soak_j["restarts"].value(who, -1);
-    EXPECT_LE(n, killed[who]) << who << "\n" << soak_j.dump();
+    // The learner may have had one more: the stop.
+    EXPECT_LE(n, killed[who] + (who == "learner")) << who << "\n" << soak_j.dump();
     restarts += n;
   }
   EXPECT_GE(restarts, kills - 1) << soak_j.dump();
@@ -96,7 +107,8 @@ TEST(Supervision, ChildrenKilledAtRandomAreRestartedAndTheRunEndsAsAnUndisturbed
   size_t died = 0;
   for (size_t at = 0; (at = rows.find("\"event\":\"child_died\"", at)) != std::string::npos; ++at)
     ++died;
-  EXPECT_EQ(died, size_t(kills));
+  EXPECT_GE(died, size_t(kills));
+  EXPECT_LE(died, size_t(kills) + 1);
   const double a_calm = calm_j["eval"].value("achievement_rate", -1.0);
   const double a_soak = soak_j["eval"].value("achievement_rate", -1.0);
   ::testing::Test::RecordProperty("achievement_calm", std::to_string(a_calm));

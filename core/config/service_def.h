@@ -141,6 +141,7 @@ struct ServiceDef {
   // restart_backoff_seconds, doubled for each earlier death in the window (at most 30 s); more
   // than restart_limit deaths of one child within restart_window_seconds end the run.
   int restart_limit = 5;
+  double learner_liveness_seconds = 60;
   double restart_window_seconds = 300;
   double restart_backoff_seconds = 1;
   // --- metrics (docs/OPERATIONS.md) ---
@@ -205,6 +206,10 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("restart_limit", d.restart_limit, 0, 1000000,
           "ddq train restarts a learner, actor or model server that dies; more than this many "
           "deaths of one child within restart_window_seconds end the run (0 = never restart)");
+  v.Field("learner_liveness_seconds", d.learner_liveness_seconds, 0.0, 1e7,
+          "ddq train kills and restarts a running learner, with actors running, that has made no "
+          "progress it heard of for this long (a pause past the DDS lease, a hang), after "
+          "joining DDS again at half of it (0 = never)");
   v.Field("restart_window_seconds", d.restart_window_seconds, 1.0, 1e7,
           "the window in which restart_limit counts one child's deaths");
   v.Field("restart_backoff_seconds", d.restart_backoff_seconds, 0.0, 3600.0,
