@@ -136,4 +136,38 @@ for i in 0 1; do
   grep -q "with DDS Security (.*, as actor," "$run/logs/actor-$i.log" || fail "actor $i ran without DDS Security"
 done
 
+# Supervision: an actor killed mid-job is started again in its task, with its id, and the job
+# still finishes cleanly.
+run2=$dir/run2
+export DDQ_RUN_DIR=$run2 DDQ_DOMAIN=143 DDQ_EPISODES=4000
+set +e
+in_ns timeout 300 sbatch --wait --nodes=1 --ntasks=3 --ntasks-per-node=3 --output="$dir/job2.out" \
+  "$src/deploy/slurm/ddq-train.sbatch" > "$dir/sbatch2.out" 2>&1 &
+job2=$!
+set -e
+killed=""
+for _ in $(seq 1 600); do
+  if grep -q "first weights" "$run2/logs/actor-1.log" 2>/dev/null; then
+    pid=$(pgrep -f "ddq actor --id 1 --actors 2 --endpoints $run2/" | head -n 1 || true)
+    if [ -n "$pid" ]; then kill -9 "$pid"; killed=$pid; break; fi
+  fi
+  sleep 0.1
+done
+set +e
+wait "$job2"
+rc=$?
+set -e
+run=$run2
+[ -n "$killed" ] || fail "actor 1 of the second job was never seen running"
+[ "$rc" -eq 0 ] || fail "the job with a killed actor: sbatch --wait exited with $rc"
+grep -q "ddq-train: actor 1 exited with 137; restarting it in 1 s (restart 1)" "$dir/job2.out" ||
+  fail "the killed actor was not restarted"
+[ -s "$run2/logs/actor-1.log.1" ] || fail "the restarted actor has no log of its own"
+grep -q "ddq-train: learner exited with 0" "$dir/job2.out" || fail "the second job did not end cleanly"
+python3 - "$run2" <<'PY' || fail "the second job's results are not what they should be"
+import json, sys
+learner = json.load(open(f"{sys.argv[1]}/logs/learner.json"))
+assert learner["state"] == "finished" and learner["episodes"] == 4000, learner
+PY
+
 echo "PASS: deploy/slurm/ddq-train.sbatch on single-node Slurm"

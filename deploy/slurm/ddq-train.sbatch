@@ -8,6 +8,10 @@
 # Security). DDQ_ALLOW_INSECURE=1 runs without security, through a discovery server. The learner ends the job when it reaches its
 # budget; the actors exit when they hear that. scancel (SIGTERM) makes the learner write its
 # final checkpoint, and a resubmitted or requeued job resumes from it.
+# Supervision (docs/SERVICE.md): an actor that dies is started again in its task, with its id,
+# after a backoff (1, 2, 4 ... 30 s), at most DDQ_RESTARTS times; a learner that dies (not
+# stopped, not a bad config) requeues the job, which resumes from the newest checkpoint, at most
+# DDQ_MAX_REQUEUES times (counted in RUN/requeues).
 #
 #   sbatch --nodes=3 --ntasks-per-node=32 deploy/slurm/ddq-train.sbatch
 #
@@ -23,6 +27,8 @@
 #   DDQ_ACTOR_ADDR   the address DDS uses on an actor's node (default: that node's host name)
 #   DDQ_PEERS      where the learner announces itself, comma-separated (default: the job's nodes)
 #   DDQ_SETS       more "section.key=value" settings for every process, space-separated
+#   DDQ_RESTARTS   restarts of one actor task       (default: 5)
+#   DDQ_MAX_REQUEUES requeues after learner deaths  (default: 5)
 #   DDQ_ALLOW_INSECURE=1  no DDS Security: any host on the cluster network can read the run and
 #                  write samples that pass every check (docs/SECURITY.md); uses the discovery
 #                  server on DDQ_DS_PORT
@@ -88,7 +94,13 @@ echo "ddq-train: job $SLURM_JOB_ID, run $run, DDS domain $domain, learner on $fi
 "$bin" --version
 
 pids=()
+requeues=$(cat "$run/requeues" 2>/dev/null || echo 0)
+# Each start of the job logs to files of its own: learner.log, then learner.log.1 ... after
+# requeues.
+suffix=""
+if [ "$requeues" -gt 0 ]; then suffix=".$requeues"; fi
 stop() {
+  stopping=1
   echo "ddq-train: stopping (the learner writes its final checkpoint)" >&2
   [ -n "${learner:-}" ] && kill -TERM "$learner" 2>/dev/null || true
 }
@@ -99,18 +111,34 @@ if [ "$secure" = 0 ]; then
   pids+=("$!")
 fi
 
-DDQ_LOG_FILE="$run/logs/learner.log" "$bin" learner --out "$run" --resume --json \
+DDQ_LOG_FILE="$run/logs/learner.log$suffix" "$bin" learner --out "$run" --resume --json \
   "${common[@]}" "dds.interfaces=$learner_addr" "${learner_sets[@]}" "${extra[@]}" \
   > "$run/logs/learner.json" &
 learner=$!
 
 # One actor per task; SLURM_PROCID is the actor id, SLURM_NTASKS the number of actors. The
 # actor's DDS address is its node's, unless DDQ_ACTOR_ADDR says otherwise.
+# An actor that dies is started again in its task (its log: actor-K.log, then .1, .2 ...); a
+# clean exit (it heard the learner finish) or a bad config (exit code 2) ends the task.
 srun "${where[@]}" --ntasks="$actors" --cpus-per-task=1 --kill-on-bad-exit=0 \
-  bash -c 'addr=${DDQ_ACTOR_ADDR:-$(hostname)};
-           DDQ_LOG_FILE="$0/logs/actor-$SLURM_PROCID.log" exec "$1" actor \
-             --id "$SLURM_PROCID" --actors "$SLURM_NTASKS" --endpoints "$0/endpoints.json" \
-             --json "${@:2}" "dds.interfaces=$addr" > "$0/logs/actor-$SLURM_PROCID.json"' \
+  bash -c 'addr=${DDQ_ACTOR_ADDR:-$(hostname)}; n=0; child=
+           trap "[ -n \"\$child\" ] && kill -TERM \$child 2>/dev/null; wait \$child; exit 143" TERM INT
+           while :; do
+             log="$0/logs/actor-$SLURM_PROCID.log$([ $n -gt 0 ] && echo ".$n")"
+             DDQ_LOG_FILE="$log" "$1" actor \
+               --id "$SLURM_PROCID" --actors "$SLURM_NTASKS" --endpoints "$0/endpoints.json" \
+               --json "${@:2}" "dds.interfaces=$addr" > "$0/logs/actor-$SLURM_PROCID.json" &
+             child=$!; wait $child; rc=$?; child=
+             if [ $rc -eq 0 ] || [ $rc -eq 2 ]; then exit $rc; fi
+             n=$((n + 1))
+             if [ $n -gt "${DDQ_RESTARTS:-5}" ]; then
+               echo "ddq-train: actor $SLURM_PROCID died $n times (last: exit $rc); giving up" >&2
+               exit $rc
+             fi
+             wait_s=$(( (1 << (n - 1)) > 30 ? 30 : (1 << (n - 1)) ))
+             echo "ddq-train: actor $SLURM_PROCID exited with $rc; restarting it in $wait_s s (restart $n)" >&2
+             sleep $wait_s
+           done' \
   "$run" "$bin" "${common[@]}" "${actor_sets[@]}" "${extra[@]}" &
 actors_step=$!
 
@@ -119,6 +147,18 @@ wait "$learner"
 rc=$?
 # A trapped signal interrupts wait: wait again for the learner's own exit.
 while kill -0 "$learner" 2>/dev/null; do wait "$learner"; rc=$?; done
+# A learner that died (not stopped by us, not a bad config) requeues the job: the next start
+# resumes from the newest checkpoint.
+if [ "$rc" -ne 0 ] && [ "$rc" -ne 2 ] && [ -z "${stopping:-}" ] &&
+   [ "$requeues" -lt "${DDQ_MAX_REQUEUES:-5}" ]; then
+  echo $((requeues + 1)) > "$run/requeues"
+  echo "ddq-train: the learner died (exit $rc); requeueing the job ($((requeues + 1)) of" \
+    "${DDQ_MAX_REQUEUES:-5}); it resumes from the newest checkpoint" >&2
+  kill -TERM "$actors_step" 2>/dev/null
+  wait "$actors_step"
+  scontrol requeue "$SLURM_JOB_ID"
+  exit 0
+fi
 # The actors exit once they hear that the learner has finished; give them a moment.
 for _ in $(seq 1 60); do kill -0 "$actors_step" 2>/dev/null || break; sleep 1; done
 kill -TERM "$actors_step" 2>/dev/null
