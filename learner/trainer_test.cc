@@ -499,8 +499,13 @@ TEST(Trainer, SnapshotWithoutLaterKeysLoadsAsItWasTrained) {
 }
 
 // The CI study: a short DDQ run must learn: its greedy policy beats random play by a clear
-// margin on the same evaluation seeds.
+// margin on the same evaluation seeds. Learning is the Release tree's to check: under ASan this
+// one run took 310 s of the suite, and the trainer's memory safety is exercised by the other
+// Trainer tests (resume, pinning, checkpoints) there.
 TEST(Trainer, ShortTrainingBeatsRandomPlay) {
+#if defined(DDQ_ASAN)
+  GTEST_SKIP() << "learning quality is checked in the Release tree";
+#endif
   DdqConfig cfg =
       LoadConfig("", {"train.episodes=1200", "train.eval_interval=0", "train.eval_episodes=50",
                       "learner.epsilon_decay_episodes=800", "learner.learning_starts=2000"});
