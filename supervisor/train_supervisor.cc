@@ -325,6 +325,9 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
   // it). An exit code of 2 is a bad command or config, which no restart mends. True when the
   // run must end.
   int actors_running = 0;
+  const auto last_lines = [](const Supervised& c) {
+    return "the last lines of " + c.LogFile() + ":" + LogTail(c.LogFile(), 8);
+  };
   const auto ended = [&](const Launcher::Child& c) {
     Supervised* who = nullptr;
     for (Supervised* x : all())
@@ -342,7 +345,7 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
         who->name + " (pid " + std::to_string(c.pid) + ") " + (clean ? "ended" : who->last_exit);
     if (WIFEXITED(c.status) && WEXITSTATUS(c.status) == 2 && who != &server.child) {
       failure = how + " (a bad command or config: see " + who->LogFile() + ")";
-      failure_detail = "the last lines of " + who->LogFile() + ":" + LogTail(who->LogFile(), 8);
+      failure_detail = last_lines(*who);
       return true;
     }
     const auto now = Clock::now();
@@ -360,7 +363,7 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
         return false;
       }
       failure = loop;
-      failure_detail = "the last lines of " + who->LogFile() + ":" + LogTail(who->LogFile(), 8);
+      failure_detail = last_lines(*who);
       return true;
     }
     who->due =

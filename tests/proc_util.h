@@ -102,6 +102,25 @@ class Proc {
   std::string out_, err_;
 };
 
+// The pids of this host, never this process's own, whose command line (its arguments joined
+// by spaces) `match` accepts.
+template <class Match>
+std::vector<pid_t> PidsWhoseCommandLine(Match match) {
+  std::vector<pid_t> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/proc", ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = pid_t(std::stol(name));
+    if (pid == ::getpid()) continue;
+    std::string cmd = ReadFile(e.path().string() + "/cmdline");
+    for (char& c : cmd)
+      if (c == '\0') c = ' ';
+    if (match(cmd)) out.push_back(pid);
+  }
+  return out;
+}
+
 // Runs a shell command; its exit code.
 inline int Sh(const std::string& cmd) {
   const int st = std::system(cmd.c_str());

@@ -21,9 +21,7 @@ namespace ddq {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::Proc;
-using testing::ReadFile;
-using namespace testing;  // the run's children (tests/train_children.h)
+using namespace testing;  // Proc, ReadFile, and the run's children (tests/train_children.h)
 
 // The soak, short: while a default run (two actors) trains, a random child is killed with
 // SIGKILL every 3-6 s, 5 times, the learner first. The run reaches its budget and exits 0;

@@ -21,9 +21,7 @@ namespace ddq {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::Proc;
-using testing::ReadFile;
-using namespace testing;  // the run's children (tests/train_children.h)
+using namespace testing;  // Proc, ReadFile, and the run's children (tests/train_children.h)
 
 // A child that keeps dying ends the run: more than service.restart_limit deaths within the
 // window stop it with exit code 1, naming the child, the limit and its log's last lines.

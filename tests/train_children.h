@@ -4,7 +4,6 @@
 
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -24,18 +23,7 @@ namespace fs = std::filesystem;
 // ECMAScript regular expression, is found in; never this process's own.
 inline std::vector<pid_t> Pgrep(const std::string& pattern) {
   const std::regex re(pattern);
-  std::vector<pid_t> out;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator("/proc", ec)) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const pid_t pid = pid_t(std::stol(name));
-    if (pid == ::getpid()) continue;
-    std::string cmd = ReadFile(e.path().string() + "/cmdline");
-    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
-    if (std::regex_search(cmd, re)) out.push_back(pid);
-  }
-  return out;
+  return PidsWhoseCommandLine([&](const std::string& cmd) { return std::regex_search(cmd, re); });
 }
 
 inline std::vector<std::string> Train(const std::string& out, int domain, int episodes,

@@ -41,17 +41,9 @@ std::vector<std::string> TrainCmd(const std::string& out, int domain,
 
 // Processes whose command line mentions `needle` (children left behind).
 int ProcessesMentioning(const std::string& needle) {
-  int n = 0;
-  for (const auto& e : fs::directory_iterator("/proc")) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid())
-      continue;
-    std::string cmdline = testing::ReadFile(e.path().string() + "/cmdline");
-    for (char& c : cmdline)
-      if (c == '\0') c = ' ';
-    if (cmdline.find(needle) != std::string::npos) ++n;
-  }
-  return n;
+  return int(testing::PidsWhoseCommandLine([&](const std::string& cmd) {
+               return cmd.find(needle) != std::string::npos;
+             }).size());
 }
 
 TEST(Train, RunsToTheBudgetAndWritesTheStudyLayout) {
