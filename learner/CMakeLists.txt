@@ -28,3 +28,17 @@ ddq_add_test(learner_tests SOURCES replay_test.cc dqn_update_test.cc world_model
              LIBS ddq_study)
 
 add_subdirectory(service)
+
+# The learner group's equivalence tests: one binary, run as two MPI ranks (scripts/mpirun-local).
+if(BUILD_TESTING)
+  add_executable(group_tests group_test.cc)
+  if(DDQ_SANITIZE)
+    target_sources(group_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/sanitizer_options.cc)
+  endif()
+  target_link_libraries(group_tests PRIVATE ddq_learner ddq_group GTest::gtest ddq_flags)
+  set_target_properties(group_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME LearnerGroup.EquivalenceWithOneLearner
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/mpirun-local -np 2 $<TARGET_FILE:group_tests>)
+  set_tests_properties(LearnerGroup.EquivalenceWithOneLearner PROPERTIES
+                       ENVIRONMENT "${DDQ_TEST_ENV}" FIXTURES_REQUIRED ddq_leftovers TIMEOUT 600)
+endif()

@@ -54,12 +54,23 @@ float QLearner::Update(const Batch& b) {
   ToMatrix(b.obs.data(), n, &s_);
   const float loss = q_.TdHuberForwardBackward(s_, std::span<const int>(b.action),
                                                std::span<const float>(y_), float(def_.huber_delta));
-  // 3. Clip, step.
+  // 3. In a group, the whole batch's gradient: the mean of the members' (equal shares). Then
+  //    clip, step.
+  float mean_loss = loss;
+  if (group_ && group_->size() > 1) {
+    const size_t np = size_t(q_.NumParams());
+    grads_.resize(np + 1);
+    q_.FlattenGrads(std::span<float>(grads_.data(), np));
+    grads_[np] = loss;
+    group_->Average(grads_);
+    q_.UnflattenGrads(std::span<const float>(grads_.data(), np));
+    mean_loss = grads_[np];
+  }
   nn::ClipGradNorm(q_, float(def_.grad_clip));
   opt_.Step(q_);
   // 4. Hard target sync.
   if (++updates_ % uint64_t(def_.target_update_interval) == 0) target_.CopyFrom(q_);
-  return loss;
+  return mean_loss;
 }
 
 void QLearner::Greedy(const float* obs, int n, int* actions) const {

@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "core/config/learner_def.h"
+#include "core/group/group.h"
 #include "core/nn/adam.h"
 #include "core/nn/nn.h"
 #include "learner/replay.h"
@@ -16,8 +17,12 @@ class QLearner {
  public:
   QLearner(const LearnerDef& def, int num_actions, Rng& init_rng);
 
-  // One TD update on `batch`; returns the Huber loss before the step.
+  // One TD update on `batch`; returns the Huber loss before the step. In a learner group the
+  // batch is this member's share: the gradients (and the loss) are averaged over the group
+  // before the clip and the step, so the step is the whole batch's.
   float Update(const Batch& batch);
+  // The group this learner trains in (nullptr or a group of one: alone). Not owned.
+  void set_group(LearnerGroup* group) { group_ = group; }
   // Greedy actions for n observations (kObsDim x n, column-major).
   void Greedy(const float* obs, int n, int* actions) const;
   // epsilon-greedy: uniform with probability epsilon, else greedy.
@@ -39,6 +44,8 @@ class QLearner {
   nn::Mlp q_, target_;
   Adam opt_;
   uint64_t updates_ = 0;
+  LearnerGroup* group_ = nullptr;
+  std::vector<float> grads_;  // the flattened gradients and the loss, for the group's average
   // Workspaces, reused across updates of the same batch size.
   Eigen::MatrixXf s_, s_next_, q_next_target_, q_next_online_;
   std::vector<int> a_next_;    // a* per sample

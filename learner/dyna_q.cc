@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/base/parallel.h"
+#include "core/config/config.h"
 #include "core/policy/q_policy.h"
 
 namespace ddq {
@@ -104,17 +105,76 @@ void DynaQAgent::LearnThreaded(double epsilon) {
   thread_->Finish();
 }
 
+void DynaQAgent::set_group(LearnerGroup* group, bool replicated) {
+  const int p = group ? group->size() : 1;
+  if (p > 1) {
+    if (def_.batch_size % p != 0 || (model_ && def_.model_batch_size % p != 0))
+      throw ConfigError("a learner group of " + std::to_string(p) +
+                        " splits every batch evenly: learner.batch_size (" +
+                        std::to_string(def_.batch_size) + ") and learner.model_batch_size (" +
+                        std::to_string(def_.model_batch_size) + ") must be multiples of " +
+                        std::to_string(p));
+    if (model_ && def_.planning_thread)
+      throw ConfigError(
+          "learner.planning_thread cannot be used in a learner group (group size " +
+          std::to_string(p) + "): its collectives would interleave with the learner thread's");
+  }
+  group_ = group;
+  replicated_ = replicated;
+  q_.set_group(group);
+  if (model_) model_->set_group(group);
+  if (p > 1) SyncNetworks();
+}
+
+void DynaQAgent::SyncNetworks() {
+  // Member 0's networks to every member: members may start from their own seeds.
+  const auto sync = [this](nn::Mlp& net) {
+    std::vector<float> flat = net.FlattenParams();
+    std::string bytes(reinterpret_cast<const char*>(flat.data()), flat.size() * sizeof(float));
+    group_->Broadcast(&bytes);
+    std::memcpy(flat.data(), bytes.data(), bytes.size());
+    net.UnflattenParams(flat);
+  };
+  sync(q_.q());
+  sync(q_.target());
+  if (model_) {
+    sync(model_->transition());
+    sync(model_->reward());
+  }
+}
+
+int DynaQAgent::Sampled(int n) const {
+  return group_ && !replicated_ ? n / group_->size() : n;
+}
+
+const Batch& DynaQAgent::Mine(const Batch& b, Batch* scratch) const {
+  if (!group_ || !replicated_ || group_->size() == 1) return b;
+  const Share s = ShareOf(b.size(), group_->rank(), group_->size());
+  scratch->Resize(s.count());
+  const auto rows = [&](const auto& from, auto& to, size_t width) {
+    std::copy(from.begin() + std::ptrdiff_t(s.begin * width),
+              from.begin() + std::ptrdiff_t(s.end * width), to.begin());
+  };
+  rows(b.obs, scratch->obs, kObsDim);
+  rows(b.next_obs, scratch->next_obs, kObsDim);
+  rows(b.action, scratch->action, 1);
+  rows(b.reward, scratch->reward, 1);
+  rows(b.terminal, scratch->terminal, 1);
+  rows(b.index, scratch->index, 1);
+  return *scratch;
+}
+
 void DynaQAgent::UpdateQ() {
   for (int u = 0; u < def_.updates_per_step; ++u) {
-    replay_.Sample(def_.batch_size, rng_q_, &batch_);
-    stats_.q_loss = q_.Update(batch_);
+    replay_.Sample(Sampled(def_.batch_size), rng_q_, &batch_);
+    stats_.q_loss = q_.Update(Mine(batch_, &share_));
   }
 }
 
 void DynaQAgent::UpdateModel() {
   for (int u = 0; u < def_.model_updates_per_step; ++u) {
-    replay_.Sample(def_.model_batch_size, rng_model_, &model_batch_);
-    stats_.model_loss = model_->Update(model_batch_);
+    replay_.Sample(Sampled(def_.model_batch_size), rng_model_, &model_batch_);
+    stats_.model_loss = model_->Update(Mine(model_batch_, &share_));
   }
 }
 
@@ -135,7 +195,7 @@ void PutTransition(Batch& to, int k, const float* obs, const float* next_obs, in
 }  // namespace
 
 void DynaQAgent::Imagine(const nn::Mlp& policy, double epsilon, int first, int count) {
-  const int b = def_.batch_size;
+  const int b = Sampled(def_.batch_size);
   const int imagined = std::clamp(int(std::lround(b * def_.imagined_fraction)), 0, b);
   const int horizon = def_.rollout_horizon;
   const int starts = (imagined + horizon - 1) / std::max(horizon, 1);  // per planning batch
@@ -177,7 +237,7 @@ void DynaQAgent::Imagine(const nn::Mlp& policy, double epsilon, int first, int c
 }
 
 void DynaQAgent::PlanUpdate(int c) {
-  stats_.plan_loss = q_.Update(plan_batches_[size_t(c)]);
+  stats_.plan_loss = q_.Update(Mine(plan_batches_[size_t(c)], &share_));
   ++planning_updates_;
 }
 

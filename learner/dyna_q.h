@@ -62,6 +62,21 @@ class DynaQAgent {
   double planning_thread_cpu_seconds() const { return thread_ ? thread_->cpu_seconds() : 0.0; }
   uint64_t learn_calls() const { return learn_calls_; }
 
+  // Trains as one member of `group` (not owned; nullptr: alone). Each member's replay is its own
+  // shard, and each update samples this member's share of the batch from it (batch_size / P,
+  // model_batch_size / P: both must divide), whose gradients the group averages: the same update
+  // as one learner sampling the whole batch. With `replicated` every member holds the same replay
+  // and RNG streams, samples the whole batch and keeps its own rows of it: then the group's
+  // networks follow one learner's to rounding (the equivalence tests). Throws ConfigError when
+  // the batches do not divide or the planning thread is on (its collectives would interleave
+  // with the calling thread's).
+  void set_group(LearnerGroup* group, bool replicated = false);
+  const LearnerGroup* group() const { return group_; }
+  // Member 0's networks (Q, target, world model) to every member; a collective. The optimisers'
+  // state is not sent: set_group calls this on fresh agents, and a resumed group restores the
+  // same checkpointed state on every member.
+  void SyncNetworks();
+
   bool uses_model() const { return model_ != nullptr; }
   QLearner& q() { return q_; }
   const QLearner& q() const { return q_; }
@@ -86,6 +101,10 @@ class DynaQAgent {
   void Imagine(const nn::Mlp& policy, double epsilon, int first, int count);
   // One Q update on planning batch c.
   void PlanUpdate(int c);
+  // What this member samples for a batch of n: n alone, n / P sharded, n replicated.
+  int Sampled(int n) const;
+  // This member's rows of `b` when replicated, else `b` itself (`scratch` holds the rows).
+  const Batch& Mine(const Batch& b, Batch* scratch) const;
   // Stages 2 and 3 with the planning thread.
   void LearnThreaded(double epsilon);
 
@@ -105,6 +124,9 @@ class DynaQAgent {
   std::vector<StaticRectSet> rects_;
   std::vector<int> actions_;
   std::vector<float> rewards_;
+  LearnerGroup* group_ = nullptr;
+  bool replicated_ = false;
+  Batch share_;                             // Mine's rows
   nn::Mlp policy_;                          // the planning thread's copy of the Q-network
   std::unique_ptr<PlanningThread> thread_;  // made by the first threaded Learn call
 };

@@ -94,13 +94,27 @@ ModelLoss WorldModel::Update(const Batch& b) {
   grad_.bottomRows(dims_) = dlog_std_;
   transition_.ZeroGrad();
   transition_.Backward(grad_);
-  nn::ClipGradNorm(transition_, float(def_.grad_clip));
-  transition_opt_.Step(transition_);
-  // Reward net: MSE.
+  // Reward net: MSE. (Its pass does not read the transition net, so both gradients are ready
+  // before either step, for one all-reduce in a group.)
   const Eigen::MatrixXf& r = reward_.Forward(x_);
   loss.reward_mse = nn::MseLoss(r, rtarget_, &rgrad_);
   reward_.ZeroGrad();
   reward_.Backward(rgrad_);
+  if (group_ && group_->size() > 1) {
+    const size_t nt = size_t(transition_.NumParams()), nr = size_t(reward_.NumParams());
+    grads_.resize(nt + nr + 2);
+    transition_.FlattenGrads(std::span<float>(grads_.data(), nt));
+    reward_.FlattenGrads(std::span<float>(grads_.data() + nt, nr));
+    grads_[nt + nr] = loss.transition_nll;
+    grads_[nt + nr + 1] = loss.reward_mse;
+    group_->Average(grads_);
+    transition_.UnflattenGrads(std::span<const float>(grads_.data(), nt));
+    reward_.UnflattenGrads(std::span<const float>(grads_.data() + nt, nr));
+    loss.transition_nll = grads_[nt + nr];
+    loss.reward_mse = grads_[nt + nr + 1];
+  }
+  nn::ClipGradNorm(transition_, float(def_.grad_clip));
+  transition_opt_.Step(transition_);
   nn::ClipGradNorm(reward_, float(def_.grad_clip));
   reward_opt_.Step(reward_);
   ++updates_;

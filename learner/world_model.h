@@ -15,6 +15,7 @@
 
 #include "core/config/arena_def.h"
 #include "core/config/learner_def.h"
+#include "core/group/group.h"
 #include "core/nn/adam.h"
 #include "core/nn/nn.h"
 #include "learner/replay.h"
@@ -30,8 +31,12 @@ class WorldModel {
  public:
   WorldModel(const ArenaDef& arena, const LearnerDef& def, Rng& init_rng);
 
-  // One update of both networks on real transitions.
+  // One update of both networks on real transitions. In a learner group the batch is this
+  // member's share, and both networks' gradients (and the losses) are averaged over the group,
+  // in one all-reduce, before the clips and steps.
   ModelLoss Update(const Batch& batch);
+  // The group this model trains in (nullptr or a group of one: alone). Not owned.
+  void set_group(LearnerGroup* group) { group_ = group; }
   // Imagined steps for n transitions: obs (kObsDim x n), actions (n), each transition's static
   // rectangles. Writes next_obs (kObsDim x n) and reward (n). `rng` is used only when sampling.
   void Predict(const float* obs, const int* actions, const StaticRectSet* rects, int n, Rng& rng,
@@ -62,6 +67,8 @@ class WorldModel {
   nn::Mlp transition_, reward_;
   Adam transition_opt_, reward_opt_;
   uint64_t updates_ = 0;
+  LearnerGroup* group_ = nullptr;
+  std::vector<float> grads_;  // both networks' flattened gradients and the two losses
   Eigen::MatrixXf x_, delta_, rtarget_, mean_, log_std_, dmean_, dlog_std_, grad_, rgrad_, out_;
 };
 

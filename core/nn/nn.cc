@@ -465,6 +465,21 @@ void MlpT<T>::FlattenGrads(std::span<T> out) const {
   }
 }
 
+template <typename T>
+void MlpT<T>::UnflattenGrads(std::span<const T> flat) {
+  if (flat.size() != size_t(NumParams())) {
+    throw std::invalid_argument("Mlp::UnflattenGrads: " + std::to_string(flat.size()) +
+                                " values for " + std::to_string(NumParams()) + " parameters");
+  }
+  const T* p = flat.data();
+  for (auto& layer : layers_) {
+    std::copy_n(p, layer.dw.size(), layer.dw.data());
+    p += layer.dw.size();
+    std::copy_n(p, layer.db.size(), layer.db.data());
+    p += layer.db.size();
+  }
+}
+
 // ---- Losses ----
 // Sums are kept in double: a float sum over a few thousand terms loses digits the tests see,
 // and the loops are far cheaper than the products around them.

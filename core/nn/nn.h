@@ -158,6 +158,9 @@ class MlpT {
   // Gradients in the same order.
   std::vector<T> FlattenGrads() const;
   void FlattenGrads(std::span<T> out) const;
+  // Overwrites every gradient from `flat` (the FlattenGrads order), e.g. after a learner group has
+  // averaged them. Throws std::invalid_argument unless flat.size() == NumParams().
+  void UnflattenGrads(std::span<const T> flat);
 
  private:
   std::vector<int> sizes_;
