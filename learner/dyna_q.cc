@@ -115,9 +115,9 @@ void DynaQAgent::set_group(LearnerGroup* group, bool replicated) {
                         std::to_string(def_.model_batch_size) + ") must be multiples of " +
                         std::to_string(p));
     if (model_ && def_.planning_thread)
-      throw ConfigError(
-          "learner.planning_thread cannot be used in a learner group (group size " +
-          std::to_string(p) + "): its collectives would interleave with the learner thread's");
+      throw ConfigError("learner.planning_thread cannot be used in a learner group (group size " +
+                        std::to_string(p) +
+                        "): its collectives would interleave with the learner thread's");
   }
   group_ = group;
   replicated_ = replicated;
@@ -143,9 +143,7 @@ void DynaQAgent::SyncNetworks() {
   }
 }
 
-int DynaQAgent::Sampled(int n) const {
-  return group_ && !replicated_ ? n / group_->size() : n;
-}
+int DynaQAgent::Sampled(int n) const { return group_ && !replicated_ ? n / group_->size() : n; }
 
 const Batch& DynaQAgent::Mine(const Batch& b, Batch* scratch) const {
   if (!group_ || !replicated_ || group_->size() == 1) return b;

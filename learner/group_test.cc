@@ -20,16 +20,16 @@ namespace {
 MpiGroup* g_group = nullptr;
 
 DdqConfig Config(const std::string& algorithm, int episodes, uint64_t seed = 1) {
-  return LoadConfig("", {"run.arenas=2", "run.seed=" + std::to_string(seed),
-                         "learner.algorithm=" + algorithm, "learner.planning_steps=2",
-                         "learner.batch_size=32", "learner.model_batch_size=16",
-                         "learner.learning_starts=300", "learner.model_warmup_updates=20",
-                         // Random acting: the experience does not depend on the networks, so
-                         // one learner and the group see the same transitions although their
-                         // networks differ by rounding.
-                         "learner.epsilon_start=1", "learner.epsilon_end=1",
-                         "train.episodes=" + std::to_string(episodes),
-                         "train.eval_interval=0", "train.eval_episodes=5"});
+  return LoadConfig(
+      "", {"run.arenas=2", "run.seed=" + std::to_string(seed), "learner.algorithm=" + algorithm,
+           "learner.planning_steps=2", "learner.batch_size=32", "learner.model_batch_size=16",
+           "learner.learning_starts=300", "learner.model_warmup_updates=20",
+           // Random acting: the experience does not depend on the networks, so
+           // one learner and the group see the same transitions although their
+           // networks differ by rounding.
+           "learner.epsilon_start=1", "learner.epsilon_end=1",
+           "train.episodes=" + std::to_string(episodes), "train.eval_interval=0",
+           "train.eval_episodes=5"});
 }
 
 // Every member's bytes of `v` against member 0's: true on every member when all are the same.
@@ -122,8 +122,7 @@ TEST(LearnerGroup, MembersOnTheirOwnShardsKeepIdenticalNetworks) {
   member.agent().set_group(g_group);
   member.Run(nullptr, nullptr);
   const bool same_q = SameOnEveryMember(member.agent().q().q().FlattenParams());
-  const bool same_model =
-      SameOnEveryMember(member.agent().model()->transition().FlattenParams());
+  const bool same_model = SameOnEveryMember(member.agent().model()->transition().FlattenParams());
   EXPECT_TRUE(same_q);
   EXPECT_TRUE(same_model);
   EXPECT_GT(member.agent().q().updates(), 400u);
