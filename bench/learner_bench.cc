@@ -13,7 +13,21 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Fills a replay buffer with `n` transitions of random play.
+template <class Fn>
+double Rate(double seconds, Fn&& fn) {
+  int64_t n = 0;
+  const auto t0 = Clock::now();
+  double elapsed = 0;
+  while (elapsed < seconds) {
+    for (int k = 0; k < 16; ++k) fn();
+    n += 16;
+    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  return double(n) / elapsed;
+}
+
+}  // namespace
+
 void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed) {
   VecArena vec(d, 8, seed, 1);
   Rng rng(seed);
@@ -30,21 +44,6 @@ void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed) {
                      &out.next_obs[size_t(k) * kObsDim], false, rects[k / kNumRobots]);
   }
 }
-
-template <class Fn>
-double Rate(double seconds, Fn&& fn) {
-  int64_t n = 0;
-  const auto t0 = Clock::now();
-  double elapsed = 0;
-  while (elapsed < seconds) {
-    for (int k = 0; k < 16; ++k) fn();
-    n += 16;
-    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-  }
-  return double(n) / elapsed;
-}
-
-}  // namespace
 
 nlohmann::json RunLearnerBench(DdqConfig cfg, const LearnerBenchOptions& opts) {
   cfg.learner.algorithm = Algorithm::kDdq;

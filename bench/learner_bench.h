@@ -6,6 +6,10 @@
 
 #include "core/config/run_config.h"
 
+namespace ddq {
+class DynaQAgent;
+}
+
 namespace ddq::bench {
 
 struct LearnerBenchOptions {
@@ -15,5 +19,8 @@ struct LearnerBenchOptions {
 // Q updates/s at batch 64 and 256, world-model updates/s and imagined transitions/s of a Deep
 // Dyna-Q agent (whatever cfg.learner.algorithm says) on a replay of random play, against GEMM.
 nlohmann::json RunLearnerBench(DdqConfig cfg, const LearnerBenchOptions& opts);
+
+// Fills the agent's replay with `n` transitions of random play in 8 arenas of `d`.
+void FillReplay(const ArenaDef& d, DynaQAgent& agent, int n, uint64_t seed);
 
 }  // namespace ddq::bench

@@ -5,7 +5,7 @@ add_executable(ddq ddq_main.cc cli.cc signals.cc cmd_arena.cc cmd_render.cc cmd_
                    cmd_bridge.cc cmd_fleet.cc cmd_pki.cc)
 target_link_libraries(ddq PRIVATE ddq_bench ddq_launcher ddq_train_supervisor ddq_learner_service ddq_study ddq_actor
                                   ddq_dds ddq_report ddq_onnx ddq_model_server ddq_model_client ddq_io ddq_twin ddq_twin_node
-                                  ddq_bridge ddq_fleet ddq_ros2_idl ddq_security ddq_metrics ddq_version
+                                  ddq_bridge ddq_fleet ddq_ros2_idl ddq_security ddq_metrics ddq_version ddq_group
                                   CLI11::CLI11 nlohmann_json::nlohmann_json
                                   box2d::box2d ddq_flags)
 # Every command file includes CLI11 (Debian 12's 2.1.2, header-only), whose templates cost about

@@ -8,8 +8,11 @@
 #include "bench/bench_util.h"
 #include "bench/bridge_bench.h"
 #include "bench/learner_bench.h"
+#include "bench/learner_group_bench.h"
 #include "cli/cli.h"
 #include "cli/signals.h"
+#include "core/group/launch.h"
+#include "core/group/mpi_group.h"
 
 namespace ddq::cli {
 namespace {
@@ -35,6 +38,32 @@ void RegisterBenchLearner(CLI::App* parent) {
   cmd->add_option("--seconds", b->seconds, "seconds per measurement")
       ->check(CLI::Range(0.05, 600.0));
   cmd->callback([opts, b] { PrintMetrics(bench::RunLearnerBench(Load(*opts), *b), opts->json); });
+}
+
+void RegisterBenchLearnerGroup(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
+      "learner-group",
+      "Learn calls/s of a learner group of P ranks against one learner, and the speedup");
+  struct Args {
+    ConfigOptions opts;
+    int ranks = 2;
+    bench::LearnerGroupBenchOptions bench;
+  };
+  auto a = std::make_shared<Args>();
+  AddConfigOptions(cmd, &a->opts);
+  cmd->add_option("--ranks", a->ranks, "group members (MPI ranks) when started without mpirun")
+      ->check(CLI::Range(2, 1024));
+  cmd->add_option("--seconds", a->bench.seconds, "seconds per measurement")
+      ->check(CLI::Range(0.1, 600.0));
+  cmd->add_option("--repeats", a->bench.repeats, "runs of each measurement (medians reported)")
+      ->check(CLI::Range(1, 100));
+  cmd->callback([a] {
+    DdqConfig cfg = Load(a->opts);  // a bad flag or config fails here, before mpirun starts
+    if (!LaunchedByMpi()) ReexecUnderMpirun(a->ranks);
+    const auto* stop = InstallStopSignals();
+    const nlohmann::json j = bench::RunLearnerGroupBench(cfg, a->bench, stop);
+    if (!j.is_null()) PrintMetrics(j, a->opts.json);
+  });
 }
 
 void RegisterBenchBridge(CLI::App* parent) {
@@ -70,6 +99,7 @@ void RegisterBenchCommands(CLI::App& app) {
   bench->require_subcommand(1);
   RegisterBenchArena(bench);
   RegisterBenchLearner(bench);
+  RegisterBenchLearnerGroup(bench);
   RegisterServiceBenchCommands(bench);  // cli/cmd_bench_service.cc
   RegisterBenchBridge(bench);
 }
