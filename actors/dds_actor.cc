@@ -11,7 +11,7 @@ struct DdsActor::Impl {
         participant(c.dds, "ddq-actor-" + std::to_string(id)),
         weights(participant, QLayerSizes(c.learner, c.arena.NumActions()),
                 "actor " + std::to_string(id), c.service),
-        sink(participant, c.service.history_depth, weights.pin()),
+        sink(participant, c.service.history_depth, weights.pin(), c.service.group_member),
         actor(c,
               ActorSetup{id, n, ActorArenaSeed(c, id), c.service.batch_steps,
                          [c, id, n](uint64_t global) { return ActorEpsilon(c, id, n, global); }},

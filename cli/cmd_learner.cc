@@ -4,6 +4,8 @@
 #include "cli/cli.h"
 #include "cli/signals.h"
 #include "core/dds/security_choice.h"
+#include "core/group/launch.h"
+#include "core/group/mpi_group.h"
 #include "learner/service/service.h"
 #include "learner/service/status_report.h"
 
@@ -31,11 +33,24 @@ void RegisterLearner(CLI::App& app) {
   cmd->add_option("--model-server-token-file", *server_token, "the server's push token");
   auto server_ca = std::make_shared<std::string>();
   cmd->add_option("--model-server-ca-cert", *server_ca, "for https: the CA to trust (PEM)");
-  cmd->callback([opts, out, resume, fresh, server, server_token, server_ca] {
+  auto group_size = std::make_shared<int>(1);
+  cmd->add_option("--group-size", *group_size,
+                  "learners in a data-parallel group (docs/SCALING.md): started under mpirun or "
+                  "srun --mpi=pmix with this many ranks, or it starts mpirun on this host itself")
+      ->check(CLI::Range(1, 1024));
+  cmd->callback([opts, out, resume, fresh, server, server_token, server_ca, group_size] {
     const DdqConfig cfg = Load(*opts);
     dds::CheckSecurityChoice(cfg.dds, "ddq learner");
+    if (*group_size > 1 && !LaunchedByMpi()) ReexecUnderMpirun(*group_size);
     const auto* stop = InstallStopSignals();
-    ServiceLearner learner(cfg, *out);  // holds --out's lock from here on
+    std::unique_ptr<MpiGroup> group;
+    if (*group_size > 1) {
+      group = std::make_unique<MpiGroup>(stop);
+      if (group->size() != *group_size)
+        throw ConfigError("--group-size " + std::to_string(*group_size) + ", but the MPI job has " +
+                          std::to_string(group->size()) + " ranks");
+    }
+    ServiceLearner learner(cfg, *out, group.get());  // holds --out's lock from here on
     learner.Begin(*resume  ? LearnerStart::kResume
                   : *fresh ? LearnerStart::kFresh
                            : LearnerStart::kNew,
@@ -47,6 +62,7 @@ void RegisterLearner(CLI::App& app) {
                  Name(cfg.dds.profile), cfg.train.episodes, Name(cfg.learner.algorithm));
     learner.Run(stop);
     learner.WriteResults();
+    if (!learner.leader()) return;  // member 0 reports for the group
     nlohmann::json j = LearnerStatusJson(learner.last_status());
     j["finished"] = learner.finished();
     j["out"] = *out;

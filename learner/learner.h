@@ -103,6 +103,9 @@ class Learner {
   const std::vector<EpisodeRecord>& history() const { return history_; }
   const std::vector<EvalPoint>& evals() const { return evals_; }
   uint64_t episodes() const { return episodes_; }
+  // A learner group's member other than 0 counts no episodes of its own: it follows member 0's
+  // count, for the schedules (the learning rate, epsilon) that every member must share.
+  void FollowEpisodes(uint64_t n) { episodes_ = n; }
   uint64_t transitions() const { return transitions_; }
   void set_transitions(uint64_t n) { transitions_ = n; }
   const std::string& run_id() const { return run_id_; }

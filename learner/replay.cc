@@ -39,6 +39,15 @@ void ReplayBuffer::Add(const float* obs, int action, float reward, const float* 
   ++added_;
 }
 
+void ReplayBuffer::AppendFrom(const ReplayBuffer& other) {
+  const int first = other.size_ < other.capacity_ ? 0 : other.next_;
+  for (int i = 0; i < other.size_; ++i) {
+    const size_t k = size_t((first + i) % other.capacity_);
+    Add(&other.obs_[k * kObsDim], other.action_[k], other.reward_[k], &other.next_obs_[k * kObsDim],
+        other.terminal_[k] != 0.0f, other.rects_[k]);
+  }
+}
+
 void ReplayBuffer::Sample(int n, Rng& rng, Batch* out) const {
   out->Resize(n);
   for (int i = 0; i < n; ++i) {

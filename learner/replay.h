@@ -46,6 +46,15 @@ class ReplayBuffer {
   const float* obs(int slot) const { return &obs_[size_t(slot) * kObsDim]; }
   const StaticRectSet& rects(int slot) const { return rects_[slot]; }
 
+  // Empties the buffer (capacity and the count of every Add kept).
+  void Clear() {
+    size_ = 0;
+    next_ = 0;
+  }
+  // Adds every transition `other` holds, oldest first (a learner group's shards, merged on a
+  // resume with fewer members); the oldest of this buffer's go when it is full.
+  void AppendFrom(const ReplayBuffer& other);
+
   // Bit-exact serialisation for checkpoints; Restore throws std::runtime_error on a mismatch.
   std::string Serialize() const;
   void Restore(const std::string& bytes);

@@ -116,3 +116,31 @@ TEST(Replay, SerializedBytesIsTheSerializedSize) {
 
 }  // namespace
 }  // namespace ddq
+
+namespace ddq {
+namespace {
+
+TEST(Replay, AppendFromMergesAnotherBufferOldestFirst) {
+  const StaticRectSet rects{};
+  float obs[kObsDim] = {}, next[kObsDim] = {};
+  ReplayBuffer a(4), b(3);
+  for (int k = 0; k < 5; ++k) {  // b wraps: it holds 2, 3, 4
+    obs[0] = float(k);
+    b.Add(obs, k % 2, float(k), next, false, rects);
+  }
+  obs[0] = 9;
+  a.Add(obs, 0, 9.0f, next, true, rects);
+  a.AppendFrom(b);
+  ASSERT_EQ(a.size(), 4);
+  EXPECT_EQ(a.obs(0)[0], 9.0f);
+  EXPECT_EQ(a.obs(1)[0], 2.0f);
+  EXPECT_EQ(a.obs(3)[0], 4.0f);
+  a.AppendFrom(b);  // full: the oldest (9, then the first 2 and 3) are overwritten in turn
+  EXPECT_EQ(a.obs(0)[0], 2.0f);
+  EXPECT_EQ(a.obs(2)[0], 4.0f);
+  a.Clear();
+  EXPECT_EQ(a.size(), 0);
+}
+
+}  // namespace
+}  // namespace ddq

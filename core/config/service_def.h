@@ -133,6 +133,7 @@ struct ServiceDef {
   // --- whom to listen to (core/dds/pinning.h) ---
   std::string run_id;
   std::string learner_id;
+  int group_member = 0;
   double learner_failover_seconds = 10;
   double max_clock_ahead_seconds = 600;
   // --- launcher ---
@@ -193,6 +194,9 @@ inline void VisitServiceDef(ServiceDef& d, FieldVisitor& v) {
   v.Field("run_id", d.run_id, {},
           "the run: a fresh learner takes it (\"\" = a new id), actors follow only its learner "
           "(\"\" = the first learner heard); letters, digits, . _ - (at most 64)");
+  v.Field("group_member", d.group_member, 0, 1023,
+          "the learner group member an actor sends its transitions to (0: member 0, or the one "
+          "learner); ddq train sets it, actor i feeding member i mod --learners");
   v.Field("learner_id", d.learner_id, {},
           "actors follow only this learner of the run (16 hex digits, as in <out>/run.json; "
           "\"\" = the first heard, then another after learner_failover_seconds of silence); a "

@@ -25,6 +25,13 @@
 namespace ddq::dds {
 
 inline constexpr const char* kTransitionsTopic = "ddq/transitions";
+// A learner group's member `member`'s transitions (docs/SCALING.md, "The learner group"): member
+// 0's are kTransitionsTopic, so that a group of one is the learner it always was; member m > 0's
+// are "ddq/transitions.m<m>".
+inline std::string TransitionsTopic(int member) {
+  return member == 0 ? std::string(kTransitionsTopic)
+                     : std::string(kTransitionsTopic) + ".m" + std::to_string(member);
+}
 inline constexpr const char* kWeightsTopic = "ddq/weights";
 inline constexpr const char* kEpisodesTopic = "ddq/episodes";
 inline constexpr const char* kStatusTopic = "ddq/learner_status";

@@ -97,8 +97,9 @@ bool DdsWeightSource::Update() {
   return newer_;
 }
 
-DdsExperienceSink::DdsExperienceSink(dds::Participant& p, int history_depth, const LearnerPin& pin)
-    : transitions_(p, dds::kTransitionsTopic, dds::Channel::kTransitions, history_depth),
+DdsExperienceSink::DdsExperienceSink(dds::Participant& p, int history_depth, const LearnerPin& pin,
+                                     int member)
+    : transitions_(p, dds::TransitionsTopic(member), dds::Channel::kTransitions, history_depth),
       episodes_(p, dds::kEpisodesTopic, dds::Channel::kEvents, 1000),
       pin_(pin) {}
 
@@ -123,11 +124,14 @@ void DdsExperienceSink::Episode(const EpisodeReport& episode) {
 }
 
 DdsExperienceSource::DdsExperienceSource(dds::Participant& p, int num_actions, int history_depth,
-                                         int max_actors)
+                                         int max_actors, int member, bool episodes)
     : num_actions_(num_actions),
       roster_(max_actors, 10.0),
-      transitions_(p, dds::kTransitionsTopic, dds::Channel::kTransitions, history_depth),
-      episodes_(p, dds::kEpisodesTopic, dds::Channel::kEvents, 4096) {}
+      transitions_(p, dds::TransitionsTopic(member), dds::Channel::kTransitions, history_depth) {
+  if (episodes)
+    episodes_ = std::make_unique<dds::Reader<wire::EpisodeStats, wire::EpisodeStatsPubSubType>>(
+        p, dds::kEpisodesTopic, dds::Channel::kEvents, 4096);
+}
 
 std::string DdsExperienceSource::Foreign(const std::string& run_id, uint32_t actor,
                                          uint64_t instance) {
@@ -172,7 +176,7 @@ bool DdsExperienceSource::TakeBatch(ExperienceBatch* out) {
 
 bool DdsExperienceSource::TakeEpisode(EpisodeReport* out) {
   wire::EpisodeStats e;
-  while (episodes_.Take(&e)) {
+  while (episodes_ && episodes_->Take(&e)) {
     if (run_id_.empty()) continue;
     const std::string foreign = Foreign(e.run_id().to_string(), e.actor_id(), e.actor_instance());
     if (!foreign.empty()) {

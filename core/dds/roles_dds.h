@@ -64,7 +64,9 @@ class DdsWeightSource : public WeightSource {
 // instance id, by which the learner tells two processes with one actor id apart.
 class DdsExperienceSink : public ExperienceSink {
  public:
-  DdsExperienceSink(dds::Participant& p, int history_depth, const LearnerPin& pin);
+  // `member`: the learner group member this actor feeds (service.group_member; 0 alone).
+  DdsExperienceSink(dds::Participant& p, int history_depth, const LearnerPin& pin,
+                    int member = 0);
   bool Ready() const override { return transitions_.matched() > 0; }
   Result Send(const ExperienceBatch& batch) override;
   void Episode(const EpisodeReport& episode) override;
@@ -83,7 +85,10 @@ class DdsExperienceSink : public ExperienceSink {
 // processes publish under is logged and counted (actors_duplicate).
 class DdsExperienceSource : public ExperienceSource {
  public:
-  DdsExperienceSource(dds::Participant& p, int num_actions, int history_depth, int max_actors);
+  // `member`: the learner group member this is (0 alone): its actors' transitions topic. Only
+  // member 0 reads the episodes (`episodes` false: no reader, TakeEpisode finds nothing).
+  DdsExperienceSource(dds::Participant& p, int num_actions, int history_depth, int max_actors,
+                      int member = 0, bool episodes = true);
   // The run whose samples are taken; nothing is taken before this is called.
   void Pin(std::string run_id) { run_id_ = std::move(run_id); }
   bool TakeBatch(ExperienceBatch* out) override;
@@ -92,7 +97,9 @@ class DdsExperienceSource : public ExperienceSource {
   uint64_t batches_received() const { return batches_received_; }
   // Invalid, or not decodable at all (bad CDR, over the payload cap).
   uint64_t batches_invalid() const { return batches_invalid_ + transitions_.malformed(); }
-  uint64_t episodes_invalid() const { return episodes_invalid_ + episodes_.malformed(); }
+  uint64_t episodes_invalid() const {
+    return episodes_invalid_ + (episodes_ ? episodes_->malformed() : 0);
+  }
   uint64_t batches_foreign() const { return batches_foreign_; }
   uint64_t episodes_foreign() const { return episodes_foreign_; }
   uint32_t actors_duplicate() const { return roster_.duplicates(); }
@@ -106,7 +113,7 @@ class DdsExperienceSource : public ExperienceSource {
   std::string run_id_;
   ActorRoster roster_;
   dds::Reader<wire::TransitionBatch, wire::TransitionBatchPubSubType> transitions_;
-  dds::Reader<wire::EpisodeStats, wire::EpisodeStatsPubSubType> episodes_;
+  std::unique_ptr<dds::Reader<wire::EpisodeStats, wire::EpisodeStatsPubSubType>> episodes_;
   wire::TransitionBatch wire_batch_;
   uint64_t batches_received_ = 0, batches_invalid_ = 0, episodes_invalid_ = 0;
   uint64_t batches_foreign_ = 0, episodes_foreign_ = 0;

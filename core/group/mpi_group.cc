@@ -55,6 +55,7 @@ MpiGroup::~MpiGroup() {
 void MpiGroup::Wait(const char* what) {
   const auto t0 = Clock::now();
   int done = 0, spins = 0;
+  stop_seen_ = -1;
   while (true) {
     const int rc = MPI_Test(&impl_->request, &done, MPI_STATUS_IGNORE);
     if (rc != MPI_SUCCESS) {
@@ -64,12 +65,18 @@ void MpiGroup::Wait(const char* what) {
     if (done) break;
     // Checked every 64 polls: a poll is about 0.1 us, a clock read is not free either.
     if ((++spins & 63) == 0) {
-      if (stop_ && stop_->load(std::memory_order_relaxed)) {
-        aborted_ = true;
-        throw GroupAborted(std::string("learner group: stopped while waiting in ") + what +
-                           " (a member has died, or the group is being stopped)");
-      }
       const double waited = std::chrono::duration<double>(Clock::now() - t0).count();
+      // Told to stop: the other members, told too, are on their way to the turn where the
+      // group agrees to stop; a member that does not come within the grace has died.
+      if (stop_ && stop_->load(std::memory_order_relaxed)) {
+        if (stop_seen_ < 0) stop_seen_ = waited;
+        if (waited - stop_seen_ > kStopGraceSeconds) {
+          aborted_ = true;
+          throw GroupAborted(std::string("learner group: told to stop, and ") + what +
+                             " had no answer from every member for " +
+                             std::to_string(int(kStopGraceSeconds)) + " s (a member has died)");
+        }
+      }
       if (timeout_seconds_ > 0 && waited > timeout_seconds_) {
         aborted_ = true;
         throw GroupAborted(std::string("learner group: ") + what + " waited " +

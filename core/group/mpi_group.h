@@ -23,8 +23,9 @@ bool LaunchedByMpi();
 class MpiGroup final : public LearnerGroup {
  public:
   // Initialises MPI (threads: funnelled; only the learner's thread calls it). `stop`, when set,
-  // is polled while a collective waits: once true, the collective throws GroupAborted. So is a
-  // wait longer than `timeout_seconds` (0: none), which names the member not heard from.
+  // is polled while a collective waits: once it has been true for 3 s of one wait (the other
+  // members, told to stop too, would have answered by then), the collective throws GroupAborted.
+  // So does a wait longer than `timeout_seconds` (0: none).
   // Throws std::runtime_error when MPI cannot start.
   explicit MpiGroup(const std::atomic<bool>* stop = nullptr, double timeout_seconds = 0);
   ~MpiGroup() override;
@@ -52,6 +53,8 @@ class MpiGroup final : public LearnerGroup {
   double timeout_seconds_;
   int rank_ = 0, size_ = 1;
   bool aborted_ = false;
+  double stop_seen_ = -1;  // when, into the current wait, `stop` was first seen (-1: not yet)
+  static constexpr double kStopGraceSeconds = 3.0;
   uint64_t collectives_ = 0;
   double collective_seconds_ = 0;
 };

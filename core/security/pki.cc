@@ -22,6 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 
 const char* const kTransitions = "ddq/transitions";
+const char* const kMemberTransitions = "ddq/transitions.m*";  // a learner group's other members
 const char* const kEpisodes = "ddq/episodes";
 const char* const kWeights = "ddq/weights";
 const char* const kStatus = "ddq/learner_status";
@@ -171,8 +172,10 @@ std::vector<Role> Roles(const PkiOptions& o) {
   return {
       {"learner",
        "CN=ddq-learner,O=ddq",
-       {{t, {kWeights, kStatus}, {kTransitions, kEpisodes, kStatus}}}},
-      {"actor", "CN=ddq-actor,O=ddq", {{t, {kTransitions, kEpisodes}, {kWeights, kStatus}}}},
+       {{t, {kWeights, kStatus}, {kTransitions, kMemberTransitions, kEpisodes, kStatus}}}},
+      {"actor",
+       "CN=ddq-actor,O=ddq",
+       {{t, {kTransitions, kMemberTransitions, kEpisodes}, {kWeights, kStatus}}}},
       // `ddq train` reads the status for its progress line and its stall check.
       {"launcher", "CN=ddq-launcher,O=ddq", {{t, {}, {kStatus}}}},
       {"bridge",

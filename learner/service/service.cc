@@ -55,22 +55,55 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
+// Member r's folder in a group's run folder: member 0's is the run folder itself.
+std::string MemberDir(const std::string& root, LearnerGroup* group) {
+  return !group || group->rank() == 0 ? root : root + "/member-" + std::to_string(group->rank());
+}
+
+// The old group's member folders in `root` that hold checkpoints, member by member (0 first).
+std::vector<std::string> OldMemberDirs(const std::string& root) {
+  std::vector<std::string> dirs = {root};
+  for (int m = 1;; ++m) {
+    const std::string d = root + "/member-" + std::to_string(m);
+    if (!fs::exists(d + "/checkpoints")) break;
+    dirs.push_back(d);
+  }
+  return dirs;
+}
+
+// 63 bits of FNV-1a over the bytes of `v`.
+int64_t Hash63(const std::vector<float>& v) {
+  uint64_t h = 1469598103934665603ull;
+  const auto* p = reinterpret_cast<const unsigned char*>(v.data());
+  for (size_t k = 0; k < v.size() * sizeof(float); ++k) h = (h ^ p[k]) * 1099511628211ull;
+  return int64_t(h >> 1);
+}
+
 }  // namespace
 
 struct ServiceLearner::Impl {
-  Impl(const DdqConfig& c, std::string out)
+  Impl(const DdqConfig& c, std::string out, LearnerGroup* g)
       : cfg(CheckpointableConfig(c)),
-        out_dir(std::move(out)),
-        lock(out_dir),
-        learner(cfg, true, SnapshotFiles{out_dir + "/best.ddq", out_dir + "/snapshots"}),
-        participant(c.dds, "ddq-learner"),
-        experience(participant, c.arena.NumActions(), c.service.history_depth, c.service.actors),
+        group(g && g->size() > 1 ? g : nullptr),
+        member(group ? group->rank() : 0),
+        root(out),
+        out_dir(MemberDir(out, group)),
+        lock((fs::create_directories(out_dir), out_dir)),
+        learner(cfg, true,
+                member == 0 ? SnapshotFiles{out_dir + "/best.ddq", out_dir + "/snapshots"}
+                            : SnapshotFiles{}),
+        participant(c.dds, member == 0 ? "ddq-learner" : "ddq-learner-" + std::to_string(member)),
+        experience(participant, c.arena.NumActions(), c.service.history_depth, c.service.actors,
+                   member, /*episodes=*/member == 0),
         weights_out(participant, learner_id),
         status_out(participant, dds::kStatusTopic, dds::Channel::kStatus),
         flow(c),
         checkpoints(out_dir + "/checkpoints", c.train.checkpoint_keep) {
     learner.set_run_id(cfg.service.run_id.empty() ? NewRunId() : cfg.service.run_id);
+    if (group) learner.agent().set_group(group);  // member 0's networks to every member
   }
+
+  bool leader() const { return member == 0; }
 
   // Two learners on one domain take each other's actors: each drops the other's batches as
   // stale, and an actor holding the newer learner's weights ignores the older one's, so a job
@@ -101,9 +134,20 @@ struct ServiceLearner::Impl {
     }
   }
 
+  // In a group a collective: member 0 publishes, and every member learns the version (for the
+  // staleness of its own actors' batches).
   void Publish() {
-    const uint64_t version = learner.NextVersion(), updates = learner.agent().q().updates();
-    weights_out.Publish(learner.weights(), version, updates);
+    const uint64_t updates = learner.agent().q().updates();
+    uint64_t version = 0;
+    if (leader()) {
+      version = learner.NextVersion();
+      weights_out.Publish(learner.weights(), version, updates);
+    }
+    if (group) {
+      std::vector<int64_t> v = {int64_t(version)};
+      group->Max(v);
+      version = uint64_t(v[0]);
+    }
     published[version] = updates;
     while (published.size() > kVersionsKept) published.erase(published.begin());
   }
@@ -139,7 +183,12 @@ struct ServiceLearner::Impl {
         RunEval();
         // A first checkpoint at the first eval point, not service.checkpoint_seconds in: a
         // learner that dies in its first minute is restarted from it, not from nothing.
-        if (!checkpoint_written && cfg.service.checkpoint_seconds > 0) TryCheckpoint();
+        if (!checkpoint_written && cfg.service.checkpoint_seconds > 0) {
+          if (group)
+            checkpoint_pending = true;  // every member's, at the next turn's agreement
+          else
+            TryCheckpoint();
+        }
       }
     }
     return any;
@@ -308,9 +357,153 @@ struct ServiceLearner::Impl {
     return s;
   }
 
+  // A group's resume, with the same number of members or another. The networks, optimisers,
+  // counters and schedule come from the newest checkpoint any old member wrote (the members'
+  // networks are the same at a checkpoint the group agreed on; after a member died, the
+  // survivors' are the newest); the replay is the old shards of members k with k mod P == this
+  // member, each from its member's newest checkpoint. Member 0 chooses, every member follows.
+  bool ResumeGroup(const std::function<void(const std::string&)>& log) {
+    SoloGroup alone;
+    LearnerGroup& g = group ? *group : alone;
+    const std::vector<std::string> dirs = OldMemberDirs(root);
+    std::vector<int64_t> chosen = {-1};  // the old member whose checkpoint has the state
+    if (leader()) {
+      uint64_t best = 0;
+      for (size_t k = 0; k < dirs.size(); ++k) {
+        pb::Checkpoint c;
+        CheckpointDir d(dirs[k] + "/checkpoints", cfg.train.checkpoint_keep);
+        if (!d.LoadNewest(log, &c)) continue;
+        const uint64_t updates = c.q_updates();
+        if (chosen[0] < 0 || updates > best) {
+          chosen[0] = int64_t(k);
+          best = updates;
+        }
+      }
+    }
+    g.Max(chosen);
+    if (chosen[0] < 0) return false;
+    pb::Checkpoint state;
+    CheckpointDir from(dirs[size_t(chosen[0])] + "/checkpoints", cfg.train.checkpoint_keep);
+    const auto path = from.LoadNewest(log, &state, [this](const pb::Checkpoint& k) { Restore(k); });
+    if (!path) throw std::runtime_error("learner group: the checkpoint chosen is gone: " + from.dir());
+    // This member's shards.
+    ReplayBuffer& replay = learner.agent().replay();
+    replay.Clear();
+    ReplayBuffer shard(cfg.learner.replay_capacity);
+    std::string took;
+    for (size_t k = size_t(member); k < dirs.size(); k += size_t(g.size())) {
+      pb::Checkpoint c;
+      CheckpointDir d(dirs[k] + "/checkpoints", cfg.train.checkpoint_keep);
+      if (!d.LoadNewest(log, &c) || c.replay().empty()) continue;
+      shard.Restore(c.replay());
+      replay.AppendFrom(shard);
+      took += (took.empty() ? "" : ", ") + std::to_string(k);
+    }
+    log("member " + std::to_string(member) + " of " + std::to_string(g.size()) +
+        ": resumed from " + *path + " at episode " + std::to_string(learner.episodes()) + ", " +
+        std::to_string(learner.agent().q().updates()) + " Q updates; replay shards of old members " +
+        (took.empty() ? "none" : took) + " (" + std::to_string(replay.size()) + " transitions)");
+    // Checkpoints record the same networks on every member only when the group agreed on the
+    // moment; these are the chosen one's, on every member.
+    if (group) learner.agent().SyncNetworks();
+    return true;
+  }
+
+  // Run's loop in a group. Each turn: member 0 takes the episodes (and evaluates); every member
+  // takes up to 64 of its actors' batches; then one all-reduce agrees on the turn, and all act
+  // on the same answer: stop, end, checkpoint, compare networks after an eval point, learn (when
+  // every member's flow control allows it). Status is member 0's, on its own clock.
+  void RunGroup(const std::function<bool()>& stopping,
+                const std::function<void(wire::LearnerState, bool)>& emit) {
+    const ServiceDef& sv = cfg.service;
+    DynaQAgent& agent = learner.agent();
+    ExperienceBatch batch;
+    auto last_checkpoint = Clock::now(), last_data = Clock::now(), last_status = Clock::now();
+    while (true) {
+      bool busy = DrainEpisodes();
+      const bool done = learner.done();  // a member > 0's follows member 0's count
+      for (int taken = 0; !done && taken < 64 && flow.InsertAllowed(agent.replay().size()) &&
+                          experience.TakeBatch(&batch);
+           ++taken) {
+        Ingest(batch);
+        busy = true;
+      }
+      const auto now = Clock::now();
+      if (busy) last_data = now;
+      const bool idle = leader() && sv.idle_exit_seconds > 0 &&
+                        Seconds(last_data, now) > sv.idle_exit_seconds;
+      const bool checkpoint =
+          leader() && (checkpoint_pending || (sv.checkpoint_seconds > 0 &&
+                                              Seconds(last_checkpoint, now) >= sv.checkpoint_seconds));
+      // Minima; maxima as minima of the negated.
+      std::vector<int64_t> turn = {
+          flow.LearnAllowed(agent.replay().size()) ? 1 : 0,
+          -int64_t(stopping() || idle),
+          -int64_t(leader() && (learner.budget_reached() || learner.stopped_early())),
+          -int64_t(leader() && done),
+          -int64_t(leader() ? learner.episodes() : 0),
+          -int64_t(checkpoint),
+          -int64_t(leader() ? learner.evals().size() : 0)};
+      group->Min(turn);
+      if (!leader()) learner.FollowEpisodes(uint64_t(-turn[4]));
+      if (-turn[1]) {
+        if (idle) spdlog::warn("learner: no data for {:.0f} s; stopping", sv.idle_exit_seconds);
+        return;
+      }
+      if (-turn[2]) {
+        if (leader() && learner.stopped_early())
+          spdlog::info(
+              "learner: {} evaluations without beating the best on the validation layouts; "
+              "stopping early at episode {}",
+              cfg.train.early_stop_evals, learner.episodes());
+        finished = true;
+        return;
+      }
+      if (size_t(-turn[6]) != evals_checked) {
+        evals_checked = size_t(-turn[6]);
+        CheckSameNetworks();
+      }
+      if (-turn[5]) {
+        checkpoint_pending = false;
+        last_checkpoint = now;
+        TryCheckpoint();
+      }
+      if (!-turn[3] && turn[0] == 1) {
+        learner.Learn();
+        flow.Learned();
+        if (flow.learn_calls() % uint64_t(sv.publish_interval) == 0) Publish();
+      } else if (!busy) {
+        experience.Wait(0.002);
+      }
+      if (Seconds(last_status, now) >= sv.status_seconds) {
+        last_status = now;
+        emit(agent.replay().size() < cfg.learner.learning_starts ? wire::LEARNER_WARMUP
+                                                                 : wire::LEARNER_TRAINING,
+             false);
+      }
+    }
+  }
+
+  // The members' Q-networks against each other (a collective); throws when they differ.
+  void CheckSameNetworks() {
+    const int64_t h = Hash63(learner.weights().FlattenParams());
+    std::vector<int64_t> v = {h, -h};
+    group->Min(v);
+    if (v[0] != -v[1])
+      throw std::runtime_error(fmt::format(
+          "learner group: the members' Q-networks differ at episode {} (hashes from {:x} to {:x}): "
+          "a member's update went wrong; the run stops rather than train on",
+          learner.episodes(), v[0], -v[1]));
+  }
+
   DdqConfig cfg;
+  LearnerGroup* group;  // nullptr alone (or in a group of one)
+  int member;           // this member's rank; 0 alone
+  std::string root;     // the run folder (member 0's out_dir)
   std::string out_dir;
   DirLock lock;  // one learner per run folder
+  bool checkpoint_pending = false;  // member 0's first-eval checkpoint, for the whole group
+  size_t evals_checked = 0;         // eval points whose networks the group has compared
   // Names this learner on the wire: actors follow one learner of their run. A random one per
   // process, unless service.learner_id gives it: ddq train restarts a learner that died with
   // its id, so that the actors it started follow the new one at once.
@@ -343,8 +536,8 @@ struct ServiceLearner::Impl {
   wire::LearnerStatus last_status;
 };
 
-ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir)
-    : impl_(std::make_unique<Impl>(cfg, std::move(out_dir))) {}
+ServiceLearner::ServiceLearner(const DdqConfig& cfg, std::string out_dir, LearnerGroup* group)
+    : impl_(std::make_unique<Impl>(cfg, std::move(out_dir), group)) {}
 
 ServiceLearner::~ServiceLearner() = default;
 
@@ -365,6 +558,8 @@ void ServiceLearner::PublishTo(const std::string& url, const std::string& token,
 }
 
 bool ServiceLearner::Resume(const std::function<void(const std::string&)>& log) {
+  // A group's checkpoints (member folders beside the run's), whatever the size of this one.
+  if (impl_->group || OldMemberDirs(impl_->root).size() > 1) return impl_->ResumeGroup(log);
   pb::Checkpoint c;
   const auto path = impl_->checkpoints.LoadNewest(
       log, &c, [this](const pb::Checkpoint& k) { impl_->Restore(k); });
@@ -403,23 +598,36 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   s.last_status_time = Clock::now();
   s.last_status_inserted = s.flow.inserted();
   s.last_status_updates = agent.q().updates();
-  s.RefuseIfAnotherLearner();
+  if (s.leader()) s.RefuseIfAnotherLearner();
+  if (s.group) {  // member 0's run id (new, or its checkpoint's) names the group's run
+    std::string id = s.learner.run_id();
+    s.group->Broadcast(&id);
+    s.learner.set_run_id(id);
+  }
   s.experience.Pin(s.learner.run_id());
   s.weights_out.Pin(s.learner.run_id());
   fs::create_directories(s.out_dir);
-  std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
-  s.WriteRunFile();
-  spdlog::info("learner: run '{}', learner {:016x}", s.learner.run_id(), s.learner_id);
-  if (!sv.metrics_host.empty() && !s.metrics_server) {
+  if (!s.leader()) {
+    spdlog::info("learner: member {} of a group of {}, run '{}', its actors on {}", s.member,
+                 s.group->size(), s.learner.run_id(), dds::TransitionsTopic(s.member));
+  } else {
+    std::ofstream(s.out_dir + "/config.yaml") << ConfigToYaml(s.cfg, true);
+    s.WriteRunFile();
+    spdlog::info("learner: run '{}', learner {:016x}{}", s.learner.run_id(), s.learner_id,
+                 s.group ? fmt::format(", member 0 of a group of {}", s.group->size()) : "");
+  }
+  if (s.leader() && !sv.metrics_host.empty() && !s.metrics_server) {
     s.metrics_server = std::make_unique<metrics::ListedServer>(
         sv.metrics_host, sv.metrics_port, s.out_dir + "/endpoints.json", "learner", "learner");
     spdlog::info("learner: metrics at {} (listed in {}/endpoints.json)",
                  s.metrics_server->server().url(), s.out_dir);
   }
-  if (!s.progress_files) s.progress_files = std::make_unique<ProgressFiles>(s.out_dir);
+  if (s.leader() && !s.progress_files)
+    s.progress_files = std::make_unique<ProgressFiles>(s.out_dir);
   s.Publish();  // the current weights, at once, for actors already waiting
   auto last_checkpoint = Clock::now(), last_data = Clock::now(), last_status = Clock::now();
   auto emit = [&](wire::LearnerState state, bool final_row = false) {
+    if (!s.leader()) return;  // a group's status is member 0's
     s.last_status = s.MakeStatus(state);
     s.status_out.Write(s.last_status);
     s.Report(s.last_status, final_row);
@@ -427,7 +635,26 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
   };
   ExperienceBatch batch;
   const auto stopping = [&] { return (stop && stop->load()) || s.stop_requested.load(); };
-  while (!stopping()) {
+  if (s.group) {
+    try {
+      s.RunGroup(stopping, emit);
+    } catch (const GroupAborted& e) {
+      // A member died (or would not answer): this one's state, as of the last collective it
+      // completed, goes into a checkpoint for the group's resume; then the process fails.
+      spdlog::error("learner: member {}: {}; writing a checkpoint of this member", s.member,
+                    e.what());
+      try {
+        s.SaveCheckpoint();
+        spdlog::info("learner: member {}: checkpoint written at episode {}", s.member,
+                     s.learner.episodes());
+      } catch (const std::exception& w) {
+        spdlog::error("learner: member {}: the checkpoint failed: {}", s.member, w.what());
+      }
+      emit(wire::LEARNER_STOPPING, true);
+      throw;
+    }
+  }
+  while (!s.group && !stopping()) {
     if (s.learner.budget_reached()) {
       s.finished = true;
       break;
@@ -476,7 +703,8 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
       s.TryCheckpoint();
     }
   }
-  if (s.finished && s.learner.EvalDue()) s.RunEval();
+  if (s.leader() && s.finished && s.learner.EvalDue()) s.RunEval();
+  if (s.group) s.CheckSameNetworks();
   s.Publish();
   s.SaveCheckpoint();
   // Say how it ended a few times, so every actor hears it before this participant goes.
@@ -488,6 +716,7 @@ void ServiceLearner::Run(const std::atomic<bool>* stop,
 
 void ServiceLearner::WriteResults() {
   Impl& s = *impl_;
+  if (!s.leader()) return;  // a group's results are member 0's
   const auto& evals = s.learner.evals();
   WriteRunCurves(s.learner.history(), evals, s.cfg.train.moving_average, s.out_dir);
   s.DrawCurve();
@@ -506,6 +735,7 @@ void ServiceLearner::WriteResults() {
 }
 
 bool ServiceLearner::finished() const { return impl_->finished; }
+bool ServiceLearner::leader() const { return impl_->leader(); }
 const std::vector<EpisodeRecord>& ServiceLearner::history() const {
   return impl_->learner.history();
 }

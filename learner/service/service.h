@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/config/run_config.h"
+#include "core/group/group.h"
 #include "idl/training_fwd.h"
 #include "learner/agent_state.h"
 
@@ -34,7 +35,18 @@ class ServiceLearner {
  public:
   // `out_dir`: checkpoints in out_dir/checkpoints, results at the end. Throws
   // std::runtime_error when DDS refuses.
-  ServiceLearner(const DdqConfig& cfg, std::string out_dir);
+  //
+  // With a `group` of P > 1 (docs/SCALING.md, "The learner group"), this is member `rank` of P
+  // learners that train one set of networks: each ingests its own actors' transitions
+  // (dds::TransitionsTopic(rank)) into its own replay shard, and every update's gradients are
+  // averaged over the group. Member 0 is the learner the run sees: it counts the episodes, owns
+  // the schedule, evaluates, publishes weights, status and snapshots, and writes the results into
+  // `out_dir`. Member r > 0 keeps its checkpoints (its shard) in out_dir/member-<r>. Every loop
+  // turn the members agree, in one small all-reduce, on whether all can learn, the episode count,
+  // stop, the end, and when to checkpoint; at every eval point they check that their Q-networks
+  // hash the same. A member that dies ends the group: the survivors (mpirun or Slurm signal them,
+  // and their collectives give up: GroupAborted) write a checkpoint each and Run throws.
+  ServiceLearner(const DdqConfig& cfg, std::string out_dir, LearnerGroup* group = nullptr);
   ~ServiceLearner();
 
   // Pushes every snapshot the run writes (and those already in out_dir/snapshots) to the model
@@ -62,6 +74,7 @@ class ServiceLearner {
   void WriteResults();
 
   bool finished() const;  // the episode budget was reached
+  bool leader() const;    // alone, or member 0 of a group
   const std::vector<EpisodeRecord>& history() const;
   const std::vector<EvalPoint>& evals() const;
   const wire::LearnerStatus& last_status() const;
