@@ -19,7 +19,16 @@ void RegisterTrain(CLI::App& app) {
   auto actors = std::make_shared<int>(0);
   auto episodes = std::make_shared<int>(0);
   auto fresh = std::make_shared<bool>(false);
+  auto cores = std::make_shared<int>(0);
+  auto learners = std::make_shared<int>(0);
   AddConfigOptions(cmd, opts.get());
+  cmd->add_option("--cores", *cores,
+                  "cores the run may use (default all): learners and actors are chosen from them "
+                  "(docs/SCALING.md), unless --learners or --actors say")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--learners", *learners,
+                  "learners in a data-parallel group (started with mpirun; default: from --cores)")
+      ->check(CLI::Range(1, 1024));
   cmd->add_option("--out", *out, "directory for checkpoints and results (default runs/train)");
   cmd->add_option("--actors", *actors,
                   "actor processes (default: service.actors, 0 = one per core)")
@@ -33,13 +42,20 @@ void RegisterTrain(CLI::App& app) {
                 "do not start a model server for the run's snapshots");
   cmd->add_option("--model-server-listen", *server_listen,
                   "where the run's model server listens (default 127.0.0.1:0, any free port)");
-  cmd->callback([opts, out, actors, episodes, fresh, no_server, server_listen] {
+  cmd->callback([opts, out, actors, episodes, fresh, no_server, server_listen, cores, learners] {
     if (*episodes > 0) opts->sets.push_back("train.episodes=" + std::to_string(*episodes));
     TrainPlan plan;
     plan.cfg = Load(*opts);
+    const int have = *cores > 0 ? *cores : int(std::max(1u, std::thread::hardware_concurrency()));
+    const CoreSplit split = SplitCores(have);
+    const bool asked = *learners > 0 || *actors > 0 || plan.cfg.service.actors > 0;
+    plan.learners = *learners > 0 ? *learners : split.learners;
     int n = *actors > 0 ? *actors : plan.cfg.service.actors;
-    if (n <= 0) n = int(std::max(1u, std::thread::hardware_concurrency()));
+    if (n <= 0) n = std::max(plan.learners, *learners > 0 ? have - plan.learners : split.actors);
     plan.cfg.service.actors = n;
+    spdlog::info("train: {} cores: {} learner{} and {} actor{}{}", have, plan.learners,
+                 plan.learners > 1 ? "s (a group, over Open MPI)" : "", n, n > 1 ? "s" : "",
+                 asked ? " (as asked)" : " (the rule in docs/SCALING.md)");
     plan.out = *out;
     plan.fresh = *fresh;
     plan.model_server = !*no_server;

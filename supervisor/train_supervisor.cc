@@ -184,7 +184,10 @@ std::optional<double> RestartDelay(std::deque<std::chrono::steady_clock::time_po
 std::optional<RunFile> ReadRunFile(const std::string& path, pid_t pid) {
   try {
     const nlohmann::json j = nlohmann::json::parse(ReadFileBounded(path, 4096));
-    if (j.at("pid").get<pid_t>() != pid) return std::nullopt;
+    // A learner group's member 0 runs under the mpirun that ddq train started: it names its
+    // parent too (group_parent_pid).
+    if (j.at("pid").get<pid_t>() != pid && j.value("group_parent_pid", pid_t(-1)) != pid)
+      return std::nullopt;
     return RunFile{j.at("run_id").get<std::string>(),
                    std::stoull(j.at("learner_id").get<std::string>(), nullptr, 16)};
   } catch (const std::exception&) {
@@ -224,10 +227,20 @@ void EnsureRunPki(const std::string& dir, int training_domain) {
                dir);
 }
 
+CoreSplit SplitCores(int cores) {
+  CoreSplit s;
+  while (s.learners * 2 <= 4 && s.learners * 2 <= cores / 2) s.learners *= 2;
+  s.actors = std::max(1, cores - s.learners);
+  return s;
+}
+
 TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop) {
   DdqConfig cfg = plan.cfg;
   const int n = cfg.service.actors;
   if (n < 1) throw ConfigError("train: service.actors must be at least 1 here");
+  if (plan.learners > n)
+    throw ConfigError("train: --learners " + std::to_string(plan.learners) + " with " +
+                      std::to_string(n) + " actors: every group member needs an actor of its own");
   fs::create_directories(plan.out);
   // Secure by default: with no dds.security_dir of the user's, the run makes its own PKI, and
   // every child joins with its role's identity; dds.allow_insecure runs without (warned).
@@ -255,6 +268,8 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
                                            plan.out,
                                            plan.fresh ? "--fresh" : "--resume",
                                            "--json"};
+  if (plan.learners > 1)
+    learner_args.insert(learner_args.end(), {"--group-size", std::to_string(plan.learners)});
   // With DDS Security each child speaks as its own role (docs/SECURITY.md).
   const bool secure = !cfg.dds.security_dir.empty();
   if (secure) learner_args.insert(learner_args.end(), {"--set", "dds.security_role=learner"});
@@ -430,6 +445,9 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
                 "--actors", std::to_string(n),
                 "--json"};
       a.args.insert(a.args.end(), {"--endpoints", endpoints});
+      if (plan.learners > 1)
+        a.args.insert(a.args.end(),
+                      {"--set", "service.group_member=" + std::to_string(i % plan.learners)});
       if (secure) a.args.insert(a.args.end(), {"--set", "dds.security_role=actor"});
       a.json_file = plan.out + "/logs/actor-" + std::to_string(i) + ".json";
       a.log_stem = plan.out + "/logs/actor-" + std::to_string(i);

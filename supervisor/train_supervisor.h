@@ -27,10 +27,22 @@ struct TrainPlan {
   DdqConfig cfg;             // resolved; cfg.service.actors (>= 1) is the number of actors
   std::string out;           // the run folder: checkpoints, results, logs, store
   bool fresh = false;        // start over (the learner deletes the old checkpoints)
+  int learners = 1;          // a learner group of this many members (ddq learner --group-size);
+                             // actor i feeds member i mod learners
   bool model_server = true;  // a child `ddq serve` for the run's snapshots
   std::string model_server_listen = "127.0.0.1:0";
   std::string program = "/proc/self/exe";  // the ddq binary the children run
 };
+
+// What `ddq train --cores N` runs (docs/SCALING.md, "What ddq train chooses"). Measured here: one
+// learner core keeps 0.19 actor cores busy at the default samples per insert, and a group of 2
+// makes 1.34x the Learn calls of one learner; each member's share of a 128-batch stays at the
+// GEMM rate down to 32 columns, so the group stops at 4. The learners take the cores first, as
+// many as a power of two up to 4 and half the cores; the actors take the rest (at least one).
+struct CoreSplit {
+  int learners = 1, actors = 1;
+};
+CoreSplit SplitCores(int cores);
 
 struct TrainOutcome {
   nlohmann::json summary;      // the learner's last status, and the run's out, actors, wall time

@@ -149,6 +149,20 @@ TEST(TrainSupervisor, TheStopMessageNamesOnlyACheckpointThatExists) {
   fs::remove_all(d);
 }
 
+TEST(TrainSupervisor, TheCoresAreSplitIntoLearnersFirstAndActorsByTheWrittenRule) {
+  const auto split = [](int cores) {
+    const CoreSplit s = SplitCores(cores);
+    return std::make_pair(s.learners, s.actors);
+  };
+  EXPECT_EQ(split(1), std::make_pair(1, 1));  // they share the one core
+  EXPECT_EQ(split(2), std::make_pair(1, 1));
+  EXPECT_EQ(split(3), std::make_pair(1, 2));
+  EXPECT_EQ(split(4), std::make_pair(2, 2));
+  EXPECT_EQ(split(8), std::make_pair(4, 4));
+  EXPECT_EQ(split(32), std::make_pair(4, 28));  // 4 members: a 128-batch's 32 columns each
+  EXPECT_EQ(split(128), std::make_pair(4, 124));
+}
+
 TEST(TrainSupervisor, APlanWithoutActorsIsRefused) {
   TrainPlan plan;
   plan.cfg.service.actors = 0;

@@ -6,6 +6,11 @@ ddq_add_test(service_tests SOURCES service_test.cc LIBS ddq_learner_service ddq_
 ddq_add_test(fault_tests SOURCES fault_test.cc LIBS ddq_dds ddq_policy nlohmann_json::nlohmann_json)
 add_dependencies(fault_tests ddq)
 ddq_add_test(train_tests SOURCES train_test.cc LIBS nlohmann_json::nlohmann_json)
+# Once, in Release: whole runs of MPI groups are minutes under ASan; the group's own code runs
+# under ASan in LearnerGroup.EquivalenceWithOneLearner.
+ddq_add_test(learner_group_tests SOURCES learner_group_test.cc LIBS nlohmann_json::nlohmann_json
+             LABELS once)
+add_dependencies(learner_group_tests ddq)
 ddq_add_test(secure_default_tests SOURCES secure_default_test.cc
              LIBS ddq_dds ddq_policy ddq_ros2_idl nlohmann_json::nlohmann_json)
 add_dependencies(secure_default_tests ddq)

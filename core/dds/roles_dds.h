@@ -65,8 +65,7 @@ class DdsWeightSource : public WeightSource {
 class DdsExperienceSink : public ExperienceSink {
  public:
   // `member`: the learner group member this actor feeds (service.group_member; 0 alone).
-  DdsExperienceSink(dds::Participant& p, int history_depth, const LearnerPin& pin,
-                    int member = 0);
+  DdsExperienceSink(dds::Participant& p, int history_depth, const LearnerPin& pin, int member = 0);
   bool Ready() const override { return transitions_.matched() > 0; }
   Result Send(const ExperienceBatch& batch) override;
   void Episode(const EpisodeReport& episode) override;

@@ -294,10 +294,14 @@ struct ServiceLearner::Impl {
   // <out>/run.json: the run and learner that actors (and `ddq train`) follow, once this learner
   // owns the domain.
   void WriteRunFile() const {
-    const nlohmann::json j = {{"run_id", learner.run_id()},
-                              {"learner_id", fmt::format("{:016x}", learner_id)},
-                              {"pid", getpid()},
-                              {"domain", cfg.dds.domain}};
+    nlohmann::json j = {{"run_id", learner.run_id()},
+                        {"learner_id", fmt::format("{:016x}", learner_id)},
+                        {"pid", getpid()},
+                        {"domain", cfg.dds.domain}};
+    if (group) {
+      j["group_size"] = group->size();
+      j["group_parent_pid"] = getppid();  // the mpirun that started the group, on this host
+    }
     WriteFileAtomic(out_dir + "/run.json", {j.dump() + "\n"});
   }
 
@@ -385,7 +389,8 @@ struct ServiceLearner::Impl {
     pb::Checkpoint state;
     CheckpointDir from(dirs[size_t(chosen[0])] + "/checkpoints", cfg.train.checkpoint_keep);
     const auto path = from.LoadNewest(log, &state, [this](const pb::Checkpoint& k) { Restore(k); });
-    if (!path) throw std::runtime_error("learner group: the checkpoint chosen is gone: " + from.dir());
+    if (!path)
+      throw std::runtime_error("learner group: the checkpoint chosen is gone: " + from.dir());
     // This member's shards.
     ReplayBuffer& replay = learner.agent().replay();
     replay.Clear();
@@ -399,10 +404,11 @@ struct ServiceLearner::Impl {
       replay.AppendFrom(shard);
       took += (took.empty() ? "" : ", ") + std::to_string(k);
     }
-    log("member " + std::to_string(member) + " of " + std::to_string(g.size()) +
-        ": resumed from " + *path + " at episode " + std::to_string(learner.episodes()) + ", " +
-        std::to_string(learner.agent().q().updates()) + " Q updates; replay shards of old members " +
-        (took.empty() ? "none" : took) + " (" + std::to_string(replay.size()) + " transitions)");
+    log("member " + std::to_string(member) + " of " + std::to_string(g.size()) + ": resumed from " +
+        *path + " at episode " + std::to_string(learner.episodes()) + ", " +
+        std::to_string(learner.agent().q().updates()) +
+        " Q updates; replay shards of old members " + (took.empty() ? "none" : took) + " (" +
+        std::to_string(replay.size()) + " transitions)");
     // Checkpoints record the same networks on every member only when the group agreed on the
     // moment; these are the chosen one's, on every member.
     if (group) learner.agent().SyncNetworks();
@@ -430,11 +436,12 @@ struct ServiceLearner::Impl {
       }
       const auto now = Clock::now();
       if (busy) last_data = now;
-      const bool idle = leader() && sv.idle_exit_seconds > 0 &&
-                        Seconds(last_data, now) > sv.idle_exit_seconds;
+      const bool idle =
+          leader() && sv.idle_exit_seconds > 0 && Seconds(last_data, now) > sv.idle_exit_seconds;
       const bool checkpoint =
-          leader() && (checkpoint_pending || (sv.checkpoint_seconds > 0 &&
-                                              Seconds(last_checkpoint, now) >= sv.checkpoint_seconds));
+          leader() &&
+          (checkpoint_pending ||
+           (sv.checkpoint_seconds > 0 && Seconds(last_checkpoint, now) >= sv.checkpoint_seconds));
       // Minima; maxima as minima of the negated.
       std::vector<int64_t> turn = {
           flow.LearnAllowed(agent.replay().size()) ? 1 : 0,
@@ -501,7 +508,7 @@ struct ServiceLearner::Impl {
   int member;           // this member's rank; 0 alone
   std::string root;     // the run folder (member 0's out_dir)
   std::string out_dir;
-  DirLock lock;  // one learner per run folder
+  DirLock lock;                     // one learner per run folder
   bool checkpoint_pending = false;  // member 0's first-eval checkpoint, for the whole group
   size_t evals_checked = 0;         // eval points whose networks the group has compared
   // Names this learner on the wire: actors follow one learner of their run. A random one per

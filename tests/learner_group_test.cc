@@ -1,0 +1,165 @@
+// A learner group in the service, as real processes (docs/SCALING.md, "The learner group"):
+// `ddq train --learners 2` runs two learners over Open MPI with actors on both; a member killed
+// with -9 stops the group, whose survivor writes a checkpoint, and the restarted group resumes
+// from it; a group's run resumes as one learner with both shards. Domains 197-199 are this
+// file's.
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <regex>
+
+#include "proc_util.h"
+
+namespace ddq {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::DdqBinary;
+using testing::Proc;
+
+std::vector<std::string> TrainCmd(const std::string& out, int domain, int learners, int actors,
+                                  const std::vector<std::string>& more) {
+  std::vector<std::string> cmd = {DdqBinary(),
+                                  "train",
+                                  "--out",
+                                  out,
+                                  "--learners",
+                                  std::to_string(learners),
+                                  "--actors",
+                                  std::to_string(actors),
+                                  "--no-model-server",
+                                  "--json",
+                                  "--set",
+                                  "dds.domain=" + std::to_string(domain),
+                                  "run.arenas=4",
+                                  "learner.learning_starts=500",
+                                  "learner.planning_steps=1",
+                                  "train.eval_episodes=10",
+                                  "train.progress_seconds=1",
+                                  "service.metrics_host="};
+  cmd.insert(cmd.end(), more.begin(), more.end());
+  return cmd;
+}
+
+// Every log file of the run's learner(s), in one string.
+std::string LearnerLogs(const std::string& out) {
+  std::string all;
+  for (const auto& f : fs::directory_iterator(out + "/logs"))
+    if (f.path().filename().string().rfind("learner", 0) == 0)
+      all += testing::ReadFile(f.path().string());
+  return all;
+}
+
+int Checkpoints(const std::string& dir) {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& f : fs::directory_iterator(dir, ec)) n += f.path().extension() == ".ddq";
+  return n;
+}
+
+// The pid of the group member `rank` whose command line names `out`, or -1.
+pid_t Member(const std::string& out, int rank) {
+  for (pid_t p : testing::PidsWhoseCommandLine([&](const std::string& cmd) {
+         return cmd.find(" learner ") != std::string::npos && cmd.find(out) != std::string::npos &&
+                cmd.find("mpirun") == std::string::npos;
+       })) {
+    const std::string env = testing::ReadFile("/proc/" + std::to_string(p) + "/environ");
+    if (env.find(std::string("OMPI_COMM_WORLD_RANK=") + std::to_string(rank) + '\0') !=
+        std::string::npos)
+      return p;
+  }
+  return -1;
+}
+
+TEST(LearnerGroupService, TwoLearnersTrainARunToItsBudgetWithActorsOnBoth) {
+  const std::string d = testing::FreshDir("group", "budget"), out = d + "/run";
+  Proc train(TrainCmd(out, 197, 2, 2, {"train.episodes=2000", "train.eval_interval=1000"}),
+             d + "/t.out", d + "/t.err");
+  ASSERT_TRUE(train.Wait(300));
+  ASSERT_EQ(train.exit_code(), 0) << train.err();
+  const auto j = nlohmann::json::parse(train.out());
+  EXPECT_EQ(j["episodes"], 2000);
+  EXPECT_EQ(j["state"], "finished");
+  EXPECT_EQ(j["actors_seen"], 2);  // member 0 counts every actor's episodes
+  EXPECT_EQ(j["batches_stale"], 0);
+  EXPECT_GT(j["q_updates"].get<uint64_t>(), 1000u);
+  const std::string logs = LearnerLogs(out);
+  EXPECT_NE(logs.find("member 0 of a group of 2"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("member 1 of a group of 2"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("ddq/transitions.m1"), std::string::npos);
+  EXPECT_EQ(logs.find("differ"), std::string::npos) << logs;  // the hash checks agreed
+  // Both members checkpoint at the same moments; only member 0 writes the results.
+  EXPECT_GT(Checkpoints(out + "/checkpoints"), 0);
+  EXPECT_EQ(Checkpoints(out + "/member-1/checkpoints"), Checkpoints(out + "/checkpoints"));
+  EXPECT_TRUE(fs::exists(out + "/final.ddq"));
+  EXPECT_FALSE(fs::exists(out + "/member-1/final.ddq"));
+  fs::remove_all(d);
+}
+
+TEST(LearnerGroupService, AKilledMemberStopsTheGroupWhichResumesFromTheSurvivorsCheckpoint) {
+  const std::string d = testing::FreshDir("group", "kill"), out = d + "/run";
+  Proc train(TrainCmd(out, 198, 2, 2,
+                      {"train.episodes=400000", "train.eval_interval=1000",
+                       "service.checkpoint_seconds=600"}),
+             d + "/t.out", d + "/t.err");
+  // The group past its first eval point (and first checkpoint).
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto waited = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  while (Checkpoints(out + "/member-1/checkpoints") == 0 && waited() < 240) {
+    ASSERT_TRUE(train.running()) << train.err();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  const pid_t victim = Member(out, 1);
+  ASSERT_GT(victim, 0) << "no group member 1 found";
+  ASSERT_EQ(kill(victim, SIGKILL), 0);
+  // mpirun signals the survivor, which gives up its collective and writes its checkpoint; ddq
+  // train restarts the group with --resume, which picks that checkpoint.
+  std::string logs;
+  const std::regex resumed("resumed from [^ ]+ at episode ([0-9]+)");
+  std::smatch m;
+  while (waited() < 360) {
+    logs = LearnerLogs(out);
+    if (std::regex_search(logs, m, resumed) &&
+        logs.find("member 1 of 2: resumed") != std::string::npos)
+      break;
+    ASSERT_TRUE(train.running()) << train.err();
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
+  ASSERT_TRUE(std::regex_search(logs, m, resumed)) << logs;
+  EXPECT_NE(logs.find("member 0: checkpoint written at episode"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("member 1 of 2: resumed"), std::string::npos) << logs;
+  // The survivor's checkpoint is past the first eval point's.
+  EXPECT_GT(std::stoull(m[1].str()), 1000u) << logs;
+  train.Signal(SIGINT);
+  ASSERT_TRUE(train.Wait(120));
+  EXPECT_NE(train.exit_code(), 0);  // stopped before the budget
+  const auto j = nlohmann::json::parse(train.out());
+  EXPECT_EQ(j["restarts"]["learner"], 1) << train.out();
+  fs::remove_all(d);
+}
+
+TEST(LearnerGroupService, AGroupsRunResumesAsOneLearnerWithBothShards) {
+  const std::string d = testing::FreshDir("group", "shrink"), out = d + "/run";
+  {
+    Proc two(TrainCmd(out, 199, 2, 2, {"train.episodes=1500", "train.eval_interval=500"}),
+             d + "/t2.out", d + "/t2.err");
+    ASSERT_TRUE(two.Wait(300));
+    ASSERT_EQ(two.exit_code(), 0) << two.err();
+  }
+  Proc one(TrainCmd(out, 199, 1, 1, {"train.episodes=2500", "train.eval_interval=500"}),
+           d + "/t1.out", d + "/t1.err");
+  ASSERT_TRUE(one.Wait(300));
+  ASSERT_EQ(one.exit_code(), 0) << one.err();
+  EXPECT_EQ(nlohmann::json::parse(one.out())["episodes"], 2500);
+  const std::string logs = LearnerLogs(out);
+  EXPECT_NE(logs.find("member 0 of 1: resumed from"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("replay shards of old members 0, 1"), std::string::npos) << logs;
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace ddq
