@@ -66,6 +66,23 @@ TEST(Trainer, LearningRateDecaysLinearlyWhenAsked) {
   EXPECT_DOUBLE_EQ(QLearningRate(cfg.learner, 1000), 0.001);
 }
 
+TEST(Trainer, TheStepSizeFollowsTheBatchWhenAsked) {
+  DdqConfig cfg = Config(8, {"learner.learning_rate=0.001", "learner.learning_rate_end=0.0002",
+                             "learner.learning_rate_decay_episodes=8", "learner.batch_size=512",
+                             "learner.learning_starts=512",
+                             "learner.lr_reference_batch=128"});
+  EXPECT_DOUBLE_EQ(QLearningRate(cfg.learner, 0), 0.001);  // none, the default
+  cfg.learner.lr_batch_scaling = LrBatchScaling::kSqrt;
+  EXPECT_NEAR(QLearningRate(cfg.learner, 0), 0.002, 1e-12);
+  EXPECT_NEAR(QLearningRate(cfg.learner, 100), 0.0004, 1e-12);
+  cfg.learner.lr_batch_scaling = LrBatchScaling::kLinear;
+  EXPECT_NEAR(QLearningRate(cfg.learner, 4), 4 * 0.0006, 1e-12);
+  // The keys are the config's, with their words.
+  const DdqConfig loaded = LoadConfig("", {"learner.lr_batch_scaling=sqrt"});
+  EXPECT_EQ(loaded.learner.lr_batch_scaling, LrBatchScaling::kSqrt);
+  EXPECT_THROW(LoadConfig("", {"learner.lr_batch_scaling=cubic"}), ConfigError);
+}
+
 TEST(Study, ClimbLevelsSpanDqnsCurveAndRunsAreTimedAgainstThem) {
   // DQN climbs -100 -> -50 over 101 episodes, then falls back; a faster run climbs twice as fast.
   std::vector<EpisodeRecord> dqn, fast;

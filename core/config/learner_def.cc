@@ -1,6 +1,7 @@
 #include "core/config/learner_def.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace ddq {
 
@@ -16,10 +17,24 @@ void ValidateLearnerDef(const LearnerDef& d) {
     throw ConfigError("config key 'learner.learning_starts' must be at least 'learner.batch_size'");
 }
 
+double LrBatchFactor(const LearnerDef& l) {
+  const double ratio = double(l.batch_size) / double(l.lr_reference_batch);
+  switch (l.lr_batch_scaling) {
+    case LrBatchScaling::kSqrt:
+      return std::sqrt(ratio);
+    case LrBatchScaling::kLinear:
+      return ratio;
+    case LrBatchScaling::kNone:
+      break;
+  }
+  return 1.0;
+}
+
 double QLearningRate(const LearnerDef& l, uint64_t episodes) {
-  if (l.learning_rate_decay_episodes <= 0) return l.learning_rate;
+  const double f = LrBatchFactor(l);
+  if (l.learning_rate_decay_episodes <= 0) return f * l.learning_rate;
   const double frac = std::min(1.0, double(episodes) / l.learning_rate_decay_episodes);
-  return l.learning_rate + (l.learning_rate_end - l.learning_rate) * frac;
+  return f * (l.learning_rate + (l.learning_rate_end - l.learning_rate) * frac);
 }
 
 double LinearEpsilon(const LearnerDef& l, uint64_t episodes) {

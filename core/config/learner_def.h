@@ -13,6 +13,9 @@ namespace ddq {
 
 enum class Algorithm { kDdq, kDqn };
 enum class WorldModelKind { kStructured, kFull };
+// How the Q-network's step size follows the batch (the data-rich regime, docs/SCALING.md): not at
+// all, or with the square root or the ratio of batch_size to lr_reference_batch.
+enum class LrBatchScaling { kNone, kSqrt, kLinear };
 const char* Name(Algorithm a);  // "ddq", "dqn": the config's and the snapshot's word
 const char* Name(WorldModelKind m);
 
@@ -26,6 +29,8 @@ struct LearnerDef {
   int learning_rate_decay_episodes = 15000;
   double discount = 0.9;
   int batch_size = 128;
+  LrBatchScaling lr_batch_scaling = LrBatchScaling::kNone;
+  int lr_reference_batch = 128;
   int replay_capacity = 100000;
   int learning_starts = 2000;
   int updates_per_step = 1;
@@ -78,6 +83,13 @@ inline void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
   v.Field("discount", d.discount, 0.0, 0.9999, "discount rate gamma (paper: 0.9)");
   v.Field("batch_size", d.batch_size, 1, 65536,
           "transitions per Q update (128 is steadier than 64: docs/LEARNING.md)");
+  v.Enum("lr_batch_scaling", d.lr_batch_scaling,
+         {{"none", LrBatchScaling::kNone},
+          {"sqrt", LrBatchScaling::kSqrt},
+          {"linear", LrBatchScaling::kLinear}},
+         "Q step size times sqrt or the ratio of batch_size / lr_reference_batch (none: as set)");
+  v.Field("lr_reference_batch", d.lr_reference_batch, 1, 65536,
+          "the batch that learning_rate and learning_rate_end are meant for (lr_batch_scaling)");
   v.Field("replay_capacity", d.replay_capacity, 1, 100000000,
           "real transitions kept (each robot's step is one)");
   v.Field("learning_starts", d.learning_starts, 1, 100000000,
@@ -137,7 +149,9 @@ inline void VisitLearnerDef(LearnerDef& d, FieldVisitor& v) {
 double LinearEpsilon(const LearnerDef& def, uint64_t episodes);
 // The Q-network's step size after `episodes`: learning_rate, falling linearly to
 // learning_rate_end over learning_rate_decay_episodes when that is not 0.
+// Times LrBatchFactor: 1, or sqrt or the ratio of batch_size / lr_reference_batch.
 double QLearningRate(const LearnerDef& def, uint64_t episodes);
+double LrBatchFactor(const LearnerDef& def);
 
 // A training run's budget, evaluation and checkpoint cadence (YAML section `train`).
 struct TrainDef {

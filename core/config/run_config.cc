@@ -62,6 +62,8 @@ const std::vector<LaterKey>& LaterConfigKeys() {
       {"train.early_stop_evals", "0"},        // the whole budget
       {"learner.batched_planning", "false"},  // each planning batch imagined on its own
       {"learner.planning_thread", "false"},   // one learner thread
+      {"learner.lr_batch_scaling", "none"},   // the step size as set, whatever the batch
+      {"learner.lr_reference_batch", nullptr},
       // The world distribution and dynamics randomisation: today's defaults are the
       // paper's gate world with perfect robots, which is what every run before them had.
       {"train.eval_suite", nullptr},
