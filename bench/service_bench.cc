@@ -92,6 +92,10 @@ ServiceRun MeasureService(const DdqConfig& base, int actors, int domain, double 
                           double seconds, const std::atomic<bool>* stop) {
   DdqConfig cfg = base;
   UseLocalDomain(&cfg, domain);
+  // The bench's status reader joins without DDS Security; so does the run it measures, on its
+  // loopback-only domain (ddq train would otherwise make a PKI and encrypt, since 2026-12-20, and
+  // the reader would hear nothing).
+  if (cfg.dds.security_dir.empty()) cfg.dds.allow_insecure = true;
   ScratchDir scratch("service" + std::to_string(actors));
   const std::string config = scratch.path + "/bench.yaml";
   std::ofstream(config) << ConfigToYaml(cfg);

@@ -23,7 +23,14 @@ void RegisterActor(CLI::App& app) {
   auto endpoints = std::make_shared<std::string>();
   cmd->add_option("--endpoints", *endpoints,
                   "list this actor's metrics address in this endpoints.json (the run folder's)");
-  cmd->callback([opts, id, num, steps, endpoints] {
+  auto learners = std::make_shared<int>(1);
+  cmd->add_option("--learners", *learners,
+                  "the learner group's size: this actor feeds member --id mod --learners (sets "
+                  "service.group_member)")
+      ->check(CLI::Range(1, 1024));
+  cmd->callback([opts, id, num, steps, endpoints, learners] {
+    if (*learners > 1)
+      opts->sets.push_back("service.group_member=" + std::to_string(*id % *learners));
     const DdqConfig cfg = Load(*opts);
     dds::CheckSecurityChoice(cfg.dds, "ddq actor");
     const auto* stop = InstallStopSignals();

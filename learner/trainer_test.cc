@@ -69,8 +69,7 @@ TEST(Trainer, LearningRateDecaysLinearlyWhenAsked) {
 TEST(Trainer, TheStepSizeFollowsTheBatchWhenAsked) {
   DdqConfig cfg = Config(8, {"learner.learning_rate=0.001", "learner.learning_rate_end=0.0002",
                              "learner.learning_rate_decay_episodes=8", "learner.batch_size=512",
-                             "learner.learning_starts=512",
-                             "learner.lr_reference_batch=128"});
+                             "learner.learning_starts=512", "learner.lr_reference_batch=128"});
   EXPECT_DOUBLE_EQ(QLearningRate(cfg.learner, 0), 0.001);  // none, the default
   cfg.learner.lr_batch_scaling = LrBatchScaling::kSqrt;
   EXPECT_NEAR(QLearningRate(cfg.learner, 0), 0.002, 1e-12);

@@ -27,7 +27,8 @@ spec:
         - name: actor
           image: ddq:0.1.0
           command: ["ddq", "actor"]
-          args: ["--id", "$(JOB_COMPLETION_INDEX)", "--actors", "8",
+          # --learners: the learner pod's --group-size (actor K feeds member K mod it).
+          args: ["--id", "$(JOB_COMPLETION_INDEX)", "--actors", "8", "--learners", "1",
                  "--config", "/etc/ddq/train.yaml", "--set", "dds.interfaces=$(POD_IP)",
                  "dds.initial_peers=ddq-learner-0.ddq-learner",
                  "dds.security_dir=/etc/ddq/pki", "dds.security_role=actor"]

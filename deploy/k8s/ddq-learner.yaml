@@ -27,7 +27,11 @@ spec:
         - name: learner
           image: ddq:0.1.0
           command: ["ddq", "learner"]
-          args: ["--out", "/var/lib/ddq/run", "--resume", "--config", "/etc/ddq/train.yaml",
+          # A learner group of P in this pod (docs/SCALING.md): --group-size P (it starts mpirun
+          # on the pod's cores, shared memory between members), a cpu request of P, and
+          # --learners P in the actors' Job.
+          args: ["--group-size", "1",
+                 "--out", "/var/lib/ddq/run", "--resume", "--config", "/etc/ddq/train.yaml",
                  "--set", "dds.interfaces=$(POD_IP)", "dds.initial_peers=127.0.0.1",
                  "dds.security_dir=/etc/ddq/pki", "dds.security_role=learner"]
           env:

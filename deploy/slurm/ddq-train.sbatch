@@ -27,6 +27,9 @@
 #   DDQ_ACTOR_ADDR   the address DDS uses on an actor's node (default: that node's host name)
 #   DDQ_PEERS      where the learner announces itself, comma-separated (default: the job's nodes)
 #   DDQ_SETS       more "section.key=value" settings for every process, space-separated
+#   DDQ_LEARNERS   learners in a data-parallel group (docs/SCALING.md), all on the first node,
+#                  over Open MPI's shared memory; actor K feeds member K mod DDQ_LEARNERS
+#                  (default: 1)
 #   DDQ_RESTARTS   restarts of one actor task       (default: 5)
 #   DDQ_MAX_REQUEUES requeues after learner deaths  (default: 5)
 #   DDQ_ALLOW_INSECURE=1  no DDS Security: any host on the cluster network can read the run and
@@ -113,7 +116,9 @@ if [ "$secure" = 0 ]; then
   pids+=("$!")
 fi
 
-DDQ_LOG_FILE="$run/logs/learner.log$suffix" "$bin" learner --out "$run" --resume --json \
+group=()
+[ "${DDQ_LEARNERS:-1}" -gt 1 ] && group=(--group-size "$DDQ_LEARNERS")
+DDQ_LOG_FILE="$run/logs/learner.log$suffix" "$bin" learner "${group[@]}" --out "$run" --resume --json \
   "${common[@]}" "dds.interfaces=$learner_addr" "${learner_sets[@]}" "${extra[@]}" \
   > "$run/logs/learner.json" &
 learner=$!
@@ -128,7 +133,8 @@ srun "${where[@]}" --ntasks="$actors" --cpus-per-task=1 --kill-on-bad-exit=0 \
            while :; do
              log="$0/logs/actor-$SLURM_PROCID.log$([ $n -gt 0 ] && echo ".$n")"
              DDQ_LOG_FILE="$log" "$1" actor \
-               --id "$SLURM_PROCID" --actors "$SLURM_NTASKS" --endpoints "$0/endpoints.json" \
+               --id "$SLURM_PROCID" --actors "$SLURM_NTASKS" --learners "${DDQ_LEARNERS:-1}" \
+               --endpoints "$0/endpoints.json" \
                --json "${@:2}" "dds.interfaces=$addr" > "$0/logs/actor-$SLURM_PROCID.json" &
              child=$!; wait $child; rc=$?; child=
              if [ $rc -eq 0 ] || [ $rc -eq 2 ]; then exit $rc; fi
