@@ -113,6 +113,7 @@ TEST(LearnerGroupService, AKilledMemberStopsTheGroupWhichResumesFromTheSurvivors
     ASSERT_TRUE(train.running()) << train.err();
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // and some way past it
   const pid_t victim = Member(out, 1);
   ASSERT_GT(victim, 0) << "no group member 1 found";
   ASSERT_EQ(kill(victim, SIGKILL), 0);
@@ -130,10 +131,14 @@ TEST(LearnerGroupService, AKilledMemberStopsTheGroupWhichResumesFromTheSurvivors
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
   }
   ASSERT_TRUE(std::regex_search(logs, m, resumed)) << logs;
-  EXPECT_NE(logs.find("member 0: checkpoint written at episode"), std::string::npos) << logs;
+  const std::string resumed_at = m[1].str();
   EXPECT_NE(logs.find("member 1 of 2: resumed"), std::string::npos) << logs;
-  // The survivor's checkpoint is past the first eval point's.
-  EXPECT_GT(std::stoull(m[1].str()), 1000u) << logs;
+  // Both members resumed from the survivor's checkpoint, written when the group stopped.
+  std::smatch w;
+  ASSERT_TRUE(
+      std::regex_search(logs, w, std::regex("member 0: checkpoint written at episode ([0-9]+)")))
+      << logs;
+  EXPECT_EQ(resumed_at, w[1].str()) << logs;
   train.Signal(SIGINT);
   ASSERT_TRUE(train.Wait(120));
   EXPECT_NE(train.exit_code(), 0);  // stopped before the budget

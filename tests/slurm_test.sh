@@ -173,7 +173,7 @@ PY
 run2=$dir/run2
 export DDQ_DOMAIN=143 DDQ_EPISODES=4000
 job_with_kill "$run2" job2 300 60 "grep -q 'first weights' '$run2/logs/actor-1.log'" \
-  "ddq actor --id 1 --actors 2 --endpoints $run2/"
+  "ddq actor --id 1 --actors 2 --learners 1 --endpoints $run2/"
 run=$run2
 [ -n "$killed" ] || fail "actor 1 of the second job was never seen running"
 [ "$rc" -eq 0 ] || fail "the job with a killed actor: sbatch --wait exited with $rc"
