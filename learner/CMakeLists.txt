@@ -39,6 +39,10 @@ if(BUILD_TESTING)
   set_target_properties(group_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_test(NAME LearnerGroup.EquivalenceWithOneLearner
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/mpirun-local -np 2 $<TARGET_FILE:group_tests>)
+  # No leak check here: Open MPI's and PMIx's components keep allocations until exit and are
+  # unloaded by then, so LeakSanitizer can name neither module nor frame to suppress (tried:
+  # mca_base_component_disable_dlclose). Every other ASan and UBSan check stays on.
   set_tests_properties(LearnerGroup.EquivalenceWithOneLearner PROPERTIES
-                       ENVIRONMENT "${DDQ_TEST_ENV}" FIXTURES_REQUIRED ddq_leftovers TIMEOUT 600)
+                       ENVIRONMENT "${DDQ_TEST_ENV};ASAN_OPTIONS=detect_leaks=0"
+                       FIXTURES_REQUIRED ddq_leftovers TIMEOUT 600)
 endif()

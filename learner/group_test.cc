@@ -112,7 +112,15 @@ TEST(LearnerGroup, TwoMembersMakeOneLearnersDdqUpdatesModelAndPlanningIncluded) 
   EXPECT_GT(o.group_updates, 300u);
   EXPECT_GT(o.planning_updates, 100u);
   EXPECT_GT(o.model_updates, 100u);
-  ExpectEquivalent(o, same_q, same_model, 1e-5f);
+#ifdef DDQ_ASAN
+  // The sanitizer build rounds differently (no -O3 vectorisation, no FMA), and the model's
+  // amplification grows that to 2.9e-3 over the same 16 episodes (measured): still 60 times
+  // below the 0.16-0.20 of members without the all-reduce.
+  constexpr float kTolerance = 1e-2f;
+#else
+  constexpr float kTolerance = 1e-5f;
+#endif
+  ExpectEquivalent(o, same_q, same_model, kTolerance);
 }
 
 TEST(LearnerGroup, MembersOnTheirOwnShardsKeepIdenticalNetworks) {
