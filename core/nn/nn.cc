@@ -430,19 +430,33 @@ void MlpT<T>::FlattenParams(std::span<T> out) const {
   }
 }
 
+namespace {
+// Every layer's matrix `m` and vector `v` (w and b, or dw and db) from `flat`, in the flatten
+// order; `what` names the caller in the size error.
 template <typename T>
-void MlpT<T>::UnflattenParams(std::span<const T> flat) {
-  if (flat.size() != size_t(NumParams())) {
-    throw std::invalid_argument("Mlp::UnflattenParams: got " + std::to_string(flat.size()) +
-                                " values for " + std::to_string(NumParams()) + " parameters");
+void UnflattenInto(const char* what, std::span<const T> flat, int num_params,
+                   std::vector<LinearT<T>>& layers, MatrixX<T> LinearT<T>::*m,
+                   VectorX<T> LinearT<T>::*v) {
+  if (flat.size() != size_t(num_params)) {
+    throw std::invalid_argument(std::string("Mlp::") + what + ": got " +
+                                std::to_string(flat.size()) + " values for " +
+                                std::to_string(num_params) + " parameters");
   }
   const T* p = flat.data();
-  for (auto& layer : layers_) {
-    std::copy_n(p, layer.w.size(), layer.w.data());
-    p += layer.w.size();
-    std::copy_n(p, layer.b.size(), layer.b.data());
-    p += layer.b.size();
+  for (auto& layer : layers) {
+    MatrixX<T>& w = layer.*m;
+    VectorX<T>& b = layer.*v;
+    std::copy_n(p, w.size(), w.data());
+    p += w.size();
+    std::copy_n(p, b.size(), b.data());
+    p += b.size();
   }
+}
+}  // namespace
+
+template <typename T>
+void MlpT<T>::UnflattenParams(std::span<const T> flat) {
+  UnflattenInto<T>("UnflattenParams", flat, NumParams(), layers_, &LinearT<T>::w, &LinearT<T>::b);
 }
 
 template <typename T>
@@ -467,17 +481,7 @@ void MlpT<T>::FlattenGrads(std::span<T> out) const {
 
 template <typename T>
 void MlpT<T>::UnflattenGrads(std::span<const T> flat) {
-  if (flat.size() != size_t(NumParams())) {
-    throw std::invalid_argument("Mlp::UnflattenGrads: " + std::to_string(flat.size()) +
-                                " values for " + std::to_string(NumParams()) + " parameters");
-  }
-  const T* p = flat.data();
-  for (auto& layer : layers_) {
-    std::copy_n(p, layer.dw.size(), layer.dw.data());
-    p += layer.dw.size();
-    std::copy_n(p, layer.db.size(), layer.db.data());
-    p += layer.db.size();
-  }
+  UnflattenInto<T>("UnflattenGrads", flat, NumParams(), layers_, &LinearT<T>::dw, &LinearT<T>::db);
 }
 
 // ---- Losses ----
