@@ -577,6 +577,20 @@ TrainOutcome SuperviseTrain(const TrainPlan& plan, const std::atomic<bool>* stop
         !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0))
       failure = "learner (pid " + std::to_string(c.pid) + ") " + DescribeExit(c.status);
   nlohmann::json j = have_status ? LearnerStatusJson(last) : nlohmann::json::object();
+  // A short run can end before the status reader's DDS Security handshake does, so that no
+  // status was heard at all (seen once in CI, on a loaded machine). The learner prints the same
+  // fields at its end (ddq learner --json, into its json file): the summary takes them there.
+  if (!have_status) {
+    try {
+      nlohmann::json printed = nlohmann::json::parse(ReadFileBounded(learner.json_file, 1 << 20));
+      if (printed.is_object() && printed.contains("episodes")) {
+        printed.erase("finished");
+        j = std::move(printed);
+      }
+    } catch (const std::exception&) {
+      // no such file, or not the learner's JSON: the summary has no learner fields
+    }
+  }
   j["out"] = plan.out;
   j["actors"] = n;
   j["wall_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
