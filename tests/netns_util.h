@@ -110,9 +110,12 @@ struct VethPair {
   }
   // The kernel's packet counter of `dev` in `ns` ("tx" or "rx").
   static uint64_t Packets(const std::string& ns, const std::string& dev, const char* dir) {
+    return Counter(ns, dev, std::string(dir) + "_packets");
+  }
+  // The kernel's counter `name` of `dev` in `ns` ("tx_bytes", "rx_packets", ...).
+  static uint64_t Counter(const std::string& ns, const std::string& dev, const std::string& name) {
     const std::string path = FreshDir("netns", "count") + "/n";
-    Sh("ip netns exec " + ns + " cat /sys/class/net/" + dev + "/statistics/" + dir + "_packets > " +
-       path);
+    Sh("ip netns exec " + ns + " cat /sys/class/net/" + dev + "/statistics/" + name + " > " + path);
     return std::stoull(ReadFile(path));
   }
   std::string a, b, va, vb;

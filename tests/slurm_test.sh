@@ -4,7 +4,10 @@
 # (loopback, plus a veth with a 198.51.100.0/24 address so that getaddrinfo's AI_ADDRCONFIG
 # finds an address), so nothing reaches the host's network. The job trains 200 episodes with
 # the learner and two actors as srun tasks, with the run's own DDS Security files, and the test
-# checks the results.
+# checks the results; then jobs with a killed actor, a killed learner (requeued) and a learner
+# group. Slurm holds a requeued job until its old credential has expired and then starts it at
+# its next scheduling pass, so credentials expire after 20 s (cred_expire, default 120) and the
+# scheduler passes every 2 s (sched_interval, default 60).
 # Usage: slurm_test.sh SOURCE_DIR DDQ_BINARY. Exit 77 (skipped) where the daemons cannot run.
 set -euo pipefail
 src=$1
@@ -57,7 +60,7 @@ SlurmdPort=16818
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
-AuthInfo=socket=$dir/munge.sock
+AuthInfo=socket=$dir/munge.sock,cred_expire=20
 CredType=cred/munge
 StateSaveLocation=$dir/state
 SlurmdSpoolDir=$dir/spool
@@ -71,6 +74,7 @@ JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 MpiDefault=none
 SchedulerType=sched/builtin
+SchedulerParameters=sched_interval=2
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 ReturnToService=2
@@ -200,5 +204,23 @@ grep -q "ddq-train: learner exited with 0" "$dir/job3.out" || fail "the requeued
 grep -q "resumed from .* at episode" "$run3/logs/learner.log.1" ||
   fail "the requeued job's learner did not resume from a checkpoint"
 expect_finished "$run3" 3000 || fail "the requeued job's results are not what they should be"
+
+# A learner group (DDQ_LEARNERS=2): the script's learner starts its two members under mpirun on
+# the first node; actor K feeds member K mod 2, and the job finishes its budget with both
+# members' checkpoints.
+run4=$dir/run4
+export DDQ_RUN_DIR=$run4 DDQ_DOMAIN=189 DDQ_EPISODES=300 DDQ_LEARNERS=2
+set +e
+in_ns timeout 300 sbatch --wait --nodes=1 --ntasks=3 --ntasks-per-node=3 --output="$dir/job4.out" \
+  "$src/deploy/slurm/ddq-train.sbatch" > "$dir/sbatch-job4.out" 2>&1
+rc=$?
+set -e
+unset DDQ_LEARNERS
+run=$run4
+[ "$rc" -eq 0 ] || fail "the group's job: sbatch --wait exited with $rc"
+grep -q "ddq-train: learner exited with 0" "$dir/job4.out" || fail "the group's job did not end cleanly"
+expect_finished "$run4" 300 || fail "the group's job's results are not what they should be"
+grep -q "member 1 of a group of 2" "$run4/logs/learner.log" || fail "the job's learner was not a group of 2"
+ls "$run4"/member-1/checkpoints/*.ddq > /dev/null 2>&1 || fail "member 1 wrote no checkpoint"
 
 echo "PASS: deploy/slurm/ddq-train.sbatch on single-node Slurm"
