@@ -24,7 +24,7 @@ std::vector<std::string> LocalMpirun(int ranks) {
           "lo",
           "--mca",
           "odls_base_sigkill_timeout",
-          "30",
+          "10",
           "--bind-to",
           "none",
           "--oversubscribe",

@@ -9,8 +9,10 @@ namespace ddq {
 
 // mpirun and its options for `ranks` processes on this host, up to (not including) the program:
 // btl self,vader (shared memory), Open MPI's out-of-band channel and any TCP on loopback only,
-// no binding to cores, oversubscription allowed, and 30 s between mpirun's SIGTERM to the
-// survivors of a dead member and its SIGKILL (time for their checkpoints).
+// no binding to cores, oversubscription allowed, and odls_base_sigkill_timeout 10 (the same as
+// scripts/mpirun-local and docs/SCALING.md). mpirun waits that long after a member dies before it
+// sends the survivors SIGTERM, and again before its SIGKILL: a survivor has 10 s for its 3 s grace
+// and its checkpoint. It was 30 here, which made every recovery from a dead member a minute.
 std::vector<std::string> LocalMpirun(int ranks);
 
 // Replaces this process by `mpirun ... <this program and its arguments, as it was started>`, for
