@@ -124,6 +124,13 @@ void DynaQAgent::set_group(LearnerGroup* group, bool replicated) {
   q_.set_group(group);
   if (model_) model_->set_group(group);
   if (p > 1) SyncNetworks();
+  SeparateSamplingStreams();
+}
+
+void DynaQAgent::SeparateSamplingStreams() {
+  if (!group_ || group_->size() < 2 || replicated_ || group_->rank() == 0) return;
+  for (Rng* r : {&rng_q_, &rng_model_, &rng_plan_})
+    r->Seed(MixSeed(r->state()[0], r->state()[3], uint64_t(group_->rank())));
 }
 
 void DynaQAgent::SyncNetworks() {

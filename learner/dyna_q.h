@@ -76,6 +76,11 @@ class DynaQAgent {
   // state is not sent: set_group calls this on fresh agents, and a resumed group restores the
   // same checkpointed state on every member.
   void SyncNetworks();
+  // Sharded members (not replicated) other than member 0 re-derive their sampling streams (q,
+  // model, plan) from their present state and their rank, so that members started from one
+  // seed, or resumed from one checkpoint, do not draw the same replay positions and imagined
+  // starts as each other. set_group calls it; a resumed group calls it after the restore.
+  void SeparateSamplingStreams();
 
   bool uses_model() const { return model_ != nullptr; }
   QLearner& q() { return q_; }

@@ -32,14 +32,26 @@ DdqConfig Config(const std::string& algorithm, int episodes, uint64_t seed = 1) 
            "train.eval_episodes=5"});
 }
 
-// Every member's bytes of `v` against member 0's: true on every member when all are the same.
-bool SameOnEveryMember(const std::vector<float>& v) {
-  std::string mine(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+// Every member's `mine` against member 0's: true on every member when all are the same.
+bool SameBytesOnEveryMember(const std::string& mine) {
   std::string leader = mine;
   g_group->Broadcast(&leader);
   std::vector<int64_t> differs = {leader != mine ? 1 : 0};
   g_group->Max(differs);
   return differs[0] == 0;
+}
+
+bool SameOnEveryMember(const std::vector<float>& v) {
+  return SameBytesOnEveryMember(
+      std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float)));
+}
+
+// The states of an agent's sampling streams (q, model, plan), as bytes.
+std::string SamplingStreams(DynaQAgent& a) {
+  std::string bytes;
+  for (size_t k = 1; k < a.rngs().size(); ++k)
+    bytes.append(reinterpret_cast<const char*>(a.rngs()[k]->state()), 4 * sizeof(uint64_t));
+  return bytes;
 }
 
 float RelL2(const std::vector<float>& a, const std::vector<float>& b) {
@@ -125,7 +137,8 @@ TEST(LearnerGroup, TwoMembersMakeOneLearnersDdqUpdatesModelAndPlanningIncluded) 
 
 TEST(LearnerGroup, MembersOnTheirOwnShardsKeepIdenticalNetworks) {
   // Each member plays its own seed's episodes into its own replay and samples half of every batch
-  // from it: the networks still take the same steps on every member, bit for bit.
+  // from it (on its own sampling streams): the networks still take the same steps on every
+  // member, bit for bit.
   SyncTrainer member(Config("ddq", 30, 1 + uint64_t(g_group->rank())), "");
   member.agent().set_group(g_group);
   member.Run(nullptr, nullptr);
@@ -134,6 +147,24 @@ TEST(LearnerGroup, MembersOnTheirOwnShardsKeepIdenticalNetworks) {
   EXPECT_TRUE(same_q);
   EXPECT_TRUE(same_model);
   EXPECT_GT(member.agent().q().updates(), 400u);
+}
+
+TEST(LearnerGroup, ShardedMembersFromOneSeedOrOneCheckpointSampleApart) {
+  // Every member from the same seed (as every member of a service group is): sharded members
+  // draw apart, replicated ones (the equivalence tests) draw the same.
+  SyncTrainer sharded(Config("ddq", 4), ""), replicated(Config("ddq", 4), "");
+  sharded.agent().set_group(g_group);
+  replicated.agent().set_group(g_group, /*replicated=*/true);
+  const bool sharded_same = SameBytesOnEveryMember(SamplingStreams(sharded.agent()));
+  const bool replicated_same = SameBytesOnEveryMember(SamplingStreams(replicated.agent()));
+  // A resume restores one checkpoint's streams on every member; they draw apart again.
+  for (size_t k = 0; k < sharded.agent().rngs().size(); ++k)
+    sharded.agent().rngs()[k]->set_state(replicated.agent().rngs()[k]->state());
+  sharded.agent().SeparateSamplingStreams();
+  const bool resumed_same = SameBytesOnEveryMember(SamplingStreams(sharded.agent()));
+  EXPECT_FALSE(sharded_same);
+  EXPECT_TRUE(replicated_same);
+  EXPECT_FALSE(resumed_same);
 }
 
 TEST(LearnerGroup, RefusesBatchesThatDoNotSplitAndThePlanningThread) {
