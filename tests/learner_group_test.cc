@@ -164,7 +164,7 @@ TEST(LearnerGroupService, AKilledMemberStopsTheGroupWhichResumesFromTheSurvivors
   fs::remove_all(d);
 }
 
-TEST(LearnerGroupService, AGroupsRunResumesAsOneLearnerWithBothShards) {
+TEST(LearnerGroupService, AGroupsRunResumesAsOneLearnerWithBothShardsAndThenWithItsOwn) {
   const std::string d = testing::FreshDir("group", "shrink"), out = d + "/run";
   {
     Proc two(TrainCmd(out, 199, 2, 2, {"train.episodes=1500", "train.eval_interval=500"}),
@@ -180,6 +180,16 @@ TEST(LearnerGroupService, AGroupsRunResumesAsOneLearnerWithBothShards) {
   const std::string logs = LearnerLogs(out);
   EXPECT_NE(logs.find("member 0 of 1: resumed from"), std::string::npos) << logs;
   EXPECT_NE(logs.find("replay shards of old members 0, 1"), std::string::npos) << logs;
+  // The one learner's checkpoints now hold both shards: its own resume takes them from there,
+  // and leaves member 1's old folder out instead of adding its shard a second time.
+  Proc again(TrainCmd(out, 199, 1, 1, {"train.episodes=3000", "train.eval_interval=500"}),
+             d + "/t3.out", d + "/t3.err");
+  ASSERT_TRUE(again.Wait(300));
+  ASSERT_EQ(again.exit_code(), 0) << again.err();
+  const std::string logs3 = LearnerLogs(out);
+  EXPECT_NE(logs3.find("replay shards of old members 0 ("), std::string::npos) << logs3;
+  EXPECT_NE(logs3.find("member-1 and beyond are a larger group's folders"), std::string::npos)
+      << logs3;
   fs::remove_all(d);
 }
 

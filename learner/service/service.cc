@@ -274,6 +274,7 @@ struct ServiceLearner::Impl {
     learner.SaveTo(&c);
     c.set_env_steps(flow.inserted() / kNumRobots);
     c.set_learn_calls(flow.learn_calls());
+    c.set_group_size(uint32_t(group ? group->size() : 1));
     checkpoints.Save(c, learner.episodes());
     checkpoint_written = Clock::now();
   }
@@ -365,7 +366,8 @@ struct ServiceLearner::Impl {
   // counters and schedule come from the newest checkpoint any old member wrote (the members'
   // networks are the same at a checkpoint the group agreed on; after a member died, the
   // survivors' are the newest); the replay is the old shards of members k with k mod P == this
-  // member, each from its member's newest checkpoint. Member 0 chooses, every member follows.
+  // member, each from its member's newest checkpoint, for k below the size of the group that
+  // wrote the chosen checkpoint. Member 0 chooses, every member follows.
   bool ResumeGroup(const std::function<void(const std::string&)>& log) {
     SoloGroup alone;
     LearnerGroup& g = group ? *group : alone;
@@ -391,12 +393,19 @@ struct ServiceLearner::Impl {
     const auto path = from.LoadNewest(log, &state, [this](const pb::Checkpoint& k) { Restore(k); });
     if (!path)
       throw std::runtime_error("learner group: the checkpoint chosen is gone: " + from.dir());
-    // This member's shards.
+    // This member's shards, from the members of the group that wrote the chosen checkpoint: a
+    // folder beyond it is a larger group's, whose shards were merged into that group's.
+    const size_t old_members =
+        state.group_size() > 0 ? std::min(dirs.size(), size_t(state.group_size())) : dirs.size();
+    if (leader() && old_members < dirs.size())
+      log("member-" + std::to_string(old_members) +
+          " and beyond are a larger group's folders, whose shards the checkpoint chosen already "
+          "holds: left out");
     ReplayBuffer& replay = learner.agent().replay();
     replay.Clear();
     ReplayBuffer shard(cfg.learner.replay_capacity);
     std::string took;
-    for (size_t k = size_t(member); k < dirs.size(); k += size_t(g.size())) {
+    for (size_t k = size_t(member); k < old_members; k += size_t(g.size())) {
       pb::Checkpoint c;
       CheckpointDir d(dirs[k] + "/checkpoints", cfg.train.checkpoint_keep);
       if (!d.LoadNewest(log, &c) || c.replay().empty()) continue;
@@ -411,7 +420,10 @@ struct ServiceLearner::Impl {
         std::to_string(replay.size()) + " transitions)");
     // Checkpoints record the same networks on every member only when the group agreed on the
     // moment; these are the chosen one's, on every member.
-    if (group) learner.agent().SyncNetworks();
+    if (group) {
+      learner.agent().SyncNetworks();
+      learner.agent().SeparateSamplingStreams();  // the chosen one's streams, on every member
+    }
     return true;
   }
 
