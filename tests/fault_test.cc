@@ -28,6 +28,7 @@ namespace ddq {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Cat;
 using testing::DdqBinary;
 using testing::Proc;
 using Clock = std::chrono::steady_clock;
@@ -52,11 +53,6 @@ std::vector<std::string> Common(int domain) {
           "train.eval_interval=0",
           "train.eval_episodes=10",
           "service.status_seconds=0.1"};
-}
-
-std::vector<std::string> Cmd(std::vector<std::string> head, const std::vector<std::string>& sets) {
-  head.insert(head.end(), sets.begin(), sets.end());
-  return head;
 }
 
 // Watches ddq/learner_status from the test process.
@@ -144,11 +140,11 @@ TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
   const auto sets = Common(domain);
   StatusWatcher w(domain);
   Proc learner(
-      Cmd({DdqBinary(), "learner", "--out", d + "/out"}, Cmd(sets, {"train.episodes=100000000"})),
+      Cat({DdqBinary(), "learner", "--out", d + "/out"}, Cat(sets, {"train.episodes=100000000"})),
       d + "/learner.out", d + "/learner.err");
-  Proc a0(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "2"}, sets), d + "/a0.out",
+  Proc a0(Cat({DdqBinary(), "actor", "--id", "0", "--actors", "2"}, sets), d + "/a0.out",
           d + "/a0.err");
-  auto a1 = std::make_unique<Proc>(Cmd({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
+  auto a1 = std::make_unique<Proc>(Cat({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
                                    d + "/a1.out", d + "/a1.err");
   ASSERT_TRUE(
       w.WaitFor([](const auto& s) { return s.q_updates() > 200 && s.actors_seen() == 2; }, 60))
@@ -167,7 +163,7 @@ TEST(Fault, KilledActorLeavesLearnerTrainingAndARestartRejoins) {
   w.episodes().clear();
   const uint64_t published = w.Latest().policy_version();
   ASSERT_GT(published, 0u);
-  a1 = std::make_unique<Proc>(Cmd({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
+  a1 = std::make_unique<Proc>(Cat({DdqBinary(), "actor", "--id", "1", "--actors", "2"}, sets),
                               d + "/a1b.out", d + "/a1b.err");
   uint64_t first_version = 0;
   const bool rejoined = w.WaitFor(
@@ -198,11 +194,11 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   const int domain = 131;
   const std::string d = TempDir("learner");
   const auto sets =
-      Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=1"});
+      Cat(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=1"});
   StatusWatcher w(domain);
-  auto learner = std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets),
+  auto learner = std::make_unique<Proc>(Cat({DdqBinary(), "learner", "--out", d + "/out"}, sets),
                                         d + "/learner.out", d + "/learner.err");
-  Proc actor(Cmd({DdqBinary(), "actor", "--id", "0", "--actors", "1"}, sets), d + "/a0.out",
+  Proc actor(Cat({DdqBinary(), "actor", "--id", "0", "--actors", "1"}, sets), d + "/a0.out",
              d + "/a0.err");
   ASSERT_TRUE(w.WaitFor([](const auto& s) { return s.q_updates() > 300; }, 60)) << learner->err();
   // Let at least one periodic checkpoint land, then kill the learner between two of them.
@@ -225,7 +221,7 @@ TEST(Fault, KilledLearnerLeavesActorsRunningAndResumes) {
   ASSERT_TRUE(actor.running()) << actor.err();
 
   learner =
-      std::make_unique<Proc>(Cmd({DdqBinary(), "learner", "--out", d + "/out", "--resume"}, sets),
+      std::make_unique<Proc>(Cat({DdqBinary(), "learner", "--out", d + "/out", "--resume"}, sets),
                              d + "/learner2.out", d + "/learner2.err");
   // Resumed from its checkpoint: it reports the restored counts, then trains on past them with
   // the same actor process, which reconnected on its own.
@@ -268,12 +264,12 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
   const int domain = 132;
   const std::string d = TempDir("corrupt");
   const auto sets =
-      Cmd(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=0.5"});
+      Cat(Common(domain), {"train.episodes=100000000", "service.checkpoint_seconds=0.5"});
   StatusWatcher w(domain);
   {
-    Proc learner(Cmd({DdqBinary(), "learner", "--out", d + "/out"}, sets), d + "/l.out",
+    Proc learner(Cat({DdqBinary(), "learner", "--out", d + "/out"}, sets), d + "/l.out",
                  d + "/l.err");
-    Proc actor(Cmd({DdqBinary(), "actor"}, sets), d + "/a.out", d + "/a.err");
+    Proc actor(Cat({DdqBinary(), "actor"}, sets), d + "/a.out", d + "/a.err");
     ASSERT_TRUE(w.WaitFor([&](const auto& s) { return s.episodes() > 40; }, 60)) << learner.err();
     // Two periodic checkpoints on disk, however slowly a loaded machine writes them.
     const std::string ckpt = d + "/out/checkpoints";
@@ -301,8 +297,8 @@ TEST(Fault, CorruptLatestCheckpointFallsBackToThePreviousOne) {
     f.seekp(std::streamoff(fs::file_size(newest) / 2));
     f.write("garbage!", 8);
   }
-  Proc resumed(Cmd({DdqBinary(), "learner", "--out", d + "/out", "--resume", "--json"},
-                   Cmd(sets, {"service.idle_exit_seconds=1"})),
+  Proc resumed(Cat({DdqBinary(), "learner", "--out", d + "/out", "--resume", "--json"},
+                   Cat(sets, {"service.idle_exit_seconds=1"})),
                d + "/r.out", d + "/r.err");
   ASSERT_TRUE(resumed.Wait(60 * kSlow));
   EXPECT_EQ(resumed.exit_code(), 0) << resumed.err();
@@ -335,8 +331,8 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   // child running when it is signalled (ip netns exec execs, so the pid is the server's).
   Proc server(in(a, {"fast-discovery-server", "-i", "0", "-l", "198.51.100.1", "-p", "11811"}),
               d + "/s.out", d + "/s.err");
-  Proc learner(in(a, Cmd({DdqBinary(), "learner", "--out", d + "/out", "--json"},
-                         Cmd(Common(domain), Cmd(cluster, {"dds.interfaces=198.51.100.1"})))),
+  Proc learner(in(a, Cat({DdqBinary(), "learner", "--out", d + "/out", "--json"},
+                         Cat(Common(domain), Cat(cluster, {"dds.interfaces=198.51.100.1"})))),
                d + "/l.out", d + "/l.err");
   VethPair::WriteHosts(b,
                        "127.0.0.1 localhost\n198.51.100.1 ddq-learner-host\n"
@@ -344,7 +340,7 @@ TEST(Fault, TwoHostsThroughADiscoveryServer) {
   std::vector<std::string> by_name = {
       "dds.profile=cluster", "dds.discovery_server=ddq-learner-host:11811",
       "dds.interfaces=ddq-actor-host", "dds.shared_memory=false", "train.episodes=60"};
-  Proc actor(in(b, Cmd({DdqBinary(), "actor", "--json"}, Cmd(Common(domain), by_name))),
+  Proc actor(in(b, Cat({DdqBinary(), "actor", "--json"}, Cat(Common(domain), by_name))),
              d + "/a.out", d + "/a.err");
   // The learner ends when the actor's 60 episodes have crossed the link.
   ASSERT_TRUE(learner.Wait(120 * kSlow))
@@ -381,7 +377,7 @@ TEST(Fault, TheLocalProfileSendsNothingOnTheNetwork) {
   const std::string d = TempDir("isolation");
   std::vector<std::string> cmd = {"ip",    "netns",    "exec",     a,   DdqBinary(), "train",
                                   "--out", d + "/run", "--actors", "1", "--json"};
-  cmd = Cmd(cmd, Cmd(Common(domain), {"train.episodes=60"}));
+  cmd = Cat(cmd, Cat(Common(domain), {"train.episodes=60"}));
   Proc train(cmd, d + "/t.out", d + "/t.err");
   ASSERT_TRUE(train.Wait(300 * kSlow)) << train.err();
   ASSERT_EQ(train.exit_code(), 0) << train.err();
@@ -437,8 +433,8 @@ nlohmann::json WaitForRunFile(const std::string& out, Proc& train) {
 TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
   const int domain = 135;
   const std::string d = TempDir("foreign");
-  Proc train(Cmd({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
-                 Cmd(Common(domain), {"train.episodes=400"})),
+  Proc train(Cat({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
+                 Cat(Common(domain), {"train.episodes=400"})),
              d + "/t.out", d + "/t.err");
   const nlohmann::json run = WaitForRunFile(d + "/run", train);
   ASSERT_FALSE(run.empty()) << train.err();
@@ -514,8 +510,8 @@ TEST(Fault, AForeignParticipantCannotStopOrFreezeATrainRun) {
 TEST(Fault, TrainEndsARunThatMakesNoProgress) {
   const int domain = 140;
   const std::string d = TempDir("stall");
-  Proc train(Cmd({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
-                 Cmd(Common(domain), {"train.episodes=100000000", "service.stall_seconds=5"})),
+  Proc train(Cat({DdqBinary(), "train", "--out", d + "/run", "--actors", "1", "--json"},
+                 Cat(Common(domain), {"train.episodes=100000000", "service.stall_seconds=5"})),
              d + "/t.out", d + "/t.err");
   ASSERT_FALSE(WaitForRunFile(d + "/run", train).empty()) << train.err();
   StatusWatcher w(domain);

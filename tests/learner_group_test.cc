@@ -18,6 +18,7 @@ namespace ddq {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Cat;
 using testing::DdqBinary;
 using testing::Proc;
 using testing::VethPair;
@@ -44,12 +45,6 @@ std::vector<std::string> TrainCmd(const std::string& out, int domain, int learne
                                   "service.metrics_host="};
   cmd.insert(cmd.end(), more.begin(), more.end());
   return cmd;
-}
-
-// `a` then `b`.
-std::vector<std::string> Cat(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
 }
 
 // The words of `line` (split at spaces: no word here has one).

@@ -24,6 +24,12 @@ inline std::string DdqBinary() { return std::string(DDQ_BINARY_DIR) + "/bin/ddq"
 
 // An empty directory of this test process's own: <tmp>/ddqtest_<suite>_<name>_<pid>, emptied if
 // an earlier run left it, removed when the process ends (tests/temp_tree.h).
+// `a` then `b`: a command line and its settings.
+inline std::vector<std::string> Cat(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
 inline std::string FreshDir(const std::string& suite, const std::string& name) {
   return OwnedDir(suite + "_" + name);
 }

@@ -24,6 +24,7 @@ namespace ddq {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Cat;
 using testing::DdqBinary;
 using testing::InNetns;
 using testing::Proc;
@@ -35,11 +36,6 @@ constexpr double kSlow = 1.0;
 #endif
 
 constexpr int kTrainingDomain = 177, kRobotsDomain = 178;  // this file's own
-
-std::vector<std::string> Cat(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
 
 // The secure cluster profile of host `k` with identity `role` ("" = none).
 std::vector<std::string> Profile(int k, const std::string& pki, const std::string& role) {
